@@ -1,0 +1,66 @@
+cmake_minimum_required(VERSION 3.25)
+project(sphcut VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SPHCUT_BUILD_TESTS "Build the test suite" ON)
+option(SPHCUT_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(SPHCUT_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+# Warnings through an interface target, so that no flag leaks into consumers.
+add_library(sphcut_warnings INTERFACE)
+target_compile_options(sphcut_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                                                 -Wno-sign-conversion)
+if(SPHCUT_WARNINGS_AS_ERRORS)
+  target_compile_options(sphcut_warnings INTERFACE -Werror)
+endif()
+
+# Embed the default scene so that `sphcut run` works without any file.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/scenes/thesis_prestretch.json SPHCUT_DEFAULT_SCENE_JSON)
+configure_file(cmake/default_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/default_scene.cpp @ONLY)
+
+file(GLOB_RECURSE SPHCUT_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+add_library(sphcut STATIC ${SPHCUT_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/generated/default_scene.cpp)
+add_library(sphcut::sphcut ALIAS sphcut)
+target_include_directories(sphcut PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                         $<INSTALL_INTERFACE:include>)
+target_link_libraries(sphcut PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
+                             PRIVATE nlohmann_json::nlohmann_json $<BUILD_INTERFACE:sphcut_warnings>)
+set_target_properties(sphcut PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_executable(sphcut_cli apps/cli/main.cpp)
+set_target_properties(sphcut_cli PROPERTIES OUTPUT_NAME sphcut)
+target_link_libraries(sphcut_cli PRIVATE sphcut CLI11::CLI11 nlohmann_json::nlohmann_json sphcut_warnings)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS sphcut EXPORT sphcutTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS sphcut_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/sphcut DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/sphcut)
+install(EXPORT sphcutTargets NAMESPACE sphcut:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sphcut)
+configure_package_config_file(cmake/sphcutConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/sphcutConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sphcut)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sphcutConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sphcutConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/sphcutConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sphcut)
+
+if(SPHCUT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SPHCUT_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,26 @@
+#pragma once
+// The right-hand side compiled into one sparse block operator (DESIGN.md section 3):
+// acceleration_a = sum_k K_ak w_k + c_a, with w = d + T u, K already divided by rho and
+// c holding the boundary constants and gravity.
+#include <vector>
+
+#include "sphcut/core/types.hpp"
+
+namespace sphcut {
+
+struct CompiledOperator {
+  std::vector<Index> rows;     // (rows) particle index of each row (the material particles)
+  std::vector<Index> offsets;  // (rows + 1)
+  std::vector<Index> columns;  // (entries) particle index k
+  std::vector<Mat3> blocks;    // (entries) K_ak
+  std::vector<Vec3> constant;  // (rows) c_a
+
+  Index row_count() const { return static_cast<Index>(rows.size()); }
+  std::size_t memory_bytes() const;
+};
+
+// out[rows[r]] = sum K w + (with_constant ? c : 0) for every row; other entries untouched.
+void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+           bool with_constant = true);
+
+}  // namespace sphcut

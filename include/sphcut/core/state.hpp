@@ -1,0 +1,36 @@
+#pragma once
+// The mutable state a step advances (DESIGN.md section 4). Arrays span all particles;
+// entries of ghosts stay zero (ghosts have no state of their own).
+#include <cstdint>
+#include <vector>
+
+#include "sphcut/core/types.hpp"
+
+namespace sphcut {
+
+struct Model;
+
+struct State {
+  std::vector<Vec3> displacement;           // (particles) d
+  std::vector<Vec3> velocity;               // (particles) u
+  std::vector<Vec3> acceleration;           // (particles) a(t)
+  std::vector<Vec3> previous_acceleration;  // (particles) a(t - dt)
+  std::vector<Vec3> work;                   // (particles) scratch: w = d + T u
+  std::vector<Vec3> scratch_displacement;   // (particles) scratch of the integrator
+  std::vector<Vec3> scratch_velocity;       // (particles) scratch of the integrator
+  Real time = 0;
+  std::int64_t step = 0;
+  // Whether `acceleration` belongs to the current d, u and operator.
+  bool acceleration_valid = false;
+  // How many steps of acceleration history are valid (Beeman needs 1).
+  int history = 0;
+};
+
+// A state at rest: d = u = 0.
+State make_state(const Model& model);
+
+// Call after any edit of the model's operator (a cut, a clamp): the next step
+// recomputes a(t) and uses Euler-Cromer until Beeman's history is rebuilt.
+void mark_topology_change(State& state);
+
+}  // namespace sphcut

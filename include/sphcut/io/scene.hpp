@@ -1,0 +1,43 @@
+#pragma once
+// Scene files (JSON, docs/scene-format.md) parsed and validated into plain data.
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sphcut/core/boundary.hpp"
+#include "sphcut/core/integrator.hpp"
+#include "sphcut/core/model.hpp"
+
+namespace sphcut {
+
+// A named point whose displacement is recorded (snapped to the nearest material particle).
+struct Probe {
+  std::string name;
+  Vec3 position = Vec3::Zero();
+};
+
+struct Scene {
+  std::string name = "scene";
+  std::string description;
+  ModelSpec model;
+  AffineField initial_displacement;  // d at t = 0 on material particles
+  Real dt = 0.01;
+  std::int64_t steps = 1000;
+  IntegratorSettings integrator;
+  std::int64_t output_interval = 10;  // steps between .vtu frames; 0: first and last only
+  std::vector<Probe> probes;
+};
+
+// Thrown for any malformed scene; what() names the key path and the offending value,
+// e.g. "scene: material.poisson_ratio = 0.5: Poisson's ratio must be < 0.5 ...".
+class SceneError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+Scene parse_scene(std::string_view json_text);
+Scene load_scene(const std::filesystem::path& path);
+Scene default_scene();
+
+}  // namespace sphcut

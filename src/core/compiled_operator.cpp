@@ -1,0 +1,22 @@
+#include "sphcut/core/compiled_operator.hpp"
+
+namespace sphcut {
+
+void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+           bool with_constant) {
+  const Index rows = op.row_count();
+#pragma omp parallel for schedule(static)
+  for (Index r = 0; r < rows; ++r) {
+    Vec3 sum = with_constant ? op.constant[r] : Vec3::Zero();
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) sum += op.blocks[e] * w[op.columns[e]];
+    out[op.rows[r]] = sum;
+  }
+}
+
+std::size_t CompiledOperator::memory_bytes() const {
+  return rows.capacity() * sizeof(Index) + offsets.capacity() * sizeof(Index) +
+         columns.capacity() * sizeof(Index) + blocks.capacity() * sizeof(Mat3) +
+         constant.capacity() * sizeof(Vec3);
+}
+
+}  // namespace sphcut

@@ -1,0 +1,124 @@
+#include "sphcut/core/integrator.hpp"
+
+#include <utility>
+
+#include "sphcut/core/model.hpp"
+
+namespace sphcut {
+namespace {
+
+// Thesis Eqs. 2.21-2.22: u(t+dt) = u + a dt, d(t+dt) = d + u(t+dt) dt.
+void euler_cromer(const AccelerationFunction& acceleration, const std::vector<Index>& active,
+                  State& s, Real dt) {
+  const Index n = static_cast<Index>(active.size());
+#pragma omp parallel for schedule(static)
+  for (Index r = 0; r < n; ++r) {
+    const Index i = active[r];
+    s.velocity[i] += dt * s.acceleration[i];
+    s.displacement[i] += dt * s.velocity[i];
+  }
+  acceleration(s.displacement, s.velocity, s.scratch_displacement);
+  std::swap(s.previous_acceleration, s.acceleration);
+  std::swap(s.acceleration, s.scratch_displacement);
+}
+
+// Beeman with the Adams-Moulton corrector (thesis Eqs. 2.19-2.20, whose coefficients are
+// garbled in the text; these are the standard ones):
+//   d(t+dt) = d + u dt + (4 a - a_prev) dt^2 / 6
+//   u*      = u + (3 a - a_prev) dt / 2                 (predicted, for the damping term)
+//   a(t+dt) = F(d(t+dt), u*)
+//   u(t+dt) = u + (5 a(t+dt) + 8 a - a_prev) dt / 12
+// The positions alone would be Stormer-Verlet's (second order); with this corrector the
+// scheme is third order globally, as the integrator test measures.
+void beeman(const AccelerationFunction& acceleration, const std::vector<Index>& active, State& s,
+            Real dt) {
+  const Index n = static_cast<Index>(active.size());
+  const Real dt2 = dt * dt;
+#pragma omp parallel for schedule(static)
+  for (Index r = 0; r < n; ++r) {
+    const Index i = active[r];
+    const Vec3& a = s.acceleration[i];
+    const Vec3& ap = s.previous_acceleration[i];
+    s.displacement[i] += dt * s.velocity[i] + (dt2 / 6.0) * (4.0 * a - ap);
+    s.scratch_velocity[i] = s.velocity[i] + (dt / 2.0) * (3.0 * a - ap);
+  }
+  acceleration(s.displacement, s.scratch_velocity, s.scratch_displacement);
+#pragma omp parallel for schedule(static)
+  for (Index r = 0; r < n; ++r) {
+    const Index i = active[r];
+    s.velocity[i] += (dt / 12.0) * (5.0 * s.scratch_displacement[i] + 8.0 * s.acceleration[i] -
+                                    s.previous_acceleration[i]);
+  }
+  std::swap(s.previous_acceleration, s.acceleration);
+  std::swap(s.acceleration, s.scratch_displacement);
+}
+
+// a(t - dt) = 2 a(t) - F(d + dt u, u + dt a): exact when F is affine in (d, u), as the
+// linear model is, because then F(d + dt u, u + dt a) = a + dt da/dt.
+void extrapolate_history(const AccelerationFunction& acceleration,
+                         const std::vector<Index>& active, State& s, Real dt) {
+  const Index n = static_cast<Index>(active.size());
+  for (Index r = 0; r < n; ++r) {
+    const Index i = active[r];
+    s.scratch_displacement[i] = s.displacement[i] + dt * s.velocity[i];
+    s.scratch_velocity[i] = s.velocity[i] + dt * s.acceleration[i];
+  }
+  acceleration(s.scratch_displacement, s.scratch_velocity, s.previous_acceleration);
+  for (Index r = 0; r < n; ++r) {
+    const Index i = active[r];
+    s.previous_acceleration[i] = 2.0 * s.acceleration[i] - s.previous_acceleration[i];
+  }
+}
+
+}  // namespace
+
+void integrate_step(const AccelerationFunction& acceleration, const std::vector<Index>& active,
+                    State& state, Real dt, const IntegratorSettings& settings) {
+  if (!state.acceleration_valid) {
+    acceleration(state.displacement, state.velocity, state.acceleration);
+    state.acceleration_valid = true;
+  }
+  bool use_beeman = settings.kind == IntegratorKind::Beeman;
+  if (use_beeman && state.history < 1) {
+    if (settings.startup == StartupKind::Extrapolated) {
+      extrapolate_history(acceleration, active, state, dt);
+      state.history = 1;
+    } else {
+      use_beeman = false;
+    }
+  }
+  if (use_beeman)
+    beeman(acceleration, active, state, dt);
+  else
+    euler_cromer(acceleration, active, state, dt);
+  state.history = std::min(state.history + 1, 2);
+  state.time += dt;
+  ++state.step;
+}
+
+void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displacement,
+                           const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
+                           std::vector<Vec3>& acceleration) {
+  const CompiledOperator& op = model.op;
+  const Real t = model.spec.material.relaxation_time;
+  const Index rows = op.row_count();
+#pragma omp parallel for schedule(static)
+  for (Index r = 0; r < rows; ++r) {
+    const Index i = op.rows[r];
+    work[i] = displacement[i] + t * velocity[i];
+  }
+  apply(op, work, acceleration);
+}
+
+void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
+  // A reference to the model, not a capture by value: the step allocates nothing.
+  std::vector<Vec3>& work = state.work;
+  const AccelerationFunction acceleration = [&model, &work](const std::vector<Vec3>& d,
+                                                            const std::vector<Vec3>& u,
+                                                            std::vector<Vec3>& a) {
+    evaluate_acceleration(model, d, u, work, a);
+  };
+  integrate_step(acceleration, model.op.rows, state, dt, settings);
+}
+
+}  // namespace sphcut
