@@ -1,0 +1,32 @@
+#pragma once
+// VTK XML output for ParaView: one unstructured grid (.vtu) per frame and a .pvd
+// time-series index.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/state.hpp"
+
+namespace sphcut {
+
+// All particles (ghosts included) as VTK_VERTEX cells. Points: current positions
+// xi + d; point data: "displacement" (Float64 x3), "velocity" (Float64 x3),
+// "kind" (UInt8: 0 material, 1 ghost), "id" (Int32). Ghosts show the displacement
+// their display rule gives. Written atomically.
+std::string particles_vtu(const Model& model, const State& state);
+void write_particles_vtu(const std::filesystem::path& file, const Model& model,
+                         const State& state);
+
+// The .pvd collection: (time, file name relative to the .pvd) per frame.
+class PvdIndex {
+ public:
+  void add(double time, const std::string& relative_file);
+  std::string text() const;
+  void write(const std::filesystem::path& file) const;  // atomically
+
+ private:
+  std::vector<std::pair<double, std::string>> frames_;
+};
+
+}  // namespace sphcut
