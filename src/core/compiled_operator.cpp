@@ -1,11 +1,13 @@
 #include "sphcut/core/compiled_operator.hpp"
 
+#include "sphcut/core/parallel.hpp"
+
 namespace sphcut {
 
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
            bool with_constant) {
   const Index rows = op.row_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
     Vec3 sum = with_constant ? op.constant[r] : Vec3::Zero();
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) sum += op.blocks[e] * w[op.columns[e]];

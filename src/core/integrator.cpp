@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/parallel.hpp"
 
 namespace sphcut {
 namespace {
@@ -11,7 +12,7 @@ namespace {
 void euler_cromer(const AccelerationFunction& acceleration, const std::vector<Index>& active,
                   State& s, Real dt) {
   const Index n = static_cast<Index>(active.size());
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > parallel_threshold)
   for (Index r = 0; r < n; ++r) {
     const Index i = active[r];
     s.velocity[i] += dt * s.acceleration[i];
@@ -34,7 +35,7 @@ void beeman(const AccelerationFunction& acceleration, const std::vector<Index>& 
             Real dt) {
   const Index n = static_cast<Index>(active.size());
   const Real dt2 = dt * dt;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > parallel_threshold)
   for (Index r = 0; r < n; ++r) {
     const Index i = active[r];
     const Vec3& a = s.acceleration[i];
@@ -43,7 +44,7 @@ void beeman(const AccelerationFunction& acceleration, const std::vector<Index>& 
     s.scratch_velocity[i] = s.velocity[i] + (dt / 2.0) * (3.0 * a - ap);
   }
   acceleration(s.displacement, s.scratch_velocity, s.scratch_displacement);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > parallel_threshold)
   for (Index r = 0; r < n; ++r) {
     const Index i = active[r];
     s.velocity[i] += (dt / 12.0) * (5.0 * s.scratch_displacement[i] + 8.0 * s.acceleration[i] -
@@ -102,7 +103,7 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
   const CompiledOperator& op = model.op;
   const Real t = model.spec.material.relaxation_time;
   const Index rows = op.row_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
     const Index i = op.rows[r];
     work[i] = displacement[i] + t * velocity[i];

@@ -1,0 +1,164 @@
+#include "sphcut/core/model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+
+#include "sphcut/core/integrator.hpp"
+#include "sphcut/core/state.hpp"
+
+namespace sphcut {
+namespace {
+
+// Acceleration of every material particle for displacement d and u = 0.
+std::vector<Vec3> acceleration_of(const Model& m, const std::vector<Vec3>& d) {
+  std::vector<Vec3> u(d.size(), Vec3::Zero()), work(d.size()), a(d.size(), Vec3::Zero());
+  evaluate_acceleration(m, d, u, work, a);
+  return a;
+}
+
+std::vector<Vec3> sample(const Model& m, const AffineField& f) {
+  std::vector<Vec3> d(m.particle_count(), Vec3::Zero());
+  for (Index p : m.op.rows) d[p] = f.at(m.reference_position[p]);
+  return d;
+}
+
+Real max_norm(const Model& m, const std::vector<Vec3>& a) {
+  Real r = 0;
+  for (Index p : m.op.rows) r = std::max(r, a[p].norm());
+  return r;
+}
+
+ModelSpec small_box(StressFreeRule rule) {
+  ModelSpec s;
+  s.body.counts = {7, 5, 6};
+  s.body.spacing = 0.3;
+  s.body.origin = Vec3(-0.4, 0.2, 1.0);
+  s.material = {2.0, 0.3, 0.1, 1.5};
+  s.boundaries.stress_free_rule = rule;
+  return s;
+}
+
+TEST(Model, ThesisCubeHas2197Particles) {
+  const Model m = build_model(ModelSpec{});  // 9^3 material, h = 0.75 dx
+  EXPECT_EQ(m.lattice.layers, 2);
+  EXPECT_EQ(m.particle_count(), 2197);
+  EXPECT_EQ(m.count(ParticleKind::Material), 729);
+  // h = 0.75 dx: the support 1.875 dx holds exactly the 26 direct neighbours.
+  for (Index p : m.op.rows) ASSERT_EQ(m.pairs.offsets[p + 1] - m.pairs.offsets[p], 26);
+}
+
+// A fixed face reproduces any affine field exactly (linear extrapolation, Eq. 2.23), so
+// clamping every face to an affine field leaves no force anywhere, ghosts included.
+TEST(Model, AllFacesFixedToAffineFieldIsInEquilibrium) {
+  for (OperatorKind op : {OperatorKind::Corrected, OperatorKind::Thesis}) {
+    ModelSpec s = small_box(StressFreeRule::TractionFree);
+    s.operator_kind = op;
+    AffineField f;
+    f.gradient << 0.1, 0.02, -0.03, 0.01, -0.05, 0.04, 0.02, 0.03, 0.06;
+    f.offset = Vec3(0.1, -0.2, 0.3);
+    for (FaceCondition& face : s.boundaries.faces) face = {FaceType::Fixed, f};
+    const Model m = build_model(s);
+    // Round-off: blocks ~ E / (rho dx^2) ~ 15, displacements ~ 0.3, 26+ terms: 1e-12.
+    EXPECT_LT(max_norm(m, acceleration_of(m, sample(m, f))), 1e-12);
+  }
+}
+
+// Uniaxial stress along x with the exact lateral contraction is traction-free on the
+// y and z faces; with the x faces clamped to it, the traction-free rule must leave no
+// force at any particle, at edges and corners between fixed and free faces too.
+TEST(Model, TractionFreeRuleIsExactForUniaxialStress) {
+  for (Real nu : {0.0, 0.3, 0.45, -0.2}) {
+    for (OperatorKind op : {OperatorKind::Corrected, OperatorKind::Thesis}) {
+      ModelSpec s = small_box(StressFreeRule::TractionFree);
+      s.material.poisson_ratio = nu;
+      s.operator_kind = op;
+      AffineField f;
+      f.gradient.diagonal() << 0.1, -nu * 0.1, -nu * 0.1;
+      f.gradient(1, 2) = 0.02;  // plus an infinitesimal rotation: stress-free too
+      f.gradient(2, 1) = -0.02;
+      f.offset = Vec3(0.05, 0, -0.1);
+      s.boundaries.faces[0] = {FaceType::Fixed, f};
+      s.boundaries.faces[1] = {FaceType::Fixed, f};
+      const Model m = build_model(s);
+      EXPECT_LT(max_norm(m, acceleration_of(m, sample(m, f))), 1e-11) << "nu " << nu;
+    }
+  }
+}
+
+// The thesis copy rule enforces only dd/dn = 0: for nu != 0 the same field is not in
+// equilibrium next to the free faces (characterisation: the force is of order
+// E nu eps / dx).
+TEST(Model, CopyRuleIsNotTractionFreeForNonzeroPoissonRatio) {
+  ModelSpec s = small_box(StressFreeRule::Copy);
+  const Real nu = s.material.poisson_ratio;
+  AffineField f;
+  f.gradient.diagonal() << 0.1, -nu * 0.1, -nu * 0.1;
+  s.boundaries.faces[0] = {FaceType::Fixed, f};
+  s.boundaries.faces[1] = {FaceType::Fixed, f};
+  const Model m = build_model(s);
+  EXPECT_GT(max_norm(m, acceleration_of(m, sample(m, f))), 0.1);
+  // With nu = 0 there is no lateral strain and the copy rule is exact.
+  s.material.poisson_ratio = 0;
+  f.gradient.diagonal() << 0.1, 0, 0;
+  s.boundaries.faces[0] = {FaceType::Fixed, f};
+  s.boundaries.faces[1] = {FaceType::Fixed, f};
+  const Model m0 = build_model(s);
+  EXPECT_LT(max_norm(m0, acceleration_of(m0, sample(m0, f))), 1e-11);
+}
+
+// Navier-Cauchy of a quadratic field: with every neighbour (ghosts too) holding the exact
+// field, each material particle's pair blocks give rho a = (lambda+mu) grad div d + mu lap d
+// exactly, at boundary particles as well as in the interior.
+TEST(Model, PairBlocksReproduceQuadraticFieldsAtEveryParticle) {
+  ModelSpec s = small_box(StressFreeRule::TractionFree);
+  const Model m = build_model(s);
+  const LameParameters l = m.lame;
+  // d = (x^2, y z, x z): grad div d = grad(2x + z + x) = (3, 0, 1); lap d = (2, 0, 0).
+  auto field = [](const Vec3& x) { return Vec3(x.x() * x.x(), x.y() * x.z(), x.x() * x.z()); };
+  const Vec3 expected = (l.lambda + l.mu) * Vec3(3, 0, 1) + l.mu * Vec3(2, 0, 0);
+  for (Index a : m.op.rows) {
+    Vec3 sum = Vec3::Zero();
+    for (Index e = m.pairs.offsets[a]; e < m.pairs.offsets[a + 1]; ++e)
+      sum += m.pairs.block[e] *
+             (field(m.reference_position[m.pairs.neighbor[e]]) - field(m.reference_position[a]));
+    // Round-off: blocks ~ E/dx^2 ~ 20 times values ~ 4: 1e-10.
+    ASSERT_LT((sum - expected).norm(), 1e-10) << "particle " << a;
+  }
+}
+
+// Dense spectrum of the compiled operator (DESIGN.md section 2: check the operator by
+// its spectrum, not by a short run): no eigenvalue with a positive real part, i.e. no
+// growing mode, for both operators and both stress-free rules, free and clamped.
+class OperatorSpectrum : public ::testing::TestWithParam<std::tuple<double, int, int, bool>> {};
+
+TEST_P(OperatorSpectrum, HasNoGrowingModes) {
+  const auto [ratio, op, rule, clamped] = GetParam();
+  ModelSpec s;
+  s.body.counts = {6, 5, 5};
+  s.smoothing_ratio = ratio;
+  s.operator_kind = static_cast<OperatorKind>(op);
+  s.boundaries.stress_free_rule = static_cast<StressFreeRule>(rule);
+  if (clamped) s.boundaries.faces[0].type = FaceType::Fixed;
+  const Model m = build_model(s);
+  const Index n = m.op.row_count();
+  std::vector<Index> column_of(m.particle_count(), -1);
+  for (Index r = 0; r < n; ++r) column_of[m.op.rows[r]] = r;
+  Eigen::MatrixXd k = Eigen::MatrixXd::Zero(3 * n, 3 * n);
+  for (Index r = 0; r < n; ++r)
+    for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e)
+      k.block(3 * r, 3 * column_of[m.op.columns[e]], 3, 3) = m.op.blocks[e];
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(k, false).eigenvalues();
+  const Real largest = ev.cwiseAbs().maxCoeff();
+  // Rigid-body modes of a free body are zero eigenvalues; round-off of the dense solver
+  // is ~1e-14 of the largest eigenvalue, so 1e-10 separates zero from growth.
+  EXPECT_LT(ev.real().maxCoeff(), 1e-10 * largest);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Kernels, OperatorSpectrum,
+    ::testing::Combine(::testing::Values(0.75, 1.0), ::testing::Values(0, 1),
+                       ::testing::Values(0, 1), ::testing::Bool()));
+
+}  // namespace
+}  // namespace sphcut
