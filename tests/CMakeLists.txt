@@ -6,3 +6,4 @@ target_link_libraries(sphcut_tests PRIVATE sphcut GTest::gtest GTest::gtest_main
 target_compile_definitions(sphcut_tests PRIVATE SPHCUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 SPHCUT_CLI="$<TARGET_FILE:sphcut_cli>")
 gtest_discover_tests(sphcut_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+add_subdirectory(install)

@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <limits>
 
 namespace sphcut {
@@ -50,95 +51,146 @@ void linear_extrapolation(const GhostRuleContext& c, const std::vector<OutsideFa
   constant = prescribed / t_first;
 }
 
-// The traction-free rule: an affine field w(xi) = w0 + G (xi - xi_s) fitted by least squares
-// to the material particles of the 3x3x3 block around the linked particle s, subject to
-// sigma(G) n = 0 on every stress-free face the ghost lies beyond and w(p) = d(p) on every
-// fixed one (p the ghost's foot point). The ghost sees w(xi_g): an affine combination of
-// the block's values, exact whenever the material's field is affine and satisfies the
-// conditions. Solved once per ghost through the KKT system (pseudo-inverse, because at
-// edges the shear conditions of two faces coincide).
+// The traction-free rule. The ghost sees w_s + G (xi_g - xi_s): the value of its linked
+// particle s plus a gradient G, found in three stages so that the rule is exact for every
+// affine field meeting the face conditions and, like the copy rule, for every field that
+// does not vary along the normal:
+//  1. tangential derivatives from the particles of s's own layer (central differences
+//     where the layer extends both ways: exact for quadratics along the face);
+//  2. normal derivatives from the face conditions, exactly: sigma(G) n = 0 on each
+//     stress-free face the ghost lies beyond, w(p) = d(p) on each
+//     fixed one (p the foot point of s on that face);
+//  3. what 1 and 2 leave open (the rotation about an edge, all rotations at a corner) by
+//     least squares over the 3x3x3 block around s.
+// All stages are linear in the material values, so the result is an affine source rule,
+// computed once per ghost.
 void traction_free_fit(const GhostRuleContext& c, const std::vector<OutsideFace>& faces,
                        const Int3& ghost, std::vector<SourceTerm>& terms, Vec3& constant) {
   const Lattice& lat = c.lattice;
   const Real dx = lat.body.spacing;
   const Int3 s = nearest_material_coord(lat, ghost);
   const Vec3 xs = lat.position_of(s);
+  std::array<bool, 3> normal_axis{false, false, false};
+  for (const OutsideFace& f : faces) normal_axis[face_axis(f.face)] = true;
 
-  std::vector<Int3> data;
+  // Block neighbours of s; the layer is the part that differs from s only tangentially.
+  std::vector<Int3> block;
+  std::vector<bool> in_layer;
   for (Index k = -1; k <= 1; ++k)
     for (Index j = -1; j <= 1; ++j)
       for (Index i = -1; i <= 1; ++i) {
         const Int3 q{s[0] + i, s[1] + j, s[2] + k};
-        if (lat.is_material(q)) data.push_back(q);
+        if ((i || j || k) && lat.is_material(q)) {
+          block.push_back(q);
+          const Int3 off{i, j, k};
+          bool layer = true;
+          for (int a = 0; a < 3; ++a) layer = layer && !(normal_axis[a] && off[a] != 0);
+          in_layer.push_back(layer);
+        }
       }
 
-  // Unknowns theta = (w0, G row-major) with G in units of the spacing.
-  constexpr int unknowns = 12;
-  const int n = static_cast<int>(data.size());
-  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(3 * n, unknowns);
+  // Unknowns theta: G row-major, in units of the spacing. Data rows: G offset_j = w_j - w_s.
+  constexpr int unknowns = 9;
+  using Row = Eigen::Matrix<Real, 1, unknowns>;
+  const int n = static_cast<int>(block.size());
+  Eigen::MatrixXd all_rows = Eigen::MatrixXd::Zero(3 * n, unknowns);
   for (int j = 0; j < n; ++j) {
-    const Vec3 offset = (lat.position_of(data[j]) - xs) / dx;
-    for (int i = 0; i < 3; ++i) {
-      a(3 * j + i, i) = 1;
-      for (int k = 0; k < 3; ++k) a(3 * j + i, 3 + 3 * i + k) = offset[k];
-    }
+    const Vec3 offset = (lat.position_of(block[j]) - xs) / dx;
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) all_rows(3 * j + i, 3 * i + k) = offset[k];
   }
+  // Selects the layer's rows of the data.
+  Eigen::MatrixXd layer_select = Eigen::MatrixXd::Zero(3 * n, 3 * n);
+  for (int j = 0; j < n; ++j)
+    if (in_layer[j]) layer_select.block(3 * j, 3 * j, 3, 3).setIdentity();
+  const Eigen::MatrixXd layer_rows = layer_select * all_rows;
 
-  std::vector<Eigen::Matrix<Real, 1, unknowns>> rows;
+  // Face conditions C theta = c0 + D w_s (D: the w_s dependence of fixed-face rows).
+  std::vector<Row> rows;
+  std::vector<Vec3> d_ws;  // coefficient row of w_s, per condition (as a 3-vector selector)
   std::vector<Real> values;
-  const Real modulus = c.lame.lambda + 2 * c.lame.mu;  // scales the traction rows to O(1)
+  const Real modulus = c.lame.lambda + 2 * c.lame.mu;  // scales traction rows to O(1)
   const Vec3 xg = lat.position_of(ghost);
   for (const OutsideFace& f : faces) {
     const int axis = face_axis(f.face);
     if (is_fixed(c, f)) {
-      Vec3 foot = xg;
+      // The foot point of s, not of the ghost: then the condition fixes only the normal
+      // derivative (as Eq. 2.23 does along the normal), while a foot point displaced
+      // tangentially would couple it to the tangential derivatives and amplify them
+      // (measured: growing modes at fixed/free edges).
+      Vec3 foot = xs;
       foot[axis] = f.plane;
       const Vec3 offset = (foot - xs) / dx;
       const Vec3 prescribed = c.boundaries.faces[f.face].displacement.at(foot);
       for (int i = 0; i < 3; ++i) {
-        Eigen::Matrix<Real, 1, unknowns> row = Eigen::Matrix<Real, 1, unknowns>::Zero();
-        row(i) = 1;
-        for (int k = 0; k < 3; ++k) row(3 + 3 * i + k) = offset[k];
+        Row row = Row::Zero();
+        for (int k = 0; k < 3; ++k) row(3 * i + k) = offset[k];
         rows.push_back(row);
+        d_ws.push_back(-Vec3::Unit(i));  // G offset = d(p) - w_s
         values.push_back(prescribed[i]);
       }
     } else {
       // (sigma e_axis)_i = lambda tr(G) delta_i,axis + mu (G_i,axis + G_axis,i) = 0
       for (int i = 0; i < 3; ++i) {
-        Eigen::Matrix<Real, 1, unknowns> row = Eigen::Matrix<Real, 1, unknowns>::Zero();
+        Row row = Row::Zero();
         if (i == axis)
-          for (int k = 0; k < 3; ++k) row(3 + 4 * k) += c.lame.lambda / modulus;
-        row(3 + 3 * i + axis) += c.lame.mu / modulus;
-        row(3 + 3 * axis + i) += c.lame.mu / modulus;
+          for (int k = 0; k < 3; ++k) row(4 * k) += c.lame.lambda / modulus;
+        row(3 * i + axis) += c.lame.mu / modulus;
+        row(3 * axis + i) += c.lame.mu / modulus;
         rows.push_back(row);
+        d_ws.push_back(Vec3::Zero());
         values.push_back(0);
       }
     }
   }
-
   const int m = static_cast<int>(rows.size());
-  Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(unknowns + m, unknowns + m);
-  kkt.topLeftCorner(unknowns, unknowns) = 2 * a.transpose() * a;
-  for (int r = 0; r < m; ++r) {
-    kkt.block(unknowns + r, 0, 1, unknowns) = rows[r];
-    kkt.block(0, unknowns + r, unknowns, 1) = rows[r].transpose();
-  }
-  const Eigen::MatrixXd inverse = kkt.completeOrthogonalDecomposition().pseudoInverse();
+  Eigen::MatrixXd conditions(m, unknowns);
+  for (int r = 0; r < m; ++r) conditions.row(r) = rows[r];
 
-  // w_g = E theta, E evaluating the affine field at the ghost.
+  // Stages 1-2: min |layer_rows theta - r|^2 subject to conditions theta = rhs, through the
+  // KKT system (pseudo-inverse: at edges the shear conditions of two faces coincide).
+  Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(unknowns + m, unknowns + m);
+  kkt.topLeftCorner(unknowns, unknowns) = layer_rows.transpose() * layer_rows;
+  kkt.topRightCorner(unknowns, m) = conditions.transpose();
+  kkt.bottomLeftCorner(m, unknowns) = conditions;
+  const Eigen::MatrixXd kkt_inverse = kkt.completeOrthogonalDecomposition().pseudoInverse();
+  // theta1 = from_data r + from_conditions rhs
+  Eigen::MatrixXd from_data =
+      kkt_inverse.topLeftCorner(unknowns, unknowns) * layer_rows.transpose();
+  Eigen::MatrixXd from_conditions = kkt_inverse.topRightCorner(unknowns, m);
+
+  // Stage 3: the directions neither layer nor conditions fix, fitted to the whole block.
+  Eigen::MatrixXd stacked(layer_rows.rows() + m, unknowns);
+  stacked << layer_rows, conditions;
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(stacked);
+  if (lu.dimensionOfKernel() > 0) {
+    const Eigen::MatrixXd null_space = lu.kernel();
+    const Eigen::MatrixXd fit =
+        null_space * (all_rows * null_space).completeOrthogonalDecomposition().pseudoInverse();
+    const Eigen::MatrixXd keep = Eigen::MatrixXd::Identity(unknowns, unknowns) - fit * all_rows;
+    from_data = keep * from_data + fit;
+    from_conditions = keep * from_conditions;
+  }
+
+  // w_g = w_s + E theta, E evaluating G at the ghost's offset.
   Eigen::Matrix<Real, 3, unknowns> evaluate = Eigen::Matrix<Real, 3, unknowns>::Zero();
   const Vec3 offset_g = (xg - xs) / dx;
-  for (int i = 0; i < 3; ++i) {
-    evaluate(i, i) = 1;
-    for (int k = 0; k < 3; ++k) evaluate(i, 3 + 3 * i + k) = offset_g[k];
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) evaluate(i, 3 * i + k) = offset_g[k];
+  const Eigen::MatrixXd per_data = evaluate * from_data;            // 3 x 3n, acts on w_j - w_s
+  const Eigen::MatrixXd per_condition = evaluate * from_conditions;  // 3 x m
+  Mat3 self = Mat3::Identity();
+  for (int j = 0; j < n; ++j) {
+    const Mat3 cj = per_data.block(0, 3 * j, 3, 3);
+    self -= cj;
+    terms.push_back({lat.index_of(block[j]), cj});
   }
-  const Eigen::MatrixXd from_data =
-      evaluate * inverse.topLeftCorner(unknowns, unknowns) * 2 * a.transpose();
-  Eigen::VectorXd rhs_constraints(m);
-  for (int r = 0; r < m; ++r) rhs_constraints[r] = values[r];
-  constant = evaluate * inverse.topRightCorner(unknowns, m) * rhs_constraints;
-  for (int j = 0; j < n; ++j)
-    terms.push_back({lat.index_of(data[j]), from_data.block(0, 3 * j, 3, 3)});
+  constant = Vec3::Zero();
+  for (int r = 0; r < m; ++r) {
+    constant += per_condition.col(r) * values[r];
+    self += per_condition.col(r) * d_ws[r].transpose();
+  }
+  terms.push_back({lat.index_of(s), self});
 }
 
 }  // namespace

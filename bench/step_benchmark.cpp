@@ -1,0 +1,104 @@
+// Throughput of sphcut::step: the thesis cube (9^3 material particles, 2197 with the two
+// ghost layers) and a ~100k-particle cube (46^3 material), on 1 and 2 OpenMP threads.
+// Default ModelSpec (E = 0.7, nu = 0.3, T = 0.2, h = 0.75 dx, corrected operator, every
+// face stress-free), spacing 1, dt = 0.01, Beeman. Results and method: docs/performance.md.
+//
+// Counters:
+//   steps            steps per second (wall clock)
+//   particle_steps   material particles x steps per second
+//   bytes_per_particle  (model.memory_bytes() + state) / material particles
+//   blocks_per_row   average 3x3 blocks per row of the compiled operator
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <vector>
+
+#include "sphcut/core/integrator.hpp"
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/state.hpp"
+
+namespace {
+
+constexpr double kDt = 0.01;
+constexpr int kWarmupSteps = 20;
+
+// Building the 46^3 model takes a while; build each size once per process.
+const sphcut::Model& model_for(int n) {
+  static std::map<int, std::unique_ptr<sphcut::Model>> cache;
+  std::unique_ptr<sphcut::Model>& slot = cache[n];
+  if (!slot) {
+    sphcut::ModelSpec spec;
+    spec.body.counts = {n, n, n};
+    spec.body.spacing = 1.0;
+    slot = std::make_unique<sphcut::Model>(sphcut::build_model(spec));
+  }
+  return *slot;
+}
+
+std::size_t state_bytes(const sphcut::State& s) {
+  std::size_t bytes = 0;
+  for (const std::vector<sphcut::Vec3>* field :
+       {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration, &s.work,
+        &s.scratch_displacement, &s.scratch_velocity})
+    bytes += field->capacity() * sizeof(sphcut::Vec3);
+  return bytes;
+}
+
+bool all_finite(const sphcut::State& s) {
+  for (std::size_t i = 0; i < s.displacement.size(); ++i)
+    if (!s.displacement[i].allFinite() || !s.velocity[i].allFinite()) return false;
+  return true;
+}
+
+// range(0): material particles per edge; range(1): OpenMP threads.
+void BM_Step(benchmark::State& bench) {
+  const int n = static_cast<int>(bench.range(0));
+  const int threads = static_cast<int>(bench.range(1));
+  omp_set_num_threads(threads);
+
+  const sphcut::Model& model = model_for(n);
+  sphcut::State state = sphcut::make_state(model);
+  // A small uniform dilation about the centre: the free body oscillates, so every step
+  // works on non-trivial values.
+  const sphcut::Vec3 centre = 0.5 * model.lattice.body.extent();
+  for (const sphcut::Index i : model.op.rows)
+    state.displacement[i] = 0.01 * (model.reference_position[i] - centre);
+
+  // Warm-up: the start-up Euler-Cromer step and caches; the timed steps are all Beeman.
+  for (int k = 0; k < kWarmupSteps; ++k) sphcut::step(model, state, kDt, {});
+
+  for (auto _ : bench) {
+    sphcut::step(model, state, kDt, {});
+    benchmark::ClobberMemory();
+  }
+
+  if (!all_finite(state)) {
+    bench.SkipWithError("non-finite state");
+    return;
+  }
+  const double material = static_cast<double>(model.count(sphcut::ParticleKind::Material));
+  const double steps = static_cast<double>(bench.iterations());
+  const double bytes = static_cast<double>(model.memory_bytes() + state_bytes(state));
+  const double rows = static_cast<double>(model.op.row_count());
+  bench.counters["steps"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
+  bench.counters["particle_steps"] =
+      benchmark::Counter(steps * material, benchmark::Counter::kIsRate);
+  bench.counters["material"] = benchmark::Counter(material);
+  bench.counters["particles"] = benchmark::Counter(static_cast<double>(model.particle_count()));
+  bench.counters["bytes_per_particle"] = benchmark::Counter(bytes / material);
+  bench.counters["blocks_per_row"] =
+      benchmark::Counter(static_cast<double>(model.op.columns.size()) / rows);
+}
+
+BENCHMARK(BM_Step)
+    ->ArgNames({"n", "threads"})
+    ->ArgsProduct({{9, 46}, {1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

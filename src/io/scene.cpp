@@ -1,0 +1,448 @@
+#include "sphcut/io/scene.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <initializer_list>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string_view>
+#include <utility>
+
+#include "sphcut/io/default_scene.hpp"
+
+namespace sphcut {
+namespace {
+
+using nlohmann::json;
+
+std::string join(const std::string& path, std::string_view key) {
+  return path.empty() ? std::string(key) : path + "." + std::string(key);
+}
+
+std::string indexed(const std::string& path, std::size_t i) {
+  return path + "[" + std::to_string(i) + "]";
+}
+
+std::string where(const std::string& path) { return path.empty() ? "top level" : path; }
+
+// The offending value as JSON, shortened so that a whole misplaced object stays readable.
+std::string show(const json& value) {
+  std::string s = value.dump();
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
+}
+
+// Shortest round-trip form ("9.2", not 9.1999999999999993), whole numbers without ".0".
+std::string show(Real value) {
+  if (std::trunc(value) == value && std::abs(value) < 1e15)
+    return std::to_string(static_cast<std::int64_t>(value));
+  return json(value).dump();
+}
+
+[[noreturn]] void fail(const std::string& message) { throw SceneError("scene: " + message); }
+
+[[noreturn]] void fail(const std::string& path, const json& value, const std::string& what) {
+  fail(where(path) + " = " + show(value) + ": " + what);
+}
+
+// An object whose keys have been checked against the ones the format allows.
+class Object {
+ public:
+  Object(const json& value, std::string path, std::initializer_list<std::string_view> allowed)
+      : value_(value), path_(std::move(path)) {
+    if (!value.is_object()) fail(path_, value, "expected an object");
+    for (const auto& item : value.items()) {
+      bool known = false;
+      for (std::string_view a : allowed) known = known || item.key() == a;
+      if (known) continue;
+      std::string list;
+      for (std::string_view a : allowed)
+        list += (list.empty() ? "\"" : ", \"") + std::string(a) + "\"";
+      fail("unknown key \"" + item.key() + "\" " +
+           (path_.empty() ? "at top level" : "in " + path_) + " (allowed: " + list + ")");
+    }
+  }
+
+  const json* find(std::string_view key) const {
+    const auto it = value_.find(key);
+    return it == value_.end() ? nullptr : &*it;
+  }
+
+  const json& require(std::string_view key) const {
+    if (const json* v = find(key)) return *v;
+    fail(where(path_) + ": missing required key \"" + std::string(key) + "\"");
+  }
+
+  std::string path(std::string_view key) const { return join(path_, key); }
+
+ private:
+  const json& value_;
+  std::string path_;
+};
+
+Real number(const json& v, const std::string& path) {
+  if (!v.is_number()) fail(path, v, "expected a number");
+  const auto x = v.get<Real>();
+  if (!std::isfinite(x)) fail(path, v, "must be finite");
+  return x;
+}
+
+// Integers may be written as 9 or 9.0, never 9.5.
+std::int64_t integer(const json& v, const std::string& path) {
+  if (v.is_number_unsigned()) {
+    if (v.get<std::uint64_t>() >
+        static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+      fail(path, v, "out of range");
+    return static_cast<std::int64_t>(v.get<std::uint64_t>());
+  }
+  if (v.is_number_integer()) return v.get<std::int64_t>();
+  if (v.is_number_float()) {
+    const auto x = v.get<double>();
+    if (!std::isfinite(x) || std::trunc(x) != x) fail(path, v, "expected an integer");
+    if (std::abs(x) >= 9.2e18) fail(path, v, "out of range");
+    return static_cast<std::int64_t>(x);
+  }
+  fail(path, v, "expected an integer");
+}
+
+std::string string(const json& v, const std::string& path) {
+  if (!v.is_string()) fail(path, v, "expected a string");
+  return v.get<std::string>();
+}
+
+const json& array(const json& v, const std::string& path, std::size_t size, const char* what) {
+  if (!v.is_array() || v.size() != size) fail(path, v, std::string("expected ") + what);
+  return v;
+}
+
+Vec3 vec3(const json& v, const std::string& path) {
+  array(v, path, 3, "an array of 3 numbers");
+  Vec3 r;
+  for (std::size_t i = 0; i < 3; ++i)
+    r[static_cast<Eigen::Index>(i)] = number(v[i], indexed(path, i));
+  return r;
+}
+
+Mat3 mat3_rows(const json& v, const std::string& path) {
+  array(v, path, 3, "a 3x3 array of rows");
+  Mat3 m;
+  for (std::size_t r = 0; r < 3; ++r) {
+    const std::string row = indexed(path, r);
+    array(v[r], row, 3, "a row of 3 numbers");
+    for (std::size_t c = 0; c < 3; ++c)
+      m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) =
+          number(v[r][c], indexed(row, c));
+  }
+  return m;
+}
+
+template <class E>
+E choice(const json& v, const std::string& path,
+         std::initializer_list<std::pair<std::string_view, E>> options) {
+  if (v.is_string())
+    for (const auto& [name, e] : options)
+      if (v.get<std::string>() == name) return e;
+  std::string list;
+  for (const auto& option : options)
+    list += (list.empty() ? "\"" : ", \"") + std::string(option.first) + "\"";
+  fail(path, v, "expected one of " + list);
+}
+
+// A constant [dx, dy, dz] or an affine field {"gradient": rows, "offset": [..]}.
+AffineField displacement(const json& v, const std::string& path) {
+  AffineField field;
+  if (v.is_array()) {
+    field.offset = vec3(v, path);
+    return field;
+  }
+  if (!v.is_object())
+    fail(path, v, "expected an array of 3 numbers or an object with \"gradient\" and \"offset\"");
+  const Object o(v, path, {"gradient", "offset"});
+  if (const json* g = o.find("gradient")) field.gradient = mat3_rows(*g, o.path("gradient"));
+  if (const json* c = o.find("offset")) field.offset = vec3(*c, o.path("offset"));
+  return field;
+}
+
+void parse_material(const json& v, Material& m) {
+  const Object o(v, "material", {"youngs_modulus", "poisson_ratio", "relaxation_time", "density"});
+  if (const json* x = o.find("youngs_modulus"))
+    m.youngs_modulus = number(*x, o.path("youngs_modulus"));
+  if (const json* x = o.find("poisson_ratio"))
+    m.poisson_ratio = number(*x, o.path("poisson_ratio"));
+  if (const json* x = o.find("relaxation_time"))
+    m.relaxation_time = number(*x, o.path("relaxation_time"));
+  if (const json* x = o.find("density")) m.density = number(*x, o.path("density"));
+}
+
+// Returns the key path the counts came from, for errors found after validation.
+std::string parse_body(const json& v, BoxBody& body) {
+  const Object o(v, "body", {"particles", "extent", "spacing", "origin"});
+  const json* particles = o.find("particles");
+  const json* extent = o.find("extent");
+  if ((particles == nullptr) == (extent == nullptr))
+    fail("body", v, "give exactly one of \"particles\" and \"extent\"");
+  body.spacing = number(o.require("spacing"), o.path("spacing"));
+  if (const json* x = o.find("origin")) body.origin = vec3(*x, o.path("origin"));
+  constexpr auto max_count = std::numeric_limits<Index>::max();
+
+  if (particles != nullptr) {
+    const std::string path = o.path("particles");
+    array(*particles, path, 3, "an array of 3 positive integers");
+    for (std::size_t i = 0; i < 3; ++i) {
+      const std::string p = indexed(path, i);
+      const std::int64_t n = integer((*particles)[i], p);
+      if (n < 1) fail(p, (*particles)[i], "must be >= 1 (a body needs a particle along each axis)");
+      if (n > max_count) fail(p, (*particles)[i], "too many particles");
+      body.counts[i] = static_cast<Index>(n);
+    }
+    return path;
+  }
+
+  const std::string path = o.path("extent");
+  const Vec3 length = vec3(*extent, path);
+  // Checked here, not left to validate(): the counts are divided by it.
+  if (!(body.spacing > 0)) fail(o.path("spacing"), o.require("spacing"), "must be > 0");
+  for (std::size_t i = 0; i < 3; ++i) {
+    const std::string p = indexed(path, i);
+    const Real l = length[static_cast<Eigen::Index>(i)];
+    if (!(l > 0)) fail(p, (*extent)[i], "must be > 0");
+    const Real ratio = l / body.spacing;
+    if (ratio > max_count) fail(p, (*extent)[i], "too many particles");
+    const Real whole = std::round(ratio);
+    if (whole < 1 || std::abs(ratio - whole) > 1e-9 * ratio)
+      fail(p, (*extent)[i],
+           "not a whole number of spacings (" + show(l) + " / " + show(body.spacing) + " = " +
+               show(ratio) + ")");
+    body.counts[i] = static_cast<Index>(whole);
+  }
+  return path;
+}
+
+void parse_boundaries(const json& v, BoxBoundaries& b) {
+  const Object o(v, "boundaries", {"-x", "+x", "-y", "+y", "-z", "+z"});
+  for (int f = 0; f < face_count; ++f) {
+    const json* face = o.find(face_name(f));
+    if (face == nullptr) continue;
+    const std::string path = o.path(face_name(f));
+    const Object fo(*face, path, {"type", "displacement"});
+    FaceCondition& c = b.faces[static_cast<std::size_t>(f)];
+    if (const json* t = fo.find("type"))
+      c.type = choice<FaceType>(
+          *t, fo.path("type"), {{"fixed", FaceType::Fixed}, {"stress_free", FaceType::StressFree}});
+    if (const json* d = fo.find("displacement")) {
+      if (c.type != FaceType::Fixed)
+        fail(fo.path("displacement"), *d,
+             "only a face of type \"fixed\" takes a displacement (this one is stress_free)");
+      c.displacement = displacement(*d, fo.path("displacement"));
+    }
+  }
+}
+
+void parse_time(const json& v, Scene& s) {
+  const Object o(v, "time", {"dt", "steps", "integrator", "startup"});
+  if (const json* x = o.find("dt")) {
+    s.dt = number(*x, o.path("dt"));
+    if (!(s.dt > 0)) fail(o.path("dt"), *x, "must be > 0");
+  }
+  if (const json* x = o.find("steps")) {
+    s.steps = integer(*x, o.path("steps"));
+    if (s.steps < 0) fail(o.path("steps"), *x, "must be >= 0");
+  }
+  if (const json* x = o.find("integrator"))
+    s.integrator.kind = choice<IntegratorKind>(
+        *x, o.path("integrator"),
+        {{"beeman", IntegratorKind::Beeman}, {"euler_cromer", IntegratorKind::EulerCromer}});
+  if (const json* x = o.find("startup"))
+    s.integrator.startup = choice<StartupKind>(
+        *x, o.path("startup"),
+        {{"euler_cromer", StartupKind::EulerCromer}, {"extrapolated", StartupKind::Extrapolated}});
+}
+
+void parse_probes(const json& v, std::vector<Probe>& probes) {
+  if (!v.is_array()) fail("probes", v, "expected an array of {\"name\", \"position\"}");
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const Object o(v[i], indexed("probes", i), {"name", "position"});
+    Probe p;
+    const json& name = o.require("name");
+    p.name = string(name, o.path("name"));
+    if (p.name.empty()) fail(o.path("name"), name, "must not be empty");
+    for (std::size_t k = 0; k < probes.size(); ++k)
+      if (probes[k].name == p.name)
+        fail(o.path("name"), name, "duplicate probe name (also " + indexed("probes", k) + ")");
+    p.position = vec3(o.require("position"), o.path("position"));
+    probes.push_back(std::move(p));
+  }
+}
+
+// Checks that need a valid body: done after validate(), which vouches for it.
+void check_against_body(const Scene& s, const json& root, const std::string& counts_path) {
+  const BoxBody& body = s.model.body;
+  double total = 1;
+  const Index layers = ghost_layers_for(s.model.smoothing_ratio);
+  for (int axis = 0; axis < 3; ++axis)
+    total *= static_cast<double>(body.counts[static_cast<std::size_t>(axis)]) + 2.0 * layers;
+  if (total > static_cast<double>(std::numeric_limits<Index>::max()))
+    fail(counts_path + ": " + show(total) +
+         " lattice particles (ghosts included) exceed the particle index range (" +
+         std::to_string(std::numeric_limits<Index>::max()) + ")");
+
+  const Vec3 lo = body.origin, hi = body.origin + body.extent();
+  const Real slack = 1e-12 * body.extent().maxCoeff();
+  for (std::size_t i = 0; i < s.probes.size(); ++i) {
+    const Vec3& x = s.probes[i].position;
+    if (((x.array() >= lo.array() - slack) && (x.array() <= hi.array() + slack)).all()) continue;
+    std::ostringstream box;
+    for (Eigen::Index a = 0; a < 3; ++a)
+      box << (a ? " x " : "") << "[" << show(lo[a]) << ", " << show(hi[a]) << "]";
+    const std::string path = indexed("probes", i) + ".position";
+    fail(path, root["probes"][i]["position"], "outside the body " + box.str());
+  }
+}
+
+// Duplicate keys are legal JSON and nlohmann keeps the last one; a scene would then
+// silently lose a setting, so we find them while parsing.
+class DuplicateKeyFinder {
+ public:
+  bool operator()(int /*depth*/, json::parse_event_t event, json& parsed) {
+    using E = json::parse_event_t;
+    switch (event) {
+      case E::object_start:
+      case E::array_start:
+        stack_.push_back({event == E::array_start, child_path(), 0, {}, {}});
+        break;
+      case E::key: {
+        Frame& top = stack_.back();
+        top.key = parsed.get<std::string>();
+        if (!top.keys.insert(top.key).second && first_.empty())
+          first_ = "duplicate key \"" + top.key + "\" " +
+                   (top.path.empty() ? std::string("at top level") : "in " + top.path);
+        break;
+      }
+      case E::object_end:
+      case E::array_end:
+        stack_.pop_back();
+        if (!stack_.empty() && stack_.back().array) ++stack_.back().count;
+        break;
+      case E::value:
+        if (!stack_.empty() && stack_.back().array) ++stack_.back().count;
+        break;
+    }
+    return true;
+  }
+  const std::string& first() const { return first_; }
+
+ private:
+  struct Frame {
+    bool array;
+    std::string path;
+    std::size_t count;  // finished elements, when an array
+    std::string key;    // last key read, when an object
+    std::set<std::string> keys;
+  };
+  std::string child_path() const {
+    if (stack_.empty()) return "";
+    const Frame& top = stack_.back();
+    return top.array ? indexed(top.path, top.count) : join(top.path, top.key);
+  }
+  std::vector<Frame> stack_;
+  std::string first_;
+};
+
+json parse_json(std::string_view text) {
+  DuplicateKeyFinder finder;
+  json root;
+  try {
+    root = json::parse(text.begin(), text.end(), std::ref(finder));
+  } catch (const json::exception& e) {
+    // parse_error, or out_of_range for a number overflow. Drop nlohmann's
+    // "[json.exception.parse_error.101] " tag; keep its position text.
+    std::string what = e.what();
+    if (const auto close = what.find("] "); what.rfind("[json.", 0) == 0 && close != what.npos)
+      what = what.substr(close + 2);
+    fail("malformed JSON: " + what);
+  }
+  if (!finder.first().empty()) fail(finder.first());
+  return root;
+}
+
+}  // namespace
+
+Scene parse_scene(std::string_view json_text) {
+  const json root = parse_json(json_text);
+  const Object o(
+      root, "",
+      {"name", "description", "material", "body", "kernel", "operator", "stress_free_rule",
+       "boundaries", "gravity", "initial", "time", "output", "probes"});
+  Scene s;
+  ModelSpec& m = s.model;
+  if (const json* x = o.find("name")) s.name = string(*x, "name");
+  if (const json* x = o.find("description")) s.description = string(*x, "description");
+  if (const json* x = o.find("material")) parse_material(*x, m.material);
+  std::string counts_path = "body";
+  if (const json* x = o.find("body")) counts_path = parse_body(*x, m.body);
+  if (const json* x = o.find("kernel")) {
+    const Object k(*x, "kernel", {"smoothing_ratio"});
+    if (const json* r = k.find("smoothing_ratio"))
+      m.smoothing_ratio = number(*r, k.path("smoothing_ratio"));
+  }
+  if (const json* x = o.find("operator"))
+    m.operator_kind = choice<OperatorKind>(
+        *x, "operator", {{"corrected", OperatorKind::Corrected}, {"thesis", OperatorKind::Thesis}});
+  if (const json* x = o.find("stress_free_rule"))
+    m.boundaries.stress_free_rule = choice<StressFreeRule>(
+        *x, "stress_free_rule",
+        {{"traction_free", StressFreeRule::TractionFree}, {"copy", StressFreeRule::Copy}});
+  if (const json* x = o.find("boundaries")) parse_boundaries(*x, m.boundaries);
+  if (const json* x = o.find("gravity")) m.gravity = vec3(*x, "gravity");
+  if (const json* x = o.find("initial")) {
+    const Object i(*x, "initial", {"displacement"});
+    if (const json* d = i.find("displacement"))
+      s.initial_displacement = displacement(*d, i.path("displacement"));
+  }
+  if (const json* x = o.find("time")) parse_time(*x, s);
+  if (const json* x = o.find("output")) {
+    const Object out(*x, "output", {"interval"});
+    if (const json* n = out.find("interval")) {
+      s.output_interval = integer(*n, out.path("interval"));
+      if (s.output_interval < 0) fail(out.path("interval"), *n, "must be >= 0");
+    }
+  }
+  if (const json* x = o.find("probes")) parse_probes(*x, s.probes);
+
+  // Physical ranges are the core's to judge; its field names match our key paths except
+  // for the kernel ratio, which the scene nests under "kernel".
+  try {
+    validate(m);
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    fail(what.rfind("smoothing_ratio", 0) == 0 ? "kernel." + what : what);
+  }
+  check_against_body(s, root, counts_path);
+  return s;
+}
+
+Scene load_scene(const std::filesystem::path& path) {
+  const std::string prefix = "scene " + path.string() + ": ";
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw SceneError(prefix + "is a directory");
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw SceneError(prefix + "cannot open the file (" + std::strerror(errno) + ")");
+  std::ostringstream text;
+  text << file.rdbuf();
+  if (file.bad()) throw SceneError(prefix + "cannot read the file (" + std::strerror(errno) + ")");
+  try {
+    return parse_scene(text.str());
+  } catch (const SceneError& e) {
+    const std::string_view what = e.what();
+    throw SceneError(prefix + std::string(what.substr(what.rfind("scene: ", 0) == 0 ? 7 : 0)));
+  }
+}
+
+Scene default_scene() { return parse_scene(default_scene_json()); }
+
+}  // namespace sphcut

@@ -1,0 +1,432 @@
+#include "sphcut/io/scene.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "sphcut/io/default_scene.hpp"
+
+namespace sphcut {
+namespace {
+
+using nlohmann::json;
+
+const std::filesystem::path shipped_scene =
+    std::filesystem::path(SPHCUT_SOURCE_DIR) / "scenes" / "thesis_prestretch.json";
+
+json default_json() { return json::parse(default_scene_json()); }
+
+// The default scene with an RFC 7386 merge patch applied (null removes a key).
+Scene parse_patched(const char* patch) {
+  json j = default_json();
+  j.merge_patch(json::parse(patch));
+  return parse_scene(j.dump());
+}
+
+::testing::AssertionResult rejected_text(const std::string& text,
+                                         std::initializer_list<std::string> needles) {
+  try {
+    parse_scene(text);
+  } catch (const SceneError& e) {
+    const std::string what = e.what();
+    if (what.rfind("scene: ", 0) != 0)
+      return ::testing::AssertionFailure() << "message lacks the \"scene: \" prefix: " << what;
+    for (const std::string& n : needles)
+      if (what.find(n) == std::string::npos)
+        return ::testing::AssertionFailure() << "message lacks \"" << n << "\": " << what;
+    return ::testing::AssertionSuccess() << what;
+  } catch (const std::exception& e) {
+    return ::testing::AssertionFailure() << "not a SceneError: " << e.what();
+  }
+  return ::testing::AssertionFailure() << "accepted: " << text;
+}
+
+// The default scene patched as above must fail with a message holding every needle.
+::testing::AssertionResult rejected(const char* patch, std::initializer_list<std::string> needles) {
+  json j = default_json();
+  j.merge_patch(json::parse(patch));
+  return rejected_text(j.dump(), needles);
+}
+
+Mat3 prestretch() {
+  Mat3 g = Mat3::Zero();
+  g(0, 0) = 0.1;
+  return g;
+}
+
+void expect_thesis_scene(const Scene& s) {
+  EXPECT_EQ(s.name, "thesis_prestretch");
+  EXPECT_NE(s.description.find("chapter 5"), std::string::npos);
+  const ModelSpec& m = s.model;
+  EXPECT_EQ(m.material.youngs_modulus, 0.7);
+  EXPECT_EQ(m.material.poisson_ratio, 0.3);
+  EXPECT_EQ(m.material.relaxation_time, 0.2);
+  EXPECT_EQ(m.material.density, 1.0);
+  EXPECT_EQ(m.body.counts, (Int3{9, 9, 9}));
+  EXPECT_EQ(m.body.spacing, 0.25);
+  EXPECT_EQ(m.body.origin, Vec3::Zero());
+  EXPECT_EQ(m.smoothing_ratio, 0.75);
+  EXPECT_EQ(m.operator_kind, OperatorKind::Corrected);
+  EXPECT_EQ(m.boundaries.stress_free_rule, StressFreeRule::TractionFree);
+  for (int f = 0; f < face_count; ++f) {
+    const FaceCondition& c = m.boundaries.faces[static_cast<std::size_t>(f)];
+    SCOPED_TRACE(face_name(f));
+    if (face_axis(f) == 0) {
+      EXPECT_EQ(c.type, FaceType::Fixed);
+      EXPECT_EQ(c.displacement.gradient, prestretch());
+      EXPECT_EQ(c.displacement.offset, Vec3::Zero());
+    } else {
+      EXPECT_EQ(c.type, FaceType::StressFree);
+    }
+  }
+  EXPECT_EQ(m.gravity, Vec3(0, 0, -0.1));
+  EXPECT_EQ(s.initial_displacement.gradient, prestretch());
+  EXPECT_EQ(s.initial_displacement.offset, Vec3::Zero());
+  EXPECT_EQ(s.dt, 0.01);
+  EXPECT_EQ(s.steps, 1000);
+  EXPECT_EQ(s.integrator.kind, IntegratorKind::Beeman);
+  EXPECT_EQ(s.integrator.startup, StartupKind::EulerCromer);
+  EXPECT_EQ(s.output_interval, 50);
+  ASSERT_EQ(s.probes.size(), 2u);
+  EXPECT_EQ(s.probes[0].name, "center");
+  EXPECT_EQ(s.probes[0].position, Vec3(1.125, 1.125, 1.125));
+  EXPECT_EQ(s.probes[1].name, "top_center");
+  EXPECT_EQ(s.probes[1].position, Vec3(1.125, 1.125, 2.125));
+}
+
+TEST(SceneParse, ShippedSceneFile) { expect_thesis_scene(load_scene(shipped_scene)); }
+
+TEST(SceneParse, DefaultSceneIsTheShippedOne) { expect_thesis_scene(default_scene()); }
+
+TEST(SceneParse, EmptyObjectGivesStructDefaults) {
+  const Scene s = parse_scene("{}");
+  const Scene d;
+  EXPECT_EQ(s.name, d.name);
+  EXPECT_EQ(s.description, "");
+  EXPECT_EQ(s.model.material.youngs_modulus, d.model.material.youngs_modulus);
+  EXPECT_EQ(s.model.material.poisson_ratio, d.model.material.poisson_ratio);
+  EXPECT_EQ(s.model.material.relaxation_time, d.model.material.relaxation_time);
+  EXPECT_EQ(s.model.material.density, d.model.material.density);
+  EXPECT_EQ(s.model.body.counts, d.model.body.counts);
+  EXPECT_EQ(s.model.body.spacing, d.model.body.spacing);
+  EXPECT_EQ(s.model.smoothing_ratio, d.model.smoothing_ratio);
+  EXPECT_EQ(s.model.operator_kind, d.model.operator_kind);
+  EXPECT_EQ(s.model.boundaries.stress_free_rule, d.model.boundaries.stress_free_rule);
+  for (const FaceCondition& c : s.model.boundaries.faces) EXPECT_EQ(c.type, FaceType::StressFree);
+  EXPECT_EQ(s.model.gravity, Vec3::Zero());
+  EXPECT_EQ(s.initial_displacement.gradient, Mat3::Zero());
+  EXPECT_EQ(s.dt, d.dt);
+  EXPECT_EQ(s.steps, d.steps);
+  EXPECT_EQ(s.integrator.kind, d.integrator.kind);
+  EXPECT_EQ(s.integrator.startup, d.integrator.startup);
+  EXPECT_EQ(s.output_interval, d.output_interval);
+  EXPECT_TRUE(s.probes.empty());
+}
+
+TEST(SceneParse, ConstantDisplacement) {
+  const Scene s = parse_patched(R"({
+    "boundaries": {"+x": {"type": "fixed", "displacement": [0.5, -1, 2]}},
+    "initial": {"displacement": [1, 2, 3]}})");
+  const FaceCondition& c = s.model.boundaries.faces[static_cast<std::size_t>(Face::PlusX)];
+  EXPECT_EQ(c.type, FaceType::Fixed);
+  EXPECT_EQ(c.displacement.gradient, Mat3::Zero());
+  EXPECT_EQ(c.displacement.offset, Vec3(0.5, -1, 2));
+  EXPECT_EQ(s.initial_displacement.gradient, Mat3::Zero());
+  EXPECT_EQ(s.initial_displacement.offset, Vec3(1, 2, 3));
+}
+
+TEST(SceneParse, AffineDisplacementRowsAndOffset) {
+  const Scene s = parse_patched(R"({
+    "boundaries": {"-z": {"type": "fixed", "displacement":
+        {"gradient": [[1, 2, 3], [4, 5, 6], [7, 8, 9]], "offset": [0.1, 0.2, 0.3]}},
+                   "+z": {"type": "fixed", "displacement": {"offset": [0, 0, -1]}},
+                   "-y": {"type": "fixed"}},
+    "initial": {"displacement": {"gradient": [[0, 1, 0], [0, 0, 0], [0, 0, 0]]}}})");
+  const AffineField& f =
+      s.model.boundaries.faces[static_cast<std::size_t>(Face::MinusZ)].displacement;
+  Mat3 rows;
+  rows << 1, 2, 3, 4, 5, 6, 7, 8, 9;
+  EXPECT_EQ(f.gradient, rows);  // rows of the JSON are rows of the matrix
+  EXPECT_EQ(f.offset, Vec3(0.1, 0.2, 0.3));
+  EXPECT_EQ(f.at(Vec3(1, 0, 0)), Vec3(1.1, 4.2, 7.3));
+  const FaceCondition& top = s.model.boundaries.faces[static_cast<std::size_t>(Face::PlusZ)];
+  EXPECT_EQ(top.displacement.gradient, Mat3::Zero());
+  EXPECT_EQ(top.displacement.offset, Vec3(0, 0, -1));
+  const FaceCondition& clamped = s.model.boundaries.faces[static_cast<std::size_t>(Face::MinusY)];
+  EXPECT_EQ(clamped.type, FaceType::Fixed);  // fixed without displacement: clamped at zero
+  EXPECT_EQ(clamped.displacement.offset, Vec3::Zero());
+  EXPECT_EQ(s.initial_displacement.gradient(0, 1), 1.0);
+  EXPECT_EQ(s.initial_displacement.gradient.sum(), 1.0);
+}
+
+TEST(SceneParse, ExtentAndParticlesAgree) {
+  const Scene a = parse_patched(R"({"body": {"particles": null, "extent": [2.25, 2.25, 2.25]}})");
+  const Scene b = default_scene();
+  EXPECT_EQ(a.model.body.counts, b.model.body.counts);
+  EXPECT_EQ(a.model.body.extent(), b.model.body.extent());
+  // 0.3 / 0.1 = 2.9999999999999996 in binary: within the 1e-9 tolerance.
+  const Scene c = parse_scene(R"({"body": {"extent": [0.3, 0.7, 1.1], "spacing": 0.1,
+                                           "origin": [-1, 0, 2.5]}})");
+  EXPECT_EQ(c.model.body.counts, (Int3{3, 7, 11}));
+  EXPECT_EQ(c.model.body.origin, Vec3(-1, 0, 2.5));
+}
+
+TEST(SceneParse, EveryEnumValueAndIntegralFloats) {
+  const Scene s = parse_patched(R"({
+    "operator": "thesis", "stress_free_rule": "copy",
+    "body": {"particles": [4.0, 5, 6], "spacing": 2},
+    "time": {"integrator": "euler_cromer", "startup": "extrapolated", "steps": 0, "dt": 1},
+    "output": {"interval": 0}, "probes": [{"name": "corner", "position": [0, 0, 0]},
+                                          {"name": "far", "position": [8, 10, 12]}]})");
+  EXPECT_EQ(s.model.operator_kind, OperatorKind::Thesis);
+  EXPECT_EQ(s.model.boundaries.stress_free_rule, StressFreeRule::Copy);
+  EXPECT_EQ(s.model.body.counts, (Int3{4, 5, 6}));
+  EXPECT_EQ(s.model.body.spacing, 2.0);
+  EXPECT_EQ(s.integrator.kind, IntegratorKind::EulerCromer);
+  EXPECT_EQ(s.integrator.startup, StartupKind::Extrapolated);
+  EXPECT_EQ(s.steps, 0);
+  EXPECT_EQ(s.dt, 1.0);
+  EXPECT_EQ(s.output_interval, 0);
+  ASSERT_EQ(s.probes.size(), 2u);  // probes on the body's surface are inside
+}
+
+TEST(SceneParse, SiUnitsAreAccepted) {
+  const Scene s = parse_patched(R"({"material": {"youngs_modulus": 3e4, "poisson_ratio": 0.45,
+                                                 "relaxation_time": 0.001, "density": 1060},
+                                    "body": {"spacing": 0.002},
+                                    "probes": [{"name": "c", "position": [0.009, 0.009, 0.009]}],
+                                    "gravity": [0, 0, -9.81], "time": {"dt": 1e-5}})");
+  EXPECT_EQ(s.model.material.density, 1060.0);
+  EXPECT_EQ(s.model.material.youngs_modulus, 3e4);
+}
+
+// --- Rejected fields: each names the key path and the offending value. ---
+
+TEST(SceneReject, YoungsModulus) {
+  EXPECT_TRUE(
+      rejected(R"({"material": {"youngs_modulus": 0}})", {"material.youngs_modulus = 0", "> 0"}));
+  EXPECT_TRUE(
+      rejected(R"({"material": {"youngs_modulus": -2.5}})", {"material.youngs_modulus = -2.5"}));
+}
+
+TEST(SceneReject, PoissonRatio) {
+  EXPECT_TRUE(rejected(R"({"material": {"poisson_ratio": 0.5}})",
+                       {"scene: material.poisson_ratio = 0.5: Poisson's ratio must be < 0.5"}));
+  EXPECT_TRUE(
+      rejected(R"({"material": {"poisson_ratio": 0.7}})", {"material.poisson_ratio = 0.7"}));
+  EXPECT_TRUE(
+      rejected(R"({"material": {"poisson_ratio": -1}})", {"material.poisson_ratio = -1", "> -1"}));
+  EXPECT_TRUE(
+      rejected(R"({"material": {"poisson_ratio": -1.5}})", {"material.poisson_ratio = -1.5"}));
+}
+
+TEST(SceneReject, RelaxationTime) {
+  EXPECT_TRUE(rejected(R"({"material": {"relaxation_time": -0.1}})",
+                       {"material.relaxation_time = -0.1", ">= 0"}));
+}
+
+TEST(SceneReject, Density) {
+  EXPECT_TRUE(rejected(R"({"material": {"density": 0}})", {"material.density = 0", "> 0"}));
+  EXPECT_TRUE(rejected(R"({"material": {"density": -1000}})", {"material.density = -1000"}));
+}
+
+TEST(SceneReject, ParticleCounts) {
+  EXPECT_TRUE(rejected(R"({"body": {"particles": [9, -3, 9]}})", {"body.particles[1] = -3"}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": [9, 9, 0]}})", {"body.particles[2] = 0"}));
+  EXPECT_TRUE(
+      rejected(R"({"body": {"particles": [9.5, 9, 9]}})", {"body.particles[0] = 9.5", "integer"}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": [9, 9]}})",
+                       {"body.particles = [9,9]", "3 positive integers"}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": [9, "9", 9]}})", {"body.particles[1] = \"9\""}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": [9, 9, 3000000000]}})",
+                       {"body.particles[2] = 3000000000"}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": [2000, 2000, 2000]}})",
+                       {"body.particles", "index range"}));
+}
+
+TEST(SceneReject, ExtentNotAWholeNumberOfSpacings) {
+  EXPECT_TRUE(rejected(R"({"body": {"particles": null, "extent": [2.25, 2.3, 2.25]}})",
+                       {"body.extent[1] = 2.3", "whole number of spacings", "9.2"}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": null, "extent": [2.25, 2.25, 0.1]}})",
+                       {"body.extent[2] = 0.1"}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": null, "extent": [2.25, -2.25, 2.25]}})",
+                       {"body.extent[1] = -2.25", "> 0"}));
+}
+
+TEST(SceneReject, ParticlesXorExtent) {
+  EXPECT_TRUE(rejected(R"({"body": {"extent": [2.25, 2.25, 2.25]}})",
+                       {"body = ", "exactly one of \"particles\" and \"extent\""}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": null}})", {"body = ", "exactly one"}));
+}
+
+TEST(SceneReject, Spacing) {
+  EXPECT_TRUE(rejected(R"({"body": {"spacing": 0}})", {"body.spacing = 0", "> 0"}));
+  EXPECT_TRUE(rejected(R"({"body": {"spacing": -0.25}})", {"body.spacing = -0.25"}));
+  EXPECT_TRUE(rejected(R"({"body": {"particles": null, "extent": [1, 1, 1], "spacing": -1}})",
+                       {"body.spacing = -1", "> 0"}));
+  EXPECT_TRUE(
+      rejected(R"({"body": {"spacing": null}})", {"body", "missing required key \"spacing\""}));
+  EXPECT_TRUE(rejected(R"({"body": {"spacing": [0.25]}})", {"body.spacing = [0.25]", "number"}));
+}
+
+TEST(SceneReject, SmoothingRatio) {
+  EXPECT_TRUE(rejected(R"({"kernel": {"smoothing_ratio": 0.3}})",
+                       {"scene: kernel.smoothing_ratio = 0.3", "[0.5, 3]"}));
+  EXPECT_TRUE(rejected(R"({"kernel": {"smoothing_ratio": 10}})", {"kernel.smoothing_ratio = 10"}));
+}
+
+TEST(SceneReject, EnumStrings) {
+  EXPECT_TRUE(rejected(R"({"boundaries": {"+x": {"type": "clamped"}}})",
+                       {"scene: boundaries.+x.type = \"clamped\": expected one of \"fixed\", "
+                        "\"stress_free\""}));
+  EXPECT_TRUE(
+      rejected(R"({"operator": "plain"})", {"operator = \"plain\"", "\"corrected\", \"thesis\""}));
+  EXPECT_TRUE(rejected(R"({"stress_free_rule": "mirror"})",
+                       {"stress_free_rule = \"mirror\"", "\"traction_free\", \"copy\""}));
+  EXPECT_TRUE(rejected(R"({"time": {"integrator": "verlet"}})",
+                       {"time.integrator = \"verlet\"", "\"beeman\", \"euler_cromer\""}));
+  EXPECT_TRUE(rejected(R"({"time": {"startup": "none"}})",
+                       {"time.startup = \"none\"", "\"euler_cromer\", \"extrapolated\""}));
+  EXPECT_TRUE(rejected(R"({"operator": 1})", {"operator = 1", "expected one of"}));
+}
+
+TEST(SceneReject, UnknownKeys) {
+  EXPECT_TRUE(rejected(R"({"materail": {}})",
+                       {"scene: unknown key \"materail\" at top level", "\"material\""}));
+  EXPECT_TRUE(rejected(R"({"material": {"youngs": 1}})",
+                       {"unknown key \"youngs\" in material", "\"youngs_modulus\""}));
+  EXPECT_TRUE(rejected(R"({"boundaries": {"x+": {"type": "fixed"}}})",
+                       {"unknown key \"x+\" in boundaries"}));
+  EXPECT_TRUE(rejected(R"({"boundaries": {"-x": {"displacement": {"gradiant": []}}}})",
+                       {"unknown key \"gradiant\" in boundaries.-x.displacement"}));
+  EXPECT_TRUE(rejected(R"({"time": {"dt": 0.01, "end": 10}})", {"unknown key \"end\" in time"}));
+  EXPECT_TRUE(rejected(R"({"probes": [{"name": "a", "position": [1, 1, 1], "radius": 1}]})",
+                       {"unknown key \"radius\" in probes[0]"}));
+  EXPECT_TRUE(rejected(R"({"kernel": {"h": 1}})", {"unknown key \"h\" in kernel"}));
+  EXPECT_TRUE(rejected(R"({"output": {"every": 1}})", {"unknown key \"every\" in output"}));
+  EXPECT_TRUE(
+      rejected(R"({"initial": {"velocity": [0, 0, 0]}})", {"unknown key \"velocity\" in initial"}));
+}
+
+TEST(SceneReject, DuplicateKeys) {
+  EXPECT_TRUE(
+      rejected_text(R"({"time": {"dt": 0.01, "dt": 0.02}})", {"duplicate key \"dt\" in time"}));
+  EXPECT_TRUE(rejected_text(R"({"probes": [{"name": "a"}, {"name": "b", "name": "c"}]})",
+                            {"duplicate key \"name\" in probes[1]"}));
+  EXPECT_TRUE(
+      rejected_text(R"({"name": "a", "name": "b"})", {"duplicate key \"name\" at top level"}));
+}
+
+TEST(SceneReject, WrongTypes) {
+  EXPECT_TRUE(
+      rejected(R"({"time": {"dt": "0.01"}})", {"scene: time.dt = \"0.01\": expected a number"}));
+  EXPECT_TRUE(rejected(R"({"material": {"density": true}})",
+                       {"material.density = true", "expected a number"}));
+  EXPECT_TRUE(
+      rejected(R"({"material": [0.7, 0.3]})", {"material = [0.7,0.3]", "expected an object"}));
+  EXPECT_TRUE(rejected(R"({"name": 7})", {"name = 7", "expected a string"}));
+  EXPECT_TRUE(rejected(R"({"description": ["a"]})", {"description = [\"a\"]", "string"}));
+  EXPECT_TRUE(rejected(R"({"gravity": [0, 0]})", {"gravity = [0,0]", "3 numbers"}));
+  EXPECT_TRUE(rejected(R"({"gravity": [0, 0, "down"]})", {"gravity[2] = \"down\""}));
+  EXPECT_TRUE(rejected(R"({"body": {"origin": {"x": 0}}})", {"body.origin = {\"x\":0}"}));
+  EXPECT_TRUE(rejected(R"({"boundaries": {"-x": {"displacement": 0.1}}})",
+                       {"boundaries.-x.displacement = 0.1", "expected an array of 3 numbers or"}));
+  EXPECT_TRUE(rejected(R"({"boundaries": {"-x": {"displacement": {"gradient": [[0.1, 0, 0],
+                             [0, 0, 0]]}}}})",
+                       {"boundaries.-x.displacement.gradient = [[0.1,0,0],[0,0,0]]", "3x3"}));
+  EXPECT_TRUE(rejected(R"({"initial": {"displacement": {"gradient": [[0.1, 0, 0],
+                             [0, 0, null], [0, 0, 0]]}}})",
+                       {"initial.displacement.gradient[1][2] = null", "expected a number"}));
+  EXPECT_TRUE(rejected(R"({"boundaries": {"+x": {"displacement": {"offset": [1, 2]}}}})",
+                       {"boundaries.+x.displacement.offset = [1,2]"}));
+  EXPECT_TRUE(rejected(R"({"boundaries": {"+y": "fixed"}})",
+                       {"boundaries.+y = \"fixed\"", "expected an object"}));
+  EXPECT_TRUE(rejected(R"({"time": {"steps": 10.5}})", {"time.steps = 10.5", "integer"}));
+  EXPECT_TRUE(
+      rejected(R"({"output": {"interval": "10"}})", {"output.interval = \"10\"", "integer"}));
+  EXPECT_TRUE(rejected(R"({"probes": {"name": "a"}})", {"probes = {\"name\":\"a\"}", "array"}));
+  EXPECT_TRUE(rejected_text("[1, 2]", {"top level = [1,2]", "expected an object"}));
+}
+
+TEST(SceneReject, DisplacementOnStressFreeFace) {
+  EXPECT_TRUE(rejected(R"({"boundaries": {"-y": {"displacement": [0, 0, 1]}}})",
+                       {"boundaries.-y.displacement = [0,0,1]", "only a face of type \"fixed\""}));
+  EXPECT_TRUE(rejected(R"({"boundaries": {"-x": {"type": "stress_free"}}})",
+                       {"boundaries.-x.displacement = {\"gradient\"", "fixed"}));
+}
+
+TEST(SceneReject, TimeStep) {
+  EXPECT_TRUE(rejected(R"({"time": {"dt": 0}})", {"time.dt = 0", "> 0"}));
+  EXPECT_TRUE(rejected(R"({"time": {"dt": -0.01}})", {"time.dt = -0.01", "> 0"}));
+}
+
+TEST(SceneReject, NegativeStepsAndInterval) {
+  EXPECT_TRUE(rejected(R"({"time": {"steps": -1}})", {"time.steps = -1", ">= 0"}));
+  EXPECT_TRUE(rejected(R"({"output": {"interval": -5}})", {"output.interval = -5", ">= 0"}));
+}
+
+TEST(SceneReject, ProbeOutsideTheBody) {
+  EXPECT_TRUE(rejected(R"({"probes": [{"name": "c", "position": [1, 1, 1]},
+                                      {"name": "out", "position": [1.125, 1.125, 2.5]}]})",
+                       {"probes[1].position = [1.125,1.125,2.5]", "outside the body",
+                        "[0, 2.25] x [0, 2.25] x [0, 2.25]"}));
+  EXPECT_TRUE(rejected(R"({"body": {"origin": [10, 0, 0]}})",
+                       {"probes[0].position = [1.125,1.125,1.125]", "outside the body"}));
+}
+
+TEST(SceneReject, ProbeNames) {
+  EXPECT_TRUE(rejected(R"({"probes": [{"name": "a", "position": [1, 1, 1]},
+                                      {"name": "a", "position": [2, 2, 2]}]})",
+                       {"probes[1].name = \"a\"", "duplicate probe name", "probes[0]"}));
+  EXPECT_TRUE(rejected(R"({"probes": [{"name": "", "position": [1, 1, 1]}]})",
+                       {"probes[0].name = \"\"", "empty"}));
+  EXPECT_TRUE(rejected(R"({"probes": [{"position": [1, 1, 1]}]})",
+                       {"probes[0]", "missing required key \"name\""}));
+  EXPECT_TRUE(rejected(R"({"probes": [{"name": "a"}]})",
+                       {"probes[0]", "missing required key \"position\""}));
+}
+
+TEST(SceneReject, MalformedJson) {
+  EXPECT_TRUE(rejected_text("{\"name\": \"a\",\n \"time\": {\"dt\": 0.01,}}",
+                            {"malformed JSON", "line 2"}));
+  EXPECT_TRUE(rejected_text("", {"malformed JSON"}));
+  EXPECT_TRUE(rejected_text(R"({"time": {"dt": 1e999}})", {"malformed JSON", "1e999"}));
+  EXPECT_TRUE(rejected_text(R"({"gravity": [0, 0, NaN]})", {"malformed JSON"}));
+}
+
+TEST(SceneLoad, ErrorsNameTheFile) {
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "scene_test";
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / "bad.json";
+  {
+    std::ofstream out(file);
+    out << R"({"material": {"poisson_ratio": 0.5}})";
+  }
+  try {
+    load_scene(file);
+    FAIL() << "accepted";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(
+                  "scene " + file.string() + ": material.poisson_ratio = 0.5: Poisson's ratio", 0),
+              0u)
+        << e.what();
+  }
+  const std::filesystem::path missing = dir / "no_such_scene.json";
+  try {
+    load_scene(missing);
+    FAIL() << "accepted";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("scene " + missing.string() + ": cannot open"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(load_scene(dir), SceneError);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace sphcut
