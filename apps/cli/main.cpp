@@ -1,1 +1,124 @@
-int main() { return 0; }
+// sphcut command line: `sphcut run [SCENE]` and `sphcut info [SCENE]`. Thin: everything
+// it does is a library call.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "sphcut/driver/run.hpp"
+#include "sphcut/io/scene.hpp"
+
+namespace {
+
+sphcut::Scene scene_from(const std::string& path) {
+  return path.empty() ? sphcut::default_scene() : sphcut::load_scene(path);
+}
+
+// A progress bar on a terminal, a plain line every 10 % otherwise (logs, CI).
+class Progress {
+ public:
+  Progress() : terminal_(isatty(STDERR_FILENO) != 0) {}
+  void operator()(std::int64_t step, std::int64_t total) {
+    const int percent = total > 0 ? static_cast<int>(100 * step / total) : 100;
+    if (terminal_) {
+      if (percent == last_ && step != total) return;
+      const int filled = percent / 4;
+      std::fprintf(stderr, "\r[%-25s] %3d%%  step %lld/%lld", std::string(filled, '#').c_str(),
+                   percent, static_cast<long long>(step), static_cast<long long>(total));
+      if (step == total) std::fputc('\n', stderr);
+    } else if (percent / 10 != last_ / 10 || step == total) {
+      std::fprintf(stderr, "step %lld/%lld (%d%%)\n", static_cast<long long>(step),
+                   static_cast<long long>(total), percent);
+    }
+    last_ = percent;
+  }
+
+ private:
+  bool terminal_;
+  int last_ = -1;
+};
+
+int run(const std::string& scene_path, const sphcut::RunOptions& options) {
+  const sphcut::Scene scene = scene_from(scene_path);
+  sphcut::RunOptions opts = options;
+  Progress progress;
+  opts.progress = [&progress](std::int64_t s, std::int64_t t) { progress(s, t); };
+  const sphcut::RunSummary r = sphcut::run_scene(scene, opts);
+  const double sps = r.wall_time > 0 ? static_cast<double>(r.steps) / r.wall_time : 0;
+  std::printf("%s: %lld steps, t = %g, %.1f steps/s (%.3g particle-steps/s), max |d| = %.6g\n",
+              scene.name.c_str(), static_cast<long long>(r.steps), r.simulated_time, sps,
+              sps * r.material_particles, r.max_displacement);
+  std::printf("output: %s (%d frames, particles.pvd, probes.csv, summary.json)\n",
+              opts.output_directory.string().c_str(), r.frames);
+  if (r.status == sphcut::RunStatus::Diverged) {
+    std::fprintf(stderr, "sphcut: run stopped: %s\n", r.message.c_str());
+    return 3;
+  }
+  return 0;
+}
+
+int info(const std::string& scene_path) {
+  const sphcut::Scene scene = scene_from(scene_path);
+  const sphcut::SceneInfo i = sphcut::describe(scene);
+  const double mib = 1.0 / (1024.0 * 1024.0);
+  std::printf("scene:              %s\n", scene.name.c_str());
+  std::printf("particles:          %d material, %d ghost, %d total\n", i.material_particles,
+              i.ghost_particles, i.material_particles + i.ghost_particles);
+  std::printf("neighbour pairs:    %zu\n", i.pairs);
+  std::printf("memory:             %.2f MiB model + %.2f MiB state\n", static_cast<double>(i.model_bytes) * mib,
+              static_cast<double>(i.state_bytes) * mib);
+  std::printf("kappa_max:          %.6g (power iteration, %d iterations)\n",
+              i.stability.kappa_max, i.stability.iterations);
+  std::printf("stable dt:          %.6g (beeman), %.6g (euler_cromer)\n", i.stability.dt_beeman,
+              i.stability.dt_euler_cromer);
+  std::printf("scene dt:           %g (%s)\n", scene.dt,
+              scene.dt <= i.stability.dt_limit(scene.integrator.kind) ? "stable" : "UNSTABLE");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"sphcut: SPH soft-tissue simulation with cutting"};
+  app.set_version_flag("--version", "sphcut 0.1.0");
+  app.require_subcommand(1);
+
+  std::string scene_path;
+  sphcut::RunOptions options;
+  std::string out = "out";
+  std::int64_t steps = -1;
+  CLI::App* run_cmd = app.add_subcommand("run", "Run a scene (default: the embedded thesis scene)");
+  run_cmd->add_option("scene", scene_path, "Scene file (JSON, see docs/scene-format.md)")
+      ->check(CLI::ExistingFile);
+  run_cmd->add_option("--steps", steps, "Number of steps (overrides the scene)")
+      ->check(CLI::NonNegativeNumber);
+  run_cmd->add_option("--out", out, "Output directory")->capture_default_str();
+  run_cmd->add_option("--threads", options.threads, "OpenMP threads (0: default)")
+      ->check(CLI::NonNegativeNumber);
+  run_cmd->add_flag("--force", options.force, "Run even if dt is above the stability limit");
+
+  std::string info_path;
+  CLI::App* info_cmd = app.add_subcommand("info", "Particle counts, memory and stable dt");
+  info_cmd->add_option("scene", info_path, "Scene file")->check(CLI::ExistingFile);
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*run_cmd) {
+      options.output_directory = out;
+      if (steps >= 0) options.steps = steps;
+      return run(scene_path, options);
+    }
+    return info(info_path);
+  } catch (const sphcut::SceneError& e) {
+    std::fprintf(stderr, "sphcut: %s\n", e.what());
+    return 2;
+  } catch (const sphcut::RunError& e) {
+    std::fprintf(stderr, "sphcut: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sphcut: error: %s\n", e.what());
+    return 1;
+  }
+}
