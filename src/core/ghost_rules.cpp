@@ -51,21 +51,30 @@ void linear_extrapolation(const GhostRuleContext& c, const std::vector<OutsideFa
   constant = prescribed / t_first;
 }
 
-// The traction-free rule. The ghost sees w_s + G (xi_g - xi_s): the value of its linked
-// particle s plus a gradient G, found in three stages so that the rule is exact for every
-// affine field meeting the face conditions and, like the copy rule, for every field that
-// does not vary along the normal:
+// Mirror image of a ghost across the faces it lies beyond (lattice coordinates), or the
+// linked particle when the body is too thin for the image to be material.
+Int3 mirror_coord(const Lattice& lat, const Int3& ghost) {
+  Int3 m = ghost;
+  for (int a = 0; a < 3; ++a) {
+    if (ghost[a] < 0) m[a] = -1 - ghost[a];
+    if (ghost[a] >= lat.body.counts[a]) m[a] = 2 * lat.body.counts[a] - 1 - ghost[a];
+  }
+  return lat.is_material(m) ? m : nearest_material_coord(lat, ghost);
+}
+
+// The traction-free rule for a ghost beyond stress-free faces only. The ghost sees its
+// mirror image m plus a normal gradient step, w_g = w_m + G (xi_g - xi_m): the even
+// reflection of the copy rule (exact for fields that do not vary along the normal)
+// corrected so that sigma(G) n = 0. G, at the linked particle s, in three stages:
 //  1. tangential derivatives from the particles of s's own layer (central differences
-//     where the layer extends both ways: exact for quadratics along the face);
-//  2. normal derivatives from the face conditions, exactly: sigma(G) n = 0 on each
-//     stress-free face the ghost lies beyond, w(p) = d(p) on each
-//     fixed one (p the foot point of s on that face);
+//     where the layer extends both ways);
+//  2. normal derivatives from sigma(G) n = 0 on every face the ghost lies beyond;
 //  3. what 1 and 2 leave open (the rotation about an edge, all rotations at a corner) by
 //     least squares over the 3x3x3 block around s.
-// All stages are linear in the material values, so the result is an affine source rule,
-// computed once per ghost.
+// Every stage is linear in the material values, so the result is an affine source rule,
+// computed once per ghost; it is exact for every affine field with sigma n = 0.
 void traction_free_fit(const GhostRuleContext& c, const std::vector<OutsideFace>& faces,
-                       const Int3& ghost, std::vector<SourceTerm>& terms, Vec3& constant) {
+                       const Int3& ghost, std::vector<SourceTerm>& terms) {
   const Lattice& lat = c.lattice;
   const Real dx = lat.body.spacing;
   const Int3 s = nearest_material_coord(lat, ghost);
@@ -91,106 +100,67 @@ void traction_free_fit(const GhostRuleContext& c, const std::vector<OutsideFace>
 
   // Unknowns theta: G row-major, in units of the spacing. Data rows: G offset_j = w_j - w_s.
   constexpr int unknowns = 9;
-  using Row = Eigen::Matrix<Real, 1, unknowns>;
   const int n = static_cast<int>(block.size());
   Eigen::MatrixXd all_rows = Eigen::MatrixXd::Zero(3 * n, unknowns);
+  Eigen::MatrixXd layer_rows = Eigen::MatrixXd::Zero(3 * n, unknowns);
   for (int j = 0; j < n; ++j) {
     const Vec3 offset = (lat.position_of(block[j]) - xs) / dx;
     for (int i = 0; i < 3; ++i)
       for (int k = 0; k < 3; ++k) all_rows(3 * j + i, 3 * i + k) = offset[k];
+    if (in_layer[j]) layer_rows.middleRows(3 * j, 3) = all_rows.middleRows(3 * j, 3);
   }
-  // Selects the layer's rows of the data.
-  Eigen::MatrixXd layer_select = Eigen::MatrixXd::Zero(3 * n, 3 * n);
-  for (int j = 0; j < n; ++j)
-    if (in_layer[j]) layer_select.block(3 * j, 3 * j, 3, 3).setIdentity();
-  const Eigen::MatrixXd layer_rows = layer_select * all_rows;
 
-  // Face conditions C theta = c0 + D w_s (D: the w_s dependence of fixed-face rows).
-  std::vector<Row> rows;
-  std::vector<Vec3> d_ws;  // coefficient row of w_s, per condition (as a 3-vector selector)
-  std::vector<Real> values;
-  const Real modulus = c.lame.lambda + 2 * c.lame.mu;  // scales traction rows to O(1)
-  const Vec3 xg = lat.position_of(ghost);
-  for (const OutsideFace& f : faces) {
-    const int axis = face_axis(f.face);
-    if (is_fixed(c, f)) {
-      // The foot point of s, not of the ghost: then the condition fixes only the normal
-      // derivative (as Eq. 2.23 does along the normal), while a foot point displaced
-      // tangentially would couple it to the tangential derivatives and amplify them
-      // (measured: growing modes at fixed/free edges).
-      Vec3 foot = xs;
-      foot[axis] = f.plane;
-      const Vec3 offset = (foot - xs) / dx;
-      const Vec3 prescribed = c.boundaries.faces[f.face].displacement.at(foot);
-      for (int i = 0; i < 3; ++i) {
-        Row row = Row::Zero();
-        for (int k = 0; k < 3; ++k) row(3 * i + k) = offset[k];
-        rows.push_back(row);
-        d_ws.push_back(-Vec3::Unit(i));  // G offset = d(p) - w_s
-        values.push_back(prescribed[i]);
-      }
-    } else {
-      // (sigma e_axis)_i = lambda tr(G) delta_i,axis + mu (G_i,axis + G_axis,i) = 0
-      for (int i = 0; i < 3; ++i) {
-        Row row = Row::Zero();
-        if (i == axis)
-          for (int k = 0; k < 3; ++k) row(4 * k) += c.lame.lambda / modulus;
-        row(3 * i + axis) += c.lame.mu / modulus;
-        row(3 * axis + i) += c.lame.mu / modulus;
-        rows.push_back(row);
-        d_ws.push_back(Vec3::Zero());
-        values.push_back(0);
-      }
+  // sigma(G) e_axis = 0: (lambda tr(G) delta_i,axis + mu (G_i,axis + G_axis,i)) / (lambda + 2 mu)
+  const int m = 3 * static_cast<int>(faces.size());
+  Eigen::MatrixXd conditions = Eigen::MatrixXd::Zero(m, unknowns);
+  const Real modulus = c.lame.lambda + 2 * c.lame.mu;  // scales the rows to O(1)
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    const int axis = face_axis(faces[f].face);
+    for (int i = 0; i < 3; ++i) {
+      const int r = 3 * static_cast<int>(f) + i;
+      if (i == axis)
+        for (int k = 0; k < 3; ++k) conditions(r, 4 * k) += c.lame.lambda / modulus;
+      conditions(r, 3 * i + axis) += c.lame.mu / modulus;
+      conditions(r, 3 * axis + i) += c.lame.mu / modulus;
     }
   }
-  const int m = static_cast<int>(rows.size());
-  Eigen::MatrixXd conditions(m, unknowns);
-  for (int r = 0; r < m; ++r) conditions.row(r) = rows[r];
 
-  // Stages 1-2: min |layer_rows theta - r|^2 subject to conditions theta = rhs, through the
+  // Stages 1-2: min |layer_rows theta - r|^2 subject to conditions theta = 0, through the
   // KKT system (pseudo-inverse: at edges the shear conditions of two faces coincide).
   Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(unknowns + m, unknowns + m);
   kkt.topLeftCorner(unknowns, unknowns) = layer_rows.transpose() * layer_rows;
   kkt.topRightCorner(unknowns, m) = conditions.transpose();
   kkt.bottomLeftCorner(m, unknowns) = conditions;
   const Eigen::MatrixXd kkt_inverse = kkt.completeOrthogonalDecomposition().pseudoInverse();
-  // theta1 = from_data r + from_conditions rhs
   Eigen::MatrixXd from_data =
       kkt_inverse.topLeftCorner(unknowns, unknowns) * layer_rows.transpose();
-  Eigen::MatrixXd from_conditions = kkt_inverse.topRightCorner(unknowns, m);
 
   // Stage 3: the directions neither layer nor conditions fix, fitted to the whole block.
-  Eigen::MatrixXd stacked(layer_rows.rows() + m, unknowns);
+  Eigen::MatrixXd stacked(3 * n + m, unknowns);
   stacked << layer_rows, conditions;
   const Eigen::FullPivLU<Eigen::MatrixXd> lu(stacked);
   if (lu.dimensionOfKernel() > 0) {
     const Eigen::MatrixXd null_space = lu.kernel();
     const Eigen::MatrixXd fit =
         null_space * (all_rows * null_space).completeOrthogonalDecomposition().pseudoInverse();
-    const Eigen::MatrixXd keep = Eigen::MatrixXd::Identity(unknowns, unknowns) - fit * all_rows;
-    from_data = keep * from_data + fit;
-    from_conditions = keep * from_conditions;
+    from_data = (Eigen::MatrixXd::Identity(unknowns, unknowns) - fit * all_rows) * from_data + fit;
   }
 
-  // w_g = w_s + E theta, E evaluating G at the ghost's offset.
+  // w_g = w_m + E theta, E evaluating G at the offset from the mirror image to the ghost.
+  const Int3 mirror = mirror_coord(lat, ghost);
+  const Vec3 step = (lat.position_of(ghost) - lat.position_of(mirror)) / dx;
   Eigen::Matrix<Real, 3, unknowns> evaluate = Eigen::Matrix<Real, 3, unknowns>::Zero();
-  const Vec3 offset_g = (xg - xs) / dx;
   for (int i = 0; i < 3; ++i)
-    for (int k = 0; k < 3; ++k) evaluate(i, 3 * i + k) = offset_g[k];
-  const Eigen::MatrixXd per_data = evaluate * from_data;            // 3 x 3n, acts on w_j - w_s
-  const Eigen::MatrixXd per_condition = evaluate * from_conditions;  // 3 x m
-  Mat3 self = Mat3::Identity();
+    for (int k = 0; k < 3; ++k) evaluate(i, 3 * i + k) = step[k];
+  const Eigen::MatrixXd per_data = evaluate * from_data;  // 3 x 3n, acts on w_j - w_s
+  Mat3 at_s = Mat3::Zero();
   for (int j = 0; j < n; ++j) {
     const Mat3 cj = per_data.block(0, 3 * j, 3, 3);
-    self -= cj;
+    at_s -= cj;
     terms.push_back({lat.index_of(block[j]), cj});
   }
-  constant = Vec3::Zero();
-  for (int r = 0; r < m; ++r) {
-    constant += per_condition.col(r) * values[r];
-    self += per_condition.col(r) * d_ws[r].transpose();
-  }
-  terms.push_back({lat.index_of(s), self});
+  terms.push_back({lat.index_of(s), at_s});
+  terms.push_back({lat.index_of(mirror), Mat3::Identity()});
 }
 
 }  // namespace
@@ -203,13 +173,12 @@ Int3 nearest_material_coord(const Lattice& lattice, const Int3& ghost) {
 }
 
 bool rule_depends_on_consultant(const GhostRuleContext& c, const Int3& ghost) {
+  // Ghosts beyond any fixed face extrapolate linearly (Eq. 2.23), also where they lie
+  // beyond a stress-free face too: at such edges the clamp dominates. (Fitting both
+  // conditions there was tried and measured unstable for nu >= 0.45.)
   const std::vector<OutsideFace> faces = faces_beyond(c.lattice, ghost);
-  const bool any_fixed = std::any_of(faces.begin(), faces.end(),
-                                     [&](const OutsideFace& f) { return is_fixed(c, f); });
-  const bool all_fixed = std::all_of(faces.begin(), faces.end(),
-                                     [&](const OutsideFace& f) { return is_fixed(c, f); });
-  if (c.boundaries.stress_free_rule == StressFreeRule::Copy) return any_fixed;
-  return all_fixed;
+  return std::any_of(faces.begin(), faces.end(),
+                     [&](const OutsideFace& f) { return is_fixed(c, f); });
 }
 
 void ghost_rule(const GhostRuleContext& c, const Int3& ghost, const Int3& consultant,
@@ -225,7 +194,7 @@ void ghost_rule(const GhostRuleContext& c, const Int3& ghost, const Int3& consul
     terms.push_back({c.lattice.index_of(nearest_material_coord(c.lattice, ghost)),
                      Mat3::Identity()});
   } else {
-    traction_free_fit(c, faces, ghost, terms, constant);
+    traction_free_fit(c, faces, ghost, terms);
   }
 }
 
