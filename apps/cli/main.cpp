@@ -73,6 +73,11 @@ int info(const std::string& scene_path) {
               i.stability.kappa_max, i.stability.iterations);
   std::printf("stable dt:          %.6g (beeman), %.6g (euler_cromer)\n", i.stability.dt_beeman,
               i.stability.dt_euler_cromer);
+  if (i.stability.growth_rate > 0)
+    std::printf("growing modes:      YES (max Re / kappa_max = %.3g): use operator variational\n",
+                i.stability.growth_rate);
+  else
+    std::printf("growing modes:      none\n");
   std::printf("scene dt:           %g (%s)\n", scene.dt,
               scene.dt <= i.stability.dt_limit(scene.integrator.kind) ? "stable" : "UNSTABLE");
   return 0;

@@ -67,7 +67,7 @@ void pair_weights(OperatorKind kind, const M5Kernel& kernel, Real spacing, const
   for (std::size_t b = 0; b < n; ++b) {
     const Vec9 g = inverse * tests[b];
     weights[b].gradient = s1 * g.head<3>();
-    if (kind == OperatorKind::Corrected) {
+    if (kind != OperatorKind::Thesis) {
       weights[b].hessian = s2 * symmetric_from(g);
     } else {
       const Vec3 r_ab = center - neighbors[b];

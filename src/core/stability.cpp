@@ -1,6 +1,8 @@
 #include "sphcut/core/stability.hpp"
 
+#include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -88,8 +90,32 @@ Real stable_time_step(IntegratorKind kind, Real kappa_max, Real relaxation_time)
   return lo;
 }
 
+Real boundary_growth_rate(const ModelSpec& spec) {
+  if (spec.operator_kind == OperatorKind::Variational ||
+      spec.boundaries.stress_free_rule == StressFreeRule::Copy)
+    return 0;
+  ModelSpec probe = spec;
+  constexpr Index probe_size = 6;
+  for (Index& c : probe.body.counts) c = std::min(c, probe_size);
+  const Model m = build_model(probe);
+  const Index n = m.op.row_count();
+  std::vector<Index> column_of(m.particle_count(), -1);
+  for (Index r = 0; r < n; ++r) column_of[m.op.rows[r]] = r;
+  Eigen::MatrixXd k = Eigen::MatrixXd::Zero(3 * n, 3 * n);
+  for (Index r = 0; r < n; ++r)
+    for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e)
+      k.block(3 * r, 3 * column_of[m.op.columns[e]], 3, 3) = m.op.blocks[e];
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(k, false).eigenvalues();
+  const Real largest = ev.cwiseAbs().maxCoeff();
+  // Rigid-body modes are zero eigenvalues; round-off of the dense solver is ~1e-14 of the
+  // largest, so growth below 1e-10 of it is indistinguishable from zero.
+  const Real growth = ev.real().maxCoeff() / largest;
+  return growth > 1e-10 ? growth : 0;
+}
+
 StabilityEstimate estimate_stability(const Model& model) {
   StabilityEstimate e;
+  e.growth_rate = boundary_growth_rate(model.spec);
   e.kappa_max = largest_operator_eigenvalue(model, 2000, 1e-7, &e.iterations);
   const Real t = model.spec.material.relaxation_time;
   e.dt_beeman = stable_time_step(IntegratorKind::Beeman, e.kappa_max, t);

@@ -147,6 +147,17 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options) {
     throw RunError(m.str());
   }
 
+  if (r.stability.growth_rate > 0 && !options.force) {
+    std::ostringstream m;
+    m.precision(3);
+    m << "the corrected operator with the traction_free stress-free rule has a growing "
+         "boundary mode for this material and shape (poisson_ratio = "
+      << scene.model.material.poisson_ratio << ", max Re(eigenvalue) / kappa_max = "
+      << r.stability.growth_rate
+      << "), which blows up at any dt; use \"operator\": \"variational\" (stable for every "
+         "Poisson ratio) or \"stress_free_rule\": \"copy\", or pass --force to run anyway";
+    throw RunError(m.str());
+  }
   const std::filesystem::path& dir = options.output_directory;
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

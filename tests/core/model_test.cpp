@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "sphcut/core/integrator.hpp"
+#include "sphcut/core/stability.hpp"
 #include "sphcut/core/state.hpp"
 
 namespace sphcut {
@@ -159,6 +160,134 @@ INSTANTIATE_TEST_SUITE_P(
     Kernels, OperatorSpectrum,
     ::testing::Combine(::testing::Values(0.75, 1.0), ::testing::Values(0, 1),
                        ::testing::Values(0, 1), ::testing::Bool()));
+
+}  // namespace
+}  // namespace sphcut
+
+namespace sphcut {
+namespace {
+
+ModelSpec variational_box(double nu) {
+  ModelSpec s;
+  s.body.counts = {8, 7, 6};
+  s.body.spacing = 0.3;
+  s.material = {2.0, nu, 0.1, 1.5};
+  s.operator_kind = OperatorKind::Variational;
+  return s;
+}
+
+// Patch test on the free faces: uniaxial stress with the exact lateral contraction leaves
+// no force on any particle beyond the two-hop reach of the clamps, free faces, edges and corners included (the
+// traction-free condition is natural). The particles near the clamps do feel a force:
+// the extrapolated ghosts of Eq. 2.23 make the clamp a constraint on them rather than on
+// nodes of their own (characterised here; it is the O(dx) boundary layer that the
+// stretch test measures as a 0.7 % strain error).
+TEST(VariationalOperator, UniaxialStressIsExactOffTheClamps) {
+  for (double nu : {0.0, 0.3, 0.49}) {
+    ModelSpec s = variational_box(nu);
+    AffineField f;
+    f.gradient.diagonal() << 0.1, -nu * 0.1, -nu * 0.1;
+    f.gradient(0, 1) = 0.03;  // plus an infinitesimal rotation
+    f.gradient(1, 0) = -0.03;
+    s.boundaries.faces[0] = {FaceType::Fixed, f};
+    s.boundaries.faces[1] = {FaceType::Fixed, f};
+    const Model m = build_model(s);
+    std::vector<Vec3> d(m.particle_count(), Vec3::Zero()), u = d, work = d, a = d;
+    for (Index p : m.op.rows) d[p] = f.at(m.reference_position[p]);
+    evaluate_acceleration(m, d, u, work, a);
+    Real off_clamp = 0, at_clamp = 0;
+    for (Index p : m.op.rows) {
+      const Index x = m.lattice.coord_of(p)[0];
+      // Within the operator's two-hop reach of a clamp, or beyond it.
+      Real& worst = (x <= 1 || x >= s.body.counts[0] - 2) ? at_clamp : off_clamp;
+      worst = std::max(worst, a[p].norm());
+    }
+    // Round-off: blocks ~ (lambda + 2 mu) / (rho dx^2) ~ 100 at nu = 0.49, 125 terms.
+    EXPECT_LT(off_clamp, 1e-10) << "nu " << nu;
+    EXPECT_GT(at_clamp, 1e-3) << "nu " << nu;
+  }
+}
+
+// A free body: rigid translations and infinitesimal rotations carry no force at all.
+TEST(VariationalOperator, RigidMotionsOfAFreeBodyAreForceFree) {
+  const Model m = build_model(variational_box(0.45));
+  AffineField f;
+  f.gradient << 0, 0.02, -0.01, -0.02, 0, 0.03, 0.01, -0.03, 0;
+  f.offset = Vec3(0.1, -0.2, 0.3);
+  std::vector<Vec3> d(m.particle_count(), Vec3::Zero()), u = d, work = d, a = d;
+  for (Index p : m.op.rows) d[p] = f.at(m.reference_position[p]);
+  evaluate_acceleration(m, d, u, work, a);
+  for (Index p : m.op.rows) ASSERT_LT(a[p].norm(), 1e-11) << p;
+}
+
+// On the uniform interior stencil the hourglass forces vanish for quadratic fields and
+// the central gradients commute, so the operator is exact there for quadratics.
+TEST(VariationalOperator, InteriorReproducesQuadraticFields) {
+  const Model m = build_model(variational_box(0.3));
+  const LameParameters l = m.lame;
+  auto field = [](const Vec3& x) { return Vec3(x.x() * x.x(), x.y() * x.z(), x.x() * x.z()); };
+  const Vec3 expected = ((l.lambda + l.mu) * Vec3(3, 0, 1) + l.mu * Vec3(2, 0, 0)) / 1.5;
+  std::vector<Vec3> d(m.particle_count(), Vec3::Zero()), u = d, work = d, a = d;
+  for (Index p : m.op.rows) d[p] = field(m.reference_position[p]);
+  evaluate_acceleration(m, d, u, work, a);
+  int checked = 0;
+  for (Index p : m.op.rows) {
+    const Int3 c = m.lattice.coord_of(p);
+    bool interior = true;  // two hops (the stencil's reach) from every face
+    for (int k = 0; k < 3; ++k) interior = interior && c[k] >= 2 && c[k] < m.spec.body.counts[k] - 2;
+    if (!interior) continue;
+    ++checked;
+    EXPECT_LT((a[p] - expected).norm(), 1e-9) << "particle " << p;
+  }
+  EXPECT_GT(checked, 0);
+}
+
+// Symmetric and negative semi-definite for every nu: no growing mode; a free body has
+// exactly the six rigid-body zero modes (the hourglass term leaves no other).
+TEST(VariationalOperator, IsSymmetricNegativeSemidefiniteWithOnlyRigidZeroModes) {
+  for (double nu : {0.0, 0.45, 0.49}) {
+    for (Int3 counts : {Int3{6, 5, 5}, Int3{8, 3, 2}}) {
+      ModelSpec s = variational_box(nu);
+      s.body.counts = counts;
+      const Model m = build_model(s);
+      const Index n = m.op.row_count();
+      std::vector<Index> column_of(m.particle_count(), -1);
+      for (Index r = 0; r < n; ++r) column_of[m.op.rows[r]] = r;
+      Eigen::MatrixXd k = Eigen::MatrixXd::Zero(3 * n, 3 * n);
+      for (Index r = 0; r < n; ++r)
+        for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e)
+          k.block(3 * r, 3 * column_of[m.op.columns[e]], 3, 3) = m.op.blocks[e];
+      EXPECT_LT((k - k.transpose()).norm(), 1e-12 * k.norm());
+      const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(k).eigenvalues();
+      const Real largest = ev.cwiseAbs().maxCoeff();
+      EXPECT_LT(ev.maxCoeff(), 1e-10 * largest);
+      int zeros = 0;
+      for (Index i = 0; i < ev.size(); ++i) zeros += std::abs(ev[i]) < 1e-9 * largest;
+      EXPECT_EQ(zeros, 6) << "nu " << nu;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace sphcut
+
+namespace sphcut {
+namespace {
+
+// Characterisation (docs/physics.md): the strong-form operator with traction-free ghosts
+// is not symmetric and grows boundary modes for high Poisson ratios (and for bodies only
+// two or three particles thick); run and info detect them with this probe.
+TEST(BoundaryGrowthRate, DetectsTractionFreeInstabilityAtHighPoissonRatio) {
+  ModelSpec s;
+  s.body.counts = {9, 9, 9};
+  s.boundaries.faces[0].type = FaceType::Fixed;
+  s.material.poisson_ratio = 0.3;
+  EXPECT_EQ(boundary_growth_rate(s), 0.0);  // the thesis cube at nu = 0.3: stable
+  s.material.poisson_ratio = 0.45;
+  EXPECT_GT(boundary_growth_rate(s), 1e-4);
+  s.boundaries.stress_free_rule = StressFreeRule::Copy;  // the copy rule is stable
+  EXPECT_EQ(boundary_growth_rate(s), 0.0);
+}
 
 }  // namespace
 }  // namespace sphcut

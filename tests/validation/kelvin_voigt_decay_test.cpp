@@ -22,12 +22,13 @@ struct Decay {
 };
 
 // Fits log|q| at successive extrema (decay) and the spacing of zero crossings (frequency).
-Decay measure(StressFreeRule rule, double relaxation_time) {
+Decay measure(StressFreeRule rule, OperatorKind op, double relaxation_time) {
   ModelSpec spec;
   spec.body.counts = {24, 4, 4};
   spec.body.spacing = 1.0;
   spec.material = {1.0, 0.0, relaxation_time, 1.0};
   spec.boundaries.stress_free_rule = rule;
+  spec.operator_kind = op;
   spec.boundaries.faces[static_cast<int>(Face::MinusX)].type = FaceType::Fixed;
   spec.boundaries.faces[static_cast<int>(Face::PlusX)].type = FaceType::Fixed;
   const Model m = build_model(spec);
@@ -71,11 +72,15 @@ Decay measure(StressFreeRule rule, double relaxation_time) {
 }
 
 TEST(KelvinVoigtDecay, FundamentalModeFrequencyAndDecayMatchTheory) {
-  for (StressFreeRule rule : {StressFreeRule::TractionFree, StressFreeRule::Copy}) {
+  const std::pair<StressFreeRule, OperatorKind> cases[] = {
+      {StressFreeRule::TractionFree, OperatorKind::Corrected},
+      {StressFreeRule::Copy, OperatorKind::Corrected},
+      {StressFreeRule::TractionFree, OperatorKind::Variational}};
+  for (const auto& [rule, op] : cases) {
     const double t = 2.0, length = 24.0;
     const double k = std::pow(std::numbers::pi / length, 2);  // E / rho = 1
     const double rate = 0.5 * t * k, frequency = std::sqrt(k - rate * rate);
-    const Decay d = measure(rule, t);
+    const Decay d = measure(rule, op, t);
     std::printf("frequency %.5f (theory %.5f), decay rate %.5f (theory %.5f)\n", d.frequency,
                 frequency, d.decay_rate, rate);
     EXPECT_NEAR(d.frequency / frequency, 1.0, 0.05);  // issue 2: within 5 %

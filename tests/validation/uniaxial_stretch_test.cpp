@@ -37,12 +37,14 @@ double middle_third_slope(const Model& m, const State& s, int component, int axi
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
-StretchResult stretch(StressFreeRule rule, double nu) {
+StretchResult stretch(StressFreeRule rule, double nu,
+                      OperatorKind op = OperatorKind::Corrected) {
   ModelSpec spec;
   spec.body.counts = {30, 5, 5};  // length 6 x width
   spec.body.spacing = 1.0;
   spec.material = {1.0, nu, 2.0, 1.0};
   spec.boundaries.stress_free_rule = rule;
+  spec.operator_kind = op;
   const double length = spec.body.extent().x();
   spec.boundaries.faces[static_cast<int>(Face::MinusX)].type = FaceType::Fixed;
   spec.boundaries.faces[static_cast<int>(Face::PlusX)] = {FaceType::Fixed, {}};
@@ -77,6 +79,19 @@ TEST(UniaxialStretch, TractionFreeRuleGivesAxialAndLateralStrain) {
   RecordProperty("lateral_strain", std::to_string(r.lateral_strain_y));
   std::printf("traction-free: axial %.6f lateral %.6f (expected %.6f)\n", r.axial_strain,
               r.lateral_strain_y, -nu * 0.1);
+}
+
+// The variational operator has sigma n = 0 as its natural boundary condition.
+TEST(UniaxialStretch, VariationalOperatorGivesAxialAndLateralStrain) {
+  for (double nu : {0.3, 0.45}) {
+    const StretchResult r = stretch(StressFreeRule::TractionFree, nu, OperatorKind::Variational);
+    ASSERT_LT(r.residual_velocity, 1e-10);
+    std::printf("variational nu %.2f: axial %.6f lateral %.6f %.6f (expected %.6f)\n", nu,
+                r.axial_strain, r.lateral_strain_y, r.lateral_strain_z, -nu * 0.1);
+    EXPECT_NEAR(r.axial_strain, 0.1, 0.02 * 0.1);
+    EXPECT_NEAR(r.lateral_strain_y, -nu * 0.1, 0.05 * nu * 0.1);
+    EXPECT_NEAR(r.lateral_strain_z, -nu * 0.1, 0.05 * nu * 0.1);
+  }
 }
 
 // Characterisation of the thesis copy rule (dd/dn = 0 on the free faces): it suppresses

@@ -25,7 +25,7 @@ double pulse_peak(const Model& m, const State& s, const std::vector<Index>& line
   return m.reference_position[line[best]].x() + shift * m.spec.body.spacing;
 }
 
-double measured_speed(OperatorKind op, double nu) {
+double measured_speed(OperatorKind op, double nu, double w = 4.0) {
   ModelSpec spec;
   spec.body.counts = {44, 21, 21};
   spec.body.spacing = 1.0;
@@ -36,7 +36,7 @@ double measured_speed(OperatorKind op, double nu) {
 
   // A right-going pulse d_x = A exp(-(x - x0)^2 / (2 w^2)), u_x = -c dd_x/dx. Width 4 dx:
   // long enough that the lattice dispersion of the corrected operator stays below 1 %.
-  const double x0 = 20.0, w = 4.0, amplitude = 1e-3;
+  const double x0 = 20.0, amplitude = 1e-3;
   State s = make_state(m);
   for (Index p : m.op.rows) {
     const double x = m.reference_position[p].x() - x0;
@@ -69,6 +69,19 @@ TEST(WaveSpeed, DilatationalWaveTravelsAtTheoreticalSpeed) {
     const double ratio = measured_speed(OperatorKind::Corrected, nu);
     std::printf("nu %.2f: measured / theoretical P-wave speed = %.4f\n", nu, ratio);
     EXPECT_NEAR(ratio, 1.0, 0.03);  // issue 2: within 3 %
+  }
+}
+
+// The variational operator's two-hop central stencil is more dispersive: a pulse of width
+// 4 dx runs 3.3 % slow (measured 0.967), one of 6 dx 2.0 % slow. The same 3 % criterion at
+// the resolution it needs.
+TEST(WaveSpeed, VariationalOperatorAtSixCellPulse) {
+  for (double w : {4.0, 6.0}) {
+    const double ratio = measured_speed(OperatorKind::Variational, 0.4, w);
+    std::printf("variational, width %.0f dx: measured / theoretical = %.4f\n", w, ratio);
+    if (w == 6.0) {
+      EXPECT_NEAR(ratio, 1.0, 0.03);
+    }
   }
 }
 

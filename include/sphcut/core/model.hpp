@@ -19,6 +19,11 @@ enum class OperatorKind : std::uint8_t {
   Corrected,
   // The plain SPH second derivative of thesis Eq. 2.6 with the normalised kernel.
   Thesis,
+  // Forces from the discrete elastic energy sum_a V_a psi(grad w_a) (corrected gradients,
+  // plus a pairwise hourglass term): symmetric, so stable for every nu, and traction-free
+  // as its natural boundary condition (stress-free ghosts are not used). See
+  // variational_operator.hpp.
+  Variational,
 };
 
 struct ModelSpec {

@@ -3,6 +3,7 @@
 // then the largest dt for which every mode q'' + T k q' + k q = 0 with k in (0, kappa_max]
 // stays bounded under the chosen integrator.
 #include "sphcut/core/integrator.hpp"
+#include "sphcut/core/model.hpp"
 #include "sphcut/core/types.hpp"
 
 namespace sphcut {
@@ -14,6 +15,9 @@ struct StabilityEstimate {
   Real dt_beeman = 0;       // largest stable dt for Beeman
   Real dt_euler_cromer = 0;  // largest stable dt for Euler-Cromer
   int iterations = 0;
+  // Largest real part of an eigenvalue of the compiled operator of a probe body, relative
+  // to kappa_max: > 0 means a mode that grows at any dt (see boundary_growth_rate).
+  Real growth_rate = 0;
   Real dt_limit(IntegratorKind kind) const {
     return kind == IntegratorKind::Beeman ? dt_beeman : dt_euler_cromer;
   }
@@ -26,6 +30,14 @@ Real largest_operator_eigenvalue(const Model& model, int max_iterations = 2000,
 // Largest dt for which the integrator is stable on all modes k in (0, kappa_max] of an
 // oscillator with Kelvin-Voigt damping T k.
 Real stable_time_step(IntegratorKind kind, Real kappa_max, Real relaxation_time);
+
+// The strong-form operator with traction-free ghosts is not symmetric, and for thin
+// bodies or high Poisson ratios its spectrum has eigenvalues with a positive real part
+// (docs/physics.md). They are boundary modes, so a probe box with the model's material,
+// kernel, rules and faces and at most 6 particles along each axis shows them: its dense
+// spectrum is computed (about a second). Returns max Re(eigenvalue) / max |eigenvalue|, or 0
+// without computing for the operators measured stable for every nu (variational; copy rule).
+Real boundary_growth_rate(const ModelSpec& spec);
 
 StabilityEstimate estimate_stability(const Model& model);
 
