@@ -34,6 +34,7 @@ add_library(sphcut STATIC ${SPHCUT_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/generate
 add_library(sphcut::sphcut ALIAS sphcut)
 target_include_directories(sphcut PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                          $<INSTALL_INTERFACE:include>)
+target_compile_features(sphcut PUBLIC cxx_std_20)
 target_link_libraries(sphcut PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
                              PRIVATE nlohmann_json::nlohmann_json $<BUILD_INTERFACE:sphcut_warnings>)
 set_target_properties(sphcut PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -151,6 +151,10 @@ Model build_model(const ModelSpec& spec) {
   }
 
   model.op = compile_operator(model);
+  // Growth headroom of the vectors is memory the model never uses again.
+  for (auto* v : {&model.op.columns, &model.op.rows, &model.op.offsets}) v->shrink_to_fit();
+  model.op.blocks.shrink_to_fit();
+  model.op.constant.shrink_to_fit();
   return model;
 }
 

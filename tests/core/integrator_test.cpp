@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "sphcut/core/state.hpp"
 
@@ -43,11 +44,13 @@ double observed_order(const IntegratorSettings& settings) {
     const double dt = dt0 / std::pow(2.0, i);
     sum += std::log2(oscillator_error(settings, dt) / oscillator_error(settings, dt / 2));
   }
+  std::printf("observed order %.3f\n", sum / 3);
   return sum / 3;
 }
 
 // Tolerances: the observed order approaches the asymptotic one as dt -> 0; at these dt
-// the next error term shifts it by less than 0.1 (measured 3.02, 1.97, 1.00).
+// the next error term shifts it by less than 0.1 (measured 2.99 Beeman, 1.01 Euler-Cromer,
+// 2.02 Beeman with the Euler-Cromer start-up).
 TEST(Integrator, BeemanIsThirdOrder) {
   EXPECT_NEAR(observed_order({IntegratorKind::Beeman, StartupKind::Extrapolated}), 3.0, 0.15);
 }
