@@ -67,10 +67,10 @@ int info(const std::string& scene_path) {
   std::printf("particles:          %d material, %d ghost, %d total\n", i.material_particles,
               i.ghost_particles, i.material_particles + i.ghost_particles);
   std::printf("neighbour pairs:    %zu\n", i.pairs);
-  std::printf("memory:             %.2f MiB model + %.2f MiB state\n", static_cast<double>(i.model_bytes) * mib,
-              static_cast<double>(i.state_bytes) * mib);
-  std::printf("kappa_max:          %.6g (power iteration, %d iterations)\n",
-              i.stability.kappa_max, i.stability.iterations);
+  std::printf("memory:             %.2f MiB model + %.2f MiB state\n",
+              static_cast<double>(i.model_bytes) * mib, static_cast<double>(i.state_bytes) * mib);
+  std::printf("kappa_max:          %.6g (power iteration, %d iterations)\n", i.stability.kappa_max,
+              i.stability.iterations);
   std::printf("stable dt:          %.6g (beeman), %.6g (euler_cromer)\n", i.stability.dt_beeman,
               i.stability.dt_euler_cromer);
   if (i.stability.growth_rate > 0)

@@ -6,15 +6,14 @@
 
 namespace sphcut {
 
-Vec3 BoxBody::extent() const {
-  return Vec3(counts[0], counts[1], counts[2]) * spacing;
-}
+Vec3 BoxBody::extent() const { return Vec3(counts[0], counts[1], counts[2]) * spacing; }
 
 void validate(const BoxBody& body) {
   for (int axis = 0; axis < 3; ++axis) {
     if (body.counts[axis] < 1) {
       std::ostringstream m;
-      m << "counts[" << axis << "] = " << body.counts[axis] << ": a body needs at least one particle"
+      m << "counts[" << axis << "] = " << body.counts[axis]
+        << ": a body needs at least one particle"
         << " along each axis";
       throw std::invalid_argument(m.str());
     }

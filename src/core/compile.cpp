@@ -50,7 +50,8 @@ void compile_row(const Model& model, Index a, std::vector<Entry>& entries, Vec3&
 }  // namespace
 
 CompiledOperator compile_operator(const Model& model) {
-  if (model.spec.operator_kind == OperatorKind::Variational) return compile_variational_operator(model);
+  if (model.spec.operator_kind == OperatorKind::Variational)
+    return compile_variational_operator(model);
   CompiledOperator op;
   op.offsets.push_back(0);
   std::vector<Entry> entries;

@@ -10,7 +10,8 @@ void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<V
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
     Vec3 sum = with_constant ? op.constant[r] : Vec3::Zero();
-    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) sum += op.blocks[e] * w[op.columns[e]];
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+      sum += op.blocks[e] * w[op.columns[e]];
     out[op.rows[r]] = sum;
   }
 }

@@ -31,8 +31,8 @@ bool is_fixed(const GhostRuleContext& c, const OutsideFace& f) {
 // first crosses a fixed face, at parameter t in (0, 1], w_g = w_a + (d(p) - w_a) / t.
 // Exact for any affine field that matches the prescribed displacement.
 void linear_extrapolation(const GhostRuleContext& c, const std::vector<OutsideFace>& faces,
-                          const Int3& ghost, const Int3& consultant,
-                          std::vector<SourceTerm>& terms, Vec3& constant) {
+                          const Int3& ghost, const Int3& consultant, std::vector<SourceTerm>& terms,
+                          Vec3& constant) {
   const Vec3 xg = c.lattice.position_of(ghost), xa = c.lattice.position_of(consultant);
   Real t_first = std::numeric_limits<Real>::infinity();
   int face_first = -1;
@@ -191,8 +191,8 @@ void ghost_rule(const GhostRuleContext& c, const Int3& ghost, const Int3& consul
   } else if (c.boundaries.stress_free_rule == StressFreeRule::Copy) {
     // Eq. 2.24. In a box the nearest boundary particle is unique (edges and corners link
     // to the edge or corner particle).
-    terms.push_back({c.lattice.index_of(nearest_material_coord(c.lattice, ghost)),
-                     Mat3::Identity()});
+    terms.push_back(
+        {c.lattice.index_of(nearest_material_coord(c.lattice, ghost)), Mat3::Identity()});
   } else {
     traction_free_fit(c, faces, ghost, terms);
   }

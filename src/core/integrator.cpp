@@ -56,8 +56,8 @@ void beeman(const AccelerationFunction& acceleration, const std::vector<Index>& 
 
 // a(t - dt) = 2 a(t) - F(d + dt u, u + dt a): exact when F is affine in (d, u), as the
 // linear model is, because then F(d + dt u, u + dt a) = a + dt da/dt.
-void extrapolate_history(const AccelerationFunction& acceleration,
-                         const std::vector<Index>& active, State& s, Real dt) {
+void extrapolate_history(const AccelerationFunction& acceleration, const std::vector<Index>& active,
+                         State& s, Real dt) {
   const Index n = static_cast<Index>(active.size());
   for (Index r = 0; r < n; ++r) {
     const Index i = active[r];
@@ -114,11 +114,9 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
   // A reference to the model, not a capture by value: the step allocates nothing.
   std::vector<Vec3>& work = state.work;
-  const AccelerationFunction acceleration = [&model, &work](const std::vector<Vec3>& d,
-                                                            const std::vector<Vec3>& u,
-                                                            std::vector<Vec3>& a) {
-    evaluate_acceleration(model, d, u, work, a);
-  };
+  const AccelerationFunction acceleration =
+      [&model, &work](const std::vector<Vec3>& d, const std::vector<Vec3>& u,
+                      std::vector<Vec3>& a) { evaluate_acceleration(model, d, u, work, a); };
   integrate_step(acceleration, model.op.rows, state, dt, settings);
 }
 

@@ -52,8 +52,7 @@ void pair_weights(OperatorKind kind, const M5Kernel& kernel, Real spacing, const
   std::vector<Vec9> tests(n);
   for (std::size_t b = 0; b < n; ++b) {
     const Vec3 r_ab = center - neighbors[b];
-    tests[b] = volume * normalisation *
-               test_functions(kernel.gradient(r_ab), kernel.hessian(r_ab));
+    tests[b] = volume * normalisation * test_functions(kernel.gradient(r_ab), kernel.hessian(r_ab));
     moments += tests[b] * taylor_monomials(-r_ab / spacing).transpose();
   }
   const Eigen::FullPivLU<Mat9> lu(moments);

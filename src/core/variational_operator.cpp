@@ -23,8 +23,8 @@ Mat9 elasticity_matrix(const LameParameters& l) {
     for (int j = 0; j < 3; ++j)
       for (int k = 0; k < 3; ++k)
         for (int m = 0; m < 3; ++m)
-          c(3 * i + j, 3 * k + m) = l.lambda * (i == j) * (k == m) +
-                                    l.mu * ((i == k) * (j == m) + (i == m) * (j == k));
+          c(3 * i + j, 3 * k + m) =
+              l.lambda * (i == j) * (k == m) + l.mu * ((i == k) * (j == m) + (i == m) * (j == k));
   return c;
 }
 
@@ -68,7 +68,8 @@ class OffsetAccumulator {
     Index local = 0;
     for (int a = 2; a >= 0; --a) {
       const Index d = to[a] - from[a];
-      if (d < -reach_ || d > reach_) throw std::logic_error("variational operator: offset out of reach");
+      if (d < -reach_ || d > reach_)
+        throw std::logic_error("variational operator: offset out of reach");
       local = local * width_ + (d + reach_);
     }
     return static_cast<std::size_t>(row_slot) * width_ * width_ * width_ + local;
@@ -185,10 +186,10 @@ CompiledOperator compile_variational_operator(const Model& model) {
     // E_c = 1/2 vec(G)^T V C vec(G) + 1/2 sum_b gamma |Delta w_b - R_b vec(G)|^2; blocks
     // (t, u) of its Hessian: P_t^T W P_u - P_t^T Y_u - Y_t^T P_u + Z_tu.
     const std::size_t m = involved.size();
-    std::vector<Mat93> y(m, Mat93::Zero());  // sum_b gamma R_b^T D_bu
+    std::vector<Mat93> y(m, Mat93::Zero());                          // sum_b gamma R_b^T D_bu
     std::vector<std::vector<Real>> z(m, std::vector<Real>(m, 0.0));  // sum_b gamma D_bt D_bu
-    std::vector<Vec3> z_constant(m, Vec3::Zero());  // sum_b gamma D_bt^T e_b
-    Vec9 y_constant = Vec9::Zero();                  // sum_b gamma R_b^T e_b
+    std::vector<Vec3> z_constant(m, Vec3::Zero());                   // sum_b gamma D_bt^T e_b
+    Vec9 y_constant = Vec9::Zero();                                  // sum_b gamma R_b^T e_b
     for (std::size_t si = 0; si < stencil.size(); ++si) {
       const StencilPair& s = stencil[si];
       const Mat39 r = apply_to(s.r);

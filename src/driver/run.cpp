@@ -152,8 +152,8 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options) {
     m.precision(3);
     m << "the corrected operator with the traction_free stress-free rule has a growing "
          "boundary mode for this material and shape (poisson_ratio = "
-      << scene.model.material.poisson_ratio << ", max Re(eigenvalue) / kappa_max = "
-      << r.stability.growth_rate
+      << scene.model.material.poisson_ratio
+      << ", max Re(eigenvalue) / kappa_max = " << r.stability.growth_rate
       << "), which blows up at any dt; use \"operator\": \"variational\" (stable for every "
          "Poisson ratio) or \"stress_free_rule\": \"copy\", or pass --force to run anyway";
     throw RunError(m.str());

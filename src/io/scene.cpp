@@ -391,10 +391,10 @@ Scene parse_scene(std::string_view json_text) {
       m.smoothing_ratio = number(*r, k.path("smoothing_ratio"));
   }
   if (const json* x = o.find("operator"))
-    m.operator_kind = choice<OperatorKind>(
-        *x, "operator", {{"corrected", OperatorKind::Corrected},
-                                      {"thesis", OperatorKind::Thesis},
-                                      {"variational", OperatorKind::Variational}});
+    m.operator_kind = choice<OperatorKind>(*x, "operator",
+                                           {{"corrected", OperatorKind::Corrected},
+                                            {"thesis", OperatorKind::Thesis},
+                                            {"variational", OperatorKind::Variational}});
   if (const json* x = o.find("stress_free_rule"))
     m.boundaries.stress_free_rule = choice<StressFreeRule>(
         *x, "stress_free_rule",

@@ -16,8 +16,8 @@ namespace {
 double oscillator_error(const IntegratorSettings& settings, double dt) {
   const Vec3 k(1.0, 2.0, 0.5), c(0.1, 0.3, 0.05);
   State s;
-  for (auto* f : {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration,
-                  &s.work, &s.scratch_displacement, &s.scratch_velocity})
+  for (auto* f : {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration, &s.work,
+                  &s.scratch_displacement, &s.scratch_velocity})
     f->assign(1, Vec3::Zero());
   s.displacement[0] = Vec3::Ones();
   const AccelerationFunction accel = [&](const std::vector<Vec3>& d, const std::vector<Vec3>& u,
@@ -30,7 +30,8 @@ double oscillator_error(const IntegratorSettings& settings, double dt) {
   double error = 0;
   for (int j = 0; j < 3; ++j) {
     const double z = c[j] / 2, wd = std::sqrt(k[j] - z * z);
-    const double exact = std::exp(-z * t_end) * (std::cos(wd * t_end) + z / wd * std::sin(wd * t_end));
+    const double exact =
+        std::exp(-z * t_end) * (std::cos(wd * t_end) + z / wd * std::sin(wd * t_end));
     error = std::max(error, std::abs(s.displacement[0][j] - exact));
   }
   return error;
@@ -67,8 +68,8 @@ TEST(Integrator, EulerCromerStartupMakesBeemanSecondOrder) {
 
 TEST(Integrator, TopologyChangeFallsBackToEulerCromerForOneStep) {
   State s;
-  for (auto* f : {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration,
-                  &s.work, &s.scratch_displacement, &s.scratch_velocity})
+  for (auto* f : {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration, &s.work,
+                  &s.scratch_displacement, &s.scratch_velocity})
     f->assign(1, Vec3::Zero());
   s.displacement[0] = Vec3::Ones();
   int evaluations = 0;

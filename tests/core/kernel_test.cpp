@@ -28,8 +28,8 @@ TEST(M5Kernel, MatchesThesisPiecesAndIsSmooth) {
   const M5Kernel kernel(h);
   const double sigma = 6.0 / (5.0 * std::numbers::pi);
   for (double s : {0.6, 1.0, 1.4}) {
-    const double piece = -std::pow(s, 4) / 6 + 5 * std::pow(s, 3) / 6 - 5 * s * s / 4 +
-                         5 * s / 24 + 55.0 / 96;
+    const double piece =
+        -std::pow(s, 4) / 6 + 5 * std::pow(s, 3) / 6 - 5 * s * s / 4 + 5 * s / 24 + 55.0 / 96;
     EXPECT_NEAR(kernel.value(s), sigma * piece, 1e-14);
   }
   EXPECT_NEAR(kernel.value(0.0), sigma * 115.0 / 192, 1e-14);
@@ -38,8 +38,8 @@ TEST(M5Kernel, MatchesThesisPiecesAndIsSmooth) {
   for (double q : {0.3, 0.5, 0.9, 1.5, 2.0}) {
     const double e = 1e-5;
     EXPECT_NEAR(kernel.radial(q).dw, (kernel.value(q + e) - kernel.value(q - e)) / (2 * e), 1e-8);
-    EXPECT_NEAR(kernel.radial(q).d2w,
-                (kernel.radial(q + e).dw - kernel.radial(q - e).dw) / (2 * e), 1e-7);
+    EXPECT_NEAR(kernel.radial(q).d2w, (kernel.radial(q + e).dw - kernel.radial(q - e).dw) / (2 * e),
+                1e-7);
   }
 }
 

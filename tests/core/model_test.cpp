@@ -156,10 +156,9 @@ TEST_P(OperatorSpectrum, HasNoGrowingModes) {
   EXPECT_LT(ev.real().maxCoeff(), 1e-10 * largest);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Kernels, OperatorSpectrum,
-    ::testing::Combine(::testing::Values(0.75, 1.0), ::testing::Values(0, 1),
-                       ::testing::Values(0, 1), ::testing::Bool()));
+INSTANTIATE_TEST_SUITE_P(Kernels, OperatorSpectrum,
+                         ::testing::Combine(::testing::Values(0.75, 1.0), ::testing::Values(0, 1),
+                                            ::testing::Values(0, 1), ::testing::Bool()));
 
 }  // namespace
 }  // namespace sphcut
@@ -177,8 +176,8 @@ ModelSpec variational_box(double nu) {
 }
 
 // Patch test on the free faces: uniaxial stress with the exact lateral contraction leaves
-// no force on any particle beyond the two-hop reach of the clamps, free faces, edges and corners included (the
-// traction-free condition is natural). The particles near the clamps do feel a force:
+// no force on any particle beyond the two-hop reach of the clamps, free faces, edges and corners
+// included (the traction-free condition is natural). The particles near the clamps do feel a force:
 // the extrapolated ghosts of Eq. 2.23 make the clamp a constraint on them rather than on
 // nodes of their own (characterised here; it is the O(dx) boundary layer that the
 // stretch test measures as a 0.7 % strain error).
@@ -234,7 +233,8 @@ TEST(VariationalOperator, InteriorReproducesQuadraticFields) {
   for (Index p : m.op.rows) {
     const Int3 c = m.lattice.coord_of(p);
     bool interior = true;  // two hops (the stencil's reach) from every face
-    for (int k = 0; k < 3; ++k) interior = interior && c[k] >= 2 && c[k] < m.spec.body.counts[k] - 2;
+    for (int k = 0; k < 3; ++k)
+      interior = interior && c[k] >= 2 && c[k] < m.spec.body.counts[k] - 2;
     if (!interior) continue;
     ++checked;
     EXPECT_LT((a[p] - expected).norm(), 1e-9) << "particle " << p;

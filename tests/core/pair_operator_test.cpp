@@ -69,8 +69,8 @@ TEST_P(CorrectedOperatorTest, ReproducesLinearAndQuadraticFieldsExactly) {
     for (int j = 0; j < 3; ++j) {
       // Quadratic: x_i x_j has Hessian e_i e_j^T + e_j e_i^T.
       const Field quad = [i, j](const Vec3& x) { return x[i] * x[j]; };
-      const Mat3 exact = Vec3::Unit(i) * Vec3::Unit(j).transpose() +
-                         Vec3::Unit(j) * Vec3::Unit(i).transpose();
+      const Mat3 exact =
+          Vec3::Unit(i) * Vec3::Unit(j).transpose() + Vec3::Unit(j) * Vec3::Unit(i).transpose();
       const Vec3 exact_gradient = c[j] * Vec3::Unit(i) + c[i] * Vec3::Unit(j);
       // Round-off: Hessian weights scale as 1/dx^2 and field values as |c|^2 ~ 5, so
       // cancellation leaves ~1e-15 * 5 / dx^2 * (stencil size): bound 1e-9.

@@ -1,7 +1,6 @@
 #include "sphcut/driver/run.hpp"
 
 #include <gtest/gtest.h>
-
 #include <omp.h>
 #include <sys/wait.h>
 
@@ -53,8 +52,8 @@ TEST(Run, DefaultSceneWritesEveryOutput) {
   EXPECT_EQ(summary["particles"]["ghost"], 1468);
   EXPECT_EQ(summary["steps"], 100);
   EXPECT_NEAR(summary["simulated_time"].get<double>(), 1.0, 1e-12);
-  for (const char* key : {"wall_time_s", "steps_per_second", "max_displacement",
-                          "kinetic_energy", "elastic_energy"})
+  for (const char* key :
+       {"wall_time_s", "steps_per_second", "max_displacement", "kinetic_energy", "elastic_energy"})
     EXPECT_TRUE(summary[key].is_number()) << key;
   // probes.csv: header plus one line per step, including step 0.
   const std::string csv = read(dir / "probes.csv");
@@ -146,9 +145,8 @@ TEST(Cli, RunInfoAndErrors) {
   EXPECT_NE(info.find("stable dt"), std::string::npos) << info;
 
   std::ofstream(dir / "bad.json") << R"({"material": {"poisson_ratio": 0.5}})";
-  EXPECT_EQ(status(cli + " run " + (dir / "bad.json").string() + " 2> " +
-                   (dir / "err.txt").string()),
-            2);
+  EXPECT_EQ(
+      status(cli + " run " + (dir / "bad.json").string() + " 2> " + (dir / "err.txt").string()), 2);
   EXPECT_NE(read(dir / "err.txt").find("material.poisson_ratio = 0.5"), std::string::npos);
 
   std::ofstream(dir / "fast.json") << R"({"time": {"dt": 1.0, "steps": 3}})";

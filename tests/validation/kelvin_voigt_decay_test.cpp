@@ -35,7 +35,8 @@ Decay measure(StressFreeRule rule, OperatorKind op, double relaxation_time) {
   const double length = spec.body.extent().x();
   State s = make_state(m);
   for (Index p : m.op.rows)
-    s.displacement[p].x() = 0.01 * std::sin(std::numbers::pi * m.reference_position[p].x() / length);
+    s.displacement[p].x() =
+        0.01 * std::sin(std::numbers::pi * m.reference_position[p].x() / length);
   const Index probe = m.lattice.index_of({12, 2, 2});
 
   const double dt = 0.5 * estimate_stability(m).dt_beeman;

@@ -37,8 +37,7 @@ double middle_third_slope(const Model& m, const State& s, int component, int axi
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
-StretchResult stretch(StressFreeRule rule, double nu,
-                      OperatorKind op = OperatorKind::Corrected) {
+StretchResult stretch(StressFreeRule rule, double nu, OperatorKind op = OperatorKind::Corrected) {
   ModelSpec spec;
   spec.body.counts = {30, 5, 5};  // length 6 x width
   spec.body.spacing = 1.0;
@@ -71,7 +70,7 @@ StretchResult stretch(StressFreeRule rule, double nu,
 TEST(UniaxialStretch, TractionFreeRuleGivesAxialAndLateralStrain) {
   const double nu = 0.3;
   const StretchResult r = stretch(StressFreeRule::TractionFree, nu);
-  ASSERT_LT(r.residual_velocity, 1e-10);  // at rest: the damped run reached equilibrium
+  ASSERT_LT(r.residual_velocity, 1e-10);         // at rest: the damped run reached equilibrium
   EXPECT_NEAR(r.axial_strain, 0.1, 0.02 * 0.1);  // issue 2: within 2 %
   EXPECT_NEAR(r.lateral_strain_y, -nu * 0.1, 0.05 * nu * 0.1);  // within 5 %
   EXPECT_NEAR(r.lateral_strain_z, -nu * 0.1, 0.05 * nu * 0.1);

@@ -27,7 +27,7 @@ struct Lattice {
   BoxBody body;
   Index layers = 2;
 
-  Int3 dims() const;            // counts + 2 layers
+  Int3 dims() const;             // counts + 2 layers
   Index particle_count() const;  // product of dims
   Index index_of(const Int3& coord) const;
   Int3 coord_of(Index particle) const;

@@ -27,9 +27,9 @@ struct IntegratorSettings {
 };
 
 // acceleration(d, u, out): writes the acceleration of every simulated particle.
-using AccelerationFunction = std::function<void(const std::vector<Vec3>& displacement,
-                                                const std::vector<Vec3>& velocity,
-                                                std::vector<Vec3>& acceleration)>;
+using AccelerationFunction =
+    std::function<void(const std::vector<Vec3>& displacement, const std::vector<Vec3>& velocity,
+                       std::vector<Vec3>& acceleration)>;
 
 // One step of any system given by its acceleration, over the entries listed in `active`.
 void integrate_step(const AccelerationFunction& acceleration, const std::vector<Index>& active,

@@ -11,8 +11,8 @@ namespace sphcut {
 struct Model;
 
 struct StabilityEstimate {
-  Real kappa_max = 0;       // largest |eigenvalue| of the compiled operator
-  Real dt_beeman = 0;       // largest stable dt for Beeman
+  Real kappa_max = 0;        // largest |eigenvalue| of the compiled operator
+  Real dt_beeman = 0;        // largest stable dt for Beeman
   Real dt_euler_cromer = 0;  // largest stable dt for Euler-Cromer
   int iterations = 0;
   // Largest real part of an eigenvalue of the compiled operator of a probe body, relative

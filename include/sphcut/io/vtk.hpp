@@ -15,8 +15,7 @@ namespace sphcut {
 // "kind" (UInt8: 0 material, 1 ghost), "id" (Int32). Ghosts show the displacement
 // their display rule gives. Written atomically.
 std::string particles_vtu(const Model& model, const State& state);
-void write_particles_vtu(const std::filesystem::path& file, const Model& model,
-                         const State& state);
+void write_particles_vtu(const std::filesystem::path& file, const Model& model, const State& state);
 
 // The .pvd collection: (time, file name relative to the .pvd) per frame.
 class PvdIndex {
