@@ -45,4 +45,11 @@ std::optional<Index> first_non_finite(const Model& model, const State& state) {
   return std::nullopt;
 }
 
+std::optional<Index> first_runaway(const Model& model, const State& state, Real bound) {
+  const Real bound2 = bound * bound;
+  for (Index p : model.op.rows)
+    if (!(state.displacement[p].squaredNorm() <= bound2)) return p;
+  return std::nullopt;
+}
+
 }  // namespace sphcut

@@ -175,7 +175,7 @@ Int3 nearest_material_coord(const Lattice& lattice, const Int3& ghost) {
 bool rule_depends_on_consultant(const GhostRuleContext& c, const Int3& ghost) {
   // Ghosts beyond any fixed face extrapolate linearly (Eq. 2.23), also where they lie
   // beyond a stress-free face too: at such edges the clamp dominates. (Fitting both
-  // conditions there was tried and measured unstable for nu >= 0.45.)
+  // conditions there was tried: growing modes from nu = 0.3 on.)
   const std::vector<OutsideFace> faces = faces_beyond(c.lattice, ghost);
   return std::any_of(faces.begin(), faces.end(),
                      [&](const OutsideFace& f) { return is_fixed(c, f); });

@@ -44,7 +44,8 @@ void validate(const ModelSpec& spec) {
          "in general position, above 3 the stencil grows past 1000 neighbours)";
     throw std::invalid_argument(m.str());
   }
-  if (spec.boundaries.stress_free_rule == StressFreeRule::TractionFree &&
+  if (spec.operator_kind != OperatorKind::Variational &&
+      spec.boundaries.stress_free_rule == StressFreeRule::TractionFree &&
       spec.smoothing_ratio > 1.0 + 1e-12) {
     // The traction-free ghosts extrapolate a gradient over ceil(2.5 h / dx) layers; beyond
     // two layers that amplifies short waves (measured: eigenvalues with positive real
@@ -52,7 +53,7 @@ void validate(const ModelSpec& spec) {
     std::ostringstream m;
     m << "smoothing_ratio = " << spec.smoothing_ratio
       << ": the traction_free stress-free rule is verified stable only up to 1.0; use "
-         "stress_free_rule \"copy\" for larger kernels";
+         "stress_free_rule \"copy\" or operator \"variational\" for larger kernels";
     throw std::invalid_argument(m.str());
   }
   if (!spec.gravity.allFinite()) reject("gravity", "must be finite");

@@ -84,13 +84,31 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
   j["elastic_energy"] = r.elastic_energy;
   j["stability"] = {{"kappa_max", r.stability.kappa_max},
                     {"dt_limit_beeman", r.stability.dt_beeman},
-                    {"dt_limit_euler_cromer", r.stability.dt_euler_cromer}};
+                    {"dt_limit_euler_cromer", r.stability.dt_euler_cromer},
+                    {"growth_rate", r.stability.growth_rate}};
   j["frames"] = r.frames;
   nlohmann::json probes = nlohmann::json::array();
   for (std::size_t i = 0; i < scene.probes.size(); ++i)
     probes.push_back({{"name", scene.probes[i].name}, {"particle", probe_particles[i]}});
   j["probes"] = probes;
   return j;
+}
+
+// A linear model displaced by many body sizes beyond what its initial and prescribed
+// displacements account for has blown up, whatever the numbers say.
+Real runaway_displacement(const Scene& scene, const Model& model, const State& state) {
+  const BoxBody& body = scene.model.body;
+  Real imposed = max_displacement(model, state);
+  for (const FaceCondition& face : scene.model.boundaries.faces) {
+    if (face.type != FaceType::Fixed) continue;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Vec3 x = body.origin + Vec3((corner & 1) ? body.extent().x() : 0,
+                                        (corner & 2) ? body.extent().y() : 0,
+                                        (corner & 4) ? body.extent().z() : 0);
+      imposed = std::max(imposed, face.displacement.at(x).norm());
+    }
+  }
+  return 10 * body.extent().maxCoeff() + 2 * imposed;
 }
 
 }  // namespace
@@ -176,18 +194,24 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options) {
     ++r.frames;
   };
 
+  const Real runaway_bound = runaway_displacement(scene, model, state);
   const auto start = std::chrono::steady_clock::now();
   probes.record(state);
   write_frame();
   for (std::int64_t i = 0; i < total; ++i) {
     step(model, state, scene.dt, scene.integrator);
-    if (const std::optional<Index> bad = first_non_finite(model, state)) {
+    std::optional<Index> bad = first_non_finite(model, state);
+    const char* what = "non-finite displacement, velocity or acceleration";
+    if (!bad) {
+      bad = first_runaway(model, state, runaway_bound);
+      what = "runaway displacement (over 10 body sizes beyond the imposed ones)";
+    }
+    if (bad) {
       r.status = RunStatus::Diverged;
       std::ostringstream m;
-      m << "non-finite displacement, velocity or acceleration at step " << state.step << ", "
-        << describe_particle(model, *bad) << "; dt = " << scene.dt
-        << " is likely too large for the material (stable limit " << limit
-        << "), or the damping too small";
+      m << what << " at step " << state.step << ", " << describe_particle(model, *bad)
+        << "; dt = " << scene.dt << " is likely too large for the material (stable limit "
+        << limit << "), or the damping too small";
       r.message = m.str();
       break;
     }

@@ -102,6 +102,21 @@ TEST(Run, DivergenceStopsAtOnceNamingStepAndParticleAndKeepsOutput) {
   EXPECT_EQ(summary["message"], r.message);
 }
 
+// A blow-up is caught while the numbers are still finite: the displacement runs away.
+TEST(Run, RunawayDisplacementStopsTheRunBeforeOverflow) {
+  Scene scene = default_scene();
+  scene.dt = 1.0;
+  scene.steps = 500;  // measured: |d| ~ 1e278 at step 500, still finite
+  scene.output_interval = 0;
+  RunOptions options;
+  options.output_directory = fresh_directory("runaway");
+  options.force = true;
+  const RunSummary r = run_scene(scene, options);
+  ASSERT_EQ(r.status, RunStatus::Diverged);
+  EXPECT_NE(r.message.find("runaway displacement"), std::string::npos) << r.message;
+  EXPECT_LT(r.steps, 100);
+}
+
 TEST(Run, IsDeterministicAcrossRepeatsAndThreadCounts) {
   Scene scene = default_scene();
   scene.model.body.counts = {24, 20, 20};  // above the parallel threshold

@@ -20,4 +20,8 @@ Mat3 displacement_gradient(const Model& model, const std::vector<Vec3>& w, Index
 // First material particle with a non-finite displacement, velocity or acceleration.
 std::optional<Index> first_non_finite(const Model& model, const State& state);
 
+// First material particle displaced by more than `bound`: a linear model whose particles
+// move by many body sizes has blown up, even before the numbers overflow.
+std::optional<Index> first_runaway(const Model& model, const State& state, Real bound);
+
 }  // namespace sphcut

@@ -18,9 +18,9 @@ struct GhostRuleContext {
 // The material particle a ghost is linked to: the nearest one (its clamped coordinate).
 Int3 nearest_material_coord(const Lattice& lattice, const Int3& ghost);
 
-// Whether the rule of this ghost depends on the consulting particle. It does for the
-// linear extrapolation of Eq. 2.23 (ghosts beyond fixed faces only, or beyond any fixed
-// face with the copy rule); the traction-free fit and the copy rule are the same for all.
+// Whether the rule of this ghost depends on the consulting particle: it does for the
+// linear extrapolation of Eq. 2.23, which every ghost beyond a fixed face uses; the
+// traction-free and copy rules of ghosts beyond stress-free faces only are the same for all.
 bool rule_depends_on_consultant(const GhostRuleContext& context, const Int3& ghost);
 
 // The rule of `ghost` as `consultant` (a material particle) sees it.
