@@ -1,7 +1,8 @@
 // Throughput of sphcut::step: the thesis cube (9^3 material particles, 2197 with the two
 // ghost layers) and a ~100k-particle cube (46^3 material), on 1 and 2 OpenMP threads.
 // Default ModelSpec (E = 0.7, nu = 0.3, T = 0.2, h = 0.75 dx, corrected operator, every
-// face stress-free), spacing 1, dt = 0.01, Beeman. Results and method: docs/performance.md.
+// face stress-free), spacing 1, dt = 0.01, Beeman; and the same with the variational
+// operator (two-hop stencil). Results and method: docs/performance.md.
 //
 // Counters:
 //   steps            steps per second (wall clock)
@@ -14,6 +15,7 @@
 #include <cstddef>
 #include <map>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "sphcut/core/integrator.hpp"
@@ -25,14 +27,15 @@ namespace {
 constexpr double kDt = 0.01;
 constexpr int kWarmupSteps = 20;
 
-// Building the 46^3 model takes a while; build each size once per process.
-const sphcut::Model& model_for(int n) {
-  static std::map<int, std::unique_ptr<sphcut::Model>> cache;
-  std::unique_ptr<sphcut::Model>& slot = cache[n];
+// Building the 46^3 model takes a while; build each (size, operator) once per process.
+const sphcut::Model& model_for(int n, sphcut::OperatorKind op) {
+  static std::map<std::pair<int, int>, std::unique_ptr<sphcut::Model>> cache;
+  std::unique_ptr<sphcut::Model>& slot = cache[{n, static_cast<int>(op)}];
   if (!slot) {
     sphcut::ModelSpec spec;
     spec.body.counts = {n, n, n};
     spec.body.spacing = 1.0;
+    spec.operator_kind = op;
     slot = std::make_unique<sphcut::Model>(sphcut::build_model(spec));
   }
   return *slot;
@@ -53,13 +56,14 @@ bool all_finite(const sphcut::State& s) {
   return true;
 }
 
-// range(0): material particles per edge; range(1): OpenMP threads.
+// range(0): material particles per edge; range(1): OpenMP threads; range(2): operator
+// (0 corrected, 2 variational).
 void BM_Step(benchmark::State& bench) {
   const int n = static_cast<int>(bench.range(0));
   const int threads = static_cast<int>(bench.range(1));
   omp_set_num_threads(threads);
 
-  const sphcut::Model& model = model_for(n);
+  const sphcut::Model& model = model_for(n, static_cast<sphcut::OperatorKind>(bench.range(2)));
   sphcut::State state = sphcut::make_state(model);
   // A small uniform dilation about the centre: the free body oscillates, so every step
   // works on non-trivial values.
@@ -94,8 +98,8 @@ void BM_Step(benchmark::State& bench) {
 }
 
 BENCHMARK(BM_Step)
-    ->ArgNames({"n", "threads"})
-    ->ArgsProduct({{9, 46}, {1, 2}})
+    ->ArgNames({"n", "threads", "operator"})
+    ->ArgsProduct({{9, 46}, {1, 2}, {0, 2}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
