@@ -98,13 +98,7 @@ Real boundary_growth_rate(const ModelSpec& spec) {
   constexpr Index probe_size = 6;
   for (Index& c : probe.body.counts) c = std::min(c, probe_size);
   const Model m = build_model(probe);
-  const Index n = m.op.row_count();
-  std::vector<Index> column_of(m.particle_count(), -1);
-  for (Index r = 0; r < n; ++r) column_of[m.op.rows[r]] = r;
-  Eigen::MatrixXd k = Eigen::MatrixXd::Zero(3 * n, 3 * n);
-  for (Index r = 0; r < n; ++r)
-    for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e)
-      k.block(3 * r, 3 * column_of[m.op.columns[e]], 3, 3) = m.op.blocks[e];
+  const Eigen::MatrixXd k = dense_matrix(m.op, m.particle_count());
   const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(k, false).eigenvalues();
   const Real largest = ev.cwiseAbs().maxCoeff();
   // Rigid-body modes are zero eigenvalues; round-off of the dense solver is ~1e-14 of the

@@ -142,13 +142,7 @@ TEST_P(OperatorSpectrum, HasNoGrowingModes) {
   s.boundaries.stress_free_rule = static_cast<StressFreeRule>(rule);
   if (clamped) s.boundaries.faces[0].type = FaceType::Fixed;
   const Model m = build_model(s);
-  const Index n = m.op.row_count();
-  std::vector<Index> column_of(m.particle_count(), -1);
-  for (Index r = 0; r < n; ++r) column_of[m.op.rows[r]] = r;
-  Eigen::MatrixXd k = Eigen::MatrixXd::Zero(3 * n, 3 * n);
-  for (Index r = 0; r < n; ++r)
-    for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e)
-      k.block(3 * r, 3 * column_of[m.op.columns[e]], 3, 3) = m.op.blocks[e];
+  const Eigen::MatrixXd k = dense_matrix(m.op, m.particle_count());
   const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(k, false).eigenvalues();
   const Real largest = ev.cwiseAbs().maxCoeff();
   // Rigid-body modes of a free body are zero eigenvalues; round-off of the dense solver
@@ -250,13 +244,7 @@ TEST(VariationalOperator, IsSymmetricNegativeSemidefiniteWithOnlyRigidZeroModes)
       ModelSpec s = variational_box(nu);
       s.body.counts = counts;
       const Model m = build_model(s);
-      const Index n = m.op.row_count();
-      std::vector<Index> column_of(m.particle_count(), -1);
-      for (Index r = 0; r < n; ++r) column_of[m.op.rows[r]] = r;
-      Eigen::MatrixXd k = Eigen::MatrixXd::Zero(3 * n, 3 * n);
-      for (Index r = 0; r < n; ++r)
-        for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e)
-          k.block(3 * r, 3 * column_of[m.op.columns[e]], 3, 3) = m.op.blocks[e];
+      const Eigen::MatrixXd k = dense_matrix(m.op, m.particle_count());
       EXPECT_LT((k - k.transpose()).norm(), 1e-12 * k.norm());
       const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(k).eigenvalues();
       const Real largest = ev.cwiseAbs().maxCoeff();

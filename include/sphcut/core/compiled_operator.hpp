@@ -2,6 +2,7 @@
 // The right-hand side compiled into one sparse block operator (DESIGN.md section 3):
 // acceleration_a = sum_k K_ak w_k + c_a, with w = d + T u, K already divided by rho and
 // c holding the boundary constants and gravity.
+#include <Eigen/Core>
 #include <vector>
 
 #include "sphcut/core/types.hpp"
@@ -18,6 +19,10 @@ struct CompiledOperator {
   Index row_count() const { return static_cast<Index>(rows.size()); }
   std::size_t memory_bytes() const;
 };
+
+// The operator as a dense (3 rows) x (3 rows) matrix, rows and columns in the order of
+// `rows`: for spectra of small models (tests, the growing-mode probe).
+Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count);
 
 // out[rows[r]] = sum K w + (with_constant ? c : 0) for every row; other entries untouched.
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
