@@ -10,6 +10,7 @@
 #include "sphcut/core/kernel.hpp"
 #include "sphcut/core/neighbors.hpp"
 #include "sphcut/core/pair_operator.hpp"
+#include "sphcut/core/resources.hpp"
 
 namespace sphcut {
 namespace {
@@ -76,6 +77,7 @@ std::size_t Model::memory_bytes() const {
 
 Model build_model(const ModelSpec& spec) {
   validate(spec);
+  check_memory(spec);
   Model model;
   model.spec = spec;
   model.lame = lame_parameters(spec.material);
