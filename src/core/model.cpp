@@ -57,6 +57,19 @@ void validate(const ModelSpec& spec) {
          "stress_free_rule \"copy\" or operator \"variational\" for larger kernels";
     throw std::invalid_argument(m.str());
   }
+  if (spec.operator_kind == OperatorKind::Variational) {
+    for (int axis = 0; axis < 3; ++axis) {
+      if (spec.body.counts[axis] >= 2) continue;
+      // Without stress-free ghosts a particle needs a neighbour along every axis to have
+      // a 3D gradient.
+      std::ostringstream m;
+      m << "body.counts[" << axis << "] = " << spec.body.counts[axis]
+        << ": the variational operator needs at least 2 particles along each axis (a "
+           "gradient across the body); use operator \"corrected\" for a sheet one "
+           "particle thick";
+      throw std::invalid_argument(m.str());
+    }
+  }
   if (!spec.gravity.allFinite()) reject("gravity", "must be finite");
   for (int f = 0; f < face_count; ++f)
     validate_affine(std::string("boundaries.") + face_name(f) + ".displacement",

@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdint>
 #include <limits>
 
@@ -100,11 +101,20 @@ Real boundary_growth_rate(const ModelSpec& spec) {
   const Model m = build_model(probe);
   const Eigen::MatrixXd k = dense_matrix(m.op, m.particle_count());
   const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(k, false).eigenvalues();
-  const Real largest = ev.cwiseAbs().maxCoeff();
-  // Rigid-body modes are zero eigenvalues; round-off of the dense solver is ~1e-14 of the
-  // largest, so growth below 1e-10 of it is indistinguishable from zero.
-  const Real growth = ev.real().maxCoeff() / largest;
-  return growth > 1e-10 ? growth : 0;
+  // A mode with eigenvalue l of K evolves as q'' = l (q + T q'): exponents s with
+  // s^2 - T l s - l = 0. A complex l grows too (for T = 0, s = sqrt(l) has a positive real
+  // part unless l is real and negative), so the real part of l alone does not decide.
+  const Real t = spec.material.relaxation_time;
+  const Real omega_max = std::sqrt(ev.cwiseAbs().maxCoeff());
+  Real growth = 0;
+  for (const std::complex<Real>& l : ev) {
+    const std::complex<Real> root = std::sqrt(t * t * l * l / 4.0 + l);
+    growth = std::max({growth, (t * l / 2.0 + root).real(), (t * l / 2.0 - root).real()});
+  }
+  // Round-off of the dense solver (~1e-14 of the largest eigenvalue) gives the rigid-body
+  // zero modes exponents up to ~1e-7 omega_max; 1e-6 omega_max separates them from growth.
+  const Real relative = growth / omega_max;
+  return relative > 1e-6 ? relative : 0;
 }
 
 StabilityEstimate estimate_stability(const Model& model) {

@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "sphcut/core/ghost_rules.hpp"
@@ -80,11 +81,43 @@ class OffsetAccumulator {
   std::vector<std::uint8_t> used_;
 };
 
+// The odd image of a ghost beyond fixed faces: reflected across each of them in turn,
+// w_g = 2 d(p) - w_image with p the foot point on the face, so that the face holds the
+// prescribed displacement and every affine field meeting it is reproduced. Unlike Eq.
+// 2.23 the rule does not involve the consulting particle, which keeps the clamp a
+// condition on the ghosts alone. Empty when the ghost lies beyond a stress-free face
+// too (then it is left out, like the stress-free ghosts).
+struct OddImage {
+  Index particle;
+  Real sign;
+  Vec3 constant;
+};
+std::optional<OddImage> odd_image(const Model& model, Index ghost) {
+  const Lattice& lat = model.lattice;
+  Int3 g = lat.coord_of(ghost);
+  Real sign = 1;
+  Vec3 constant = Vec3::Zero();
+  for (int axis = 0; axis < 3; ++axis) {
+    const Index n = lat.body.counts[axis];
+    if (g[axis] >= 0 && g[axis] < n) continue;
+    const int face = g[axis] < 0 ? 2 * axis : 2 * axis + 1;
+    const FaceCondition& condition = model.spec.boundaries.faces[face];
+    if (condition.type != FaceType::Fixed) return std::nullopt;
+    Int3 image = g;
+    image[axis] = g[axis] < 0 ? -1 - g[axis] : 2 * n - 1 - g[axis];
+    const Vec3 foot = 0.5 * (lat.position_of(g) + lat.position_of(image));
+    constant += sign * 2.0 * condition.displacement.at(foot);
+    sign = -sign;
+    g = image;
+  }
+  if (!lat.is_material(g)) return std::nullopt;  // a body too thin for the image
+  return OddImage{lat.index_of(g), sign, constant};
+}
+
 }  // namespace
 
 CompiledOperator compile_variational_operator(const Model& model) {
   const Lattice& lat = model.lattice;
-  const GhostRuleContext context{lat, model.spec.boundaries, model.lame};
   const M5Kernel kernel(model.smoothing_length);
   const Real volume = model.particle_volume;
   const Mat9 elasticity = elasticity_matrix(model.lame);
@@ -131,9 +164,7 @@ CompiledOperator compile_variational_operator(const Model& model) {
     Mat3 moment = Mat3::Zero();
     for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e) {
       const Index b = model.pairs.neighbor[e];
-      if (model.kind[b] != ParticleKind::Material &&
-          !rule_depends_on_consultant(context, lat.coord_of(b)))
-        continue;
+      if (model.kind[b] != ParticleKind::Material && !odd_image(model, b)) continue;
       const Vec3 r = model.reference_position[b] - xc;
       const Vec3 k = volume * kernel.gradient(-r);
       moment += r * k.transpose();
@@ -161,18 +192,13 @@ CompiledOperator compile_variational_operator(const Model& model) {
     for (std::size_t si = 0; si < stencil.size(); ++si) {
       const StencilPair& s = stencil[si];
       d[si].push_back({local_index(c), -1.0});
-      const Index rule = model.pairs.rule[s.pair];
-      if (rule < 0) {
-        d[si].push_back({local_index(model.pairs.neighbor[s.pair]), 1.0});
+      const Index b = model.pairs.neighbor[s.pair];
+      if (model.kind[b] == ParticleKind::Material) {
+        d[si].push_back({local_index(b), 1.0});
       } else {
-        for (Index t = model.rules.begin(rule); t < model.rules.end(rule); ++t) {
-          const SourceTerm& term = model.rules.term(t);
-          const Real factor = term.coefficient(0, 0);
-          if ((term.coefficient - factor * Mat3::Identity()).norm() > 1e-12 * std::abs(factor))
-            throw std::logic_error("variational operator: a source rule is not isotropic");
-          d[si].push_back({local_index(term.particle), factor});
-        }
-        pair_constant[si] = model.rules.constant(rule);
+        const OddImage image = *odd_image(model, b);
+        d[si].push_back({local_index(image.particle), image.sign});
+        pair_constant[si] = image.constant;
       }
       for (const auto& [u, sign] : d[si])
         for (int i = 0; i < 3; ++i)

@@ -417,12 +417,15 @@ Scene parse_scene(std::string_view json_text) {
   if (const json* x = o.find("probes")) parse_probes(*x, s.probes);
 
   // Physical ranges are the core's to judge; its field names match our key paths except
-  // for the kernel ratio, which the scene nests under "kernel".
+  // for the kernel ratio, which the scene nests under "kernel", and the particle counts,
+  // which the scene calls "particles" (or derives from "extent").
   try {
     validate(m);
   } catch (const std::invalid_argument& e) {
-    const std::string what = e.what();
-    fail(what.rfind("smoothing_ratio", 0) == 0 ? "kernel." + what : what);
+    std::string what = e.what();
+    if (what.rfind("smoothing_ratio", 0) == 0) what = "kernel." + what;
+    if (what.rfind("body.counts", 0) == 0) what = counts_path + what.substr(11);
+    fail(what);
   }
   check_against_body(s, root, counts_path);
   return s;

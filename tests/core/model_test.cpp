@@ -32,6 +32,7 @@ Real max_norm(const Model& m, const std::vector<Vec3>& a) {
 
 ModelSpec small_box(StressFreeRule rule) {
   ModelSpec s;
+  s.operator_kind = OperatorKind::Corrected;
   s.body.counts = {7, 5, 6};
   s.body.spacing = 0.3;
   s.body.origin = Vec3(-0.4, 0.2, 1.0);
@@ -129,18 +130,20 @@ TEST(Model, PairBlocksReproduceQuadraticFieldsAtEveryParticle) {
 }
 
 // Dense spectrum of the compiled operator (DESIGN.md section 2: check the operator by
-// its spectrum, not by a short run): no eigenvalue with a positive real part, i.e. no
-// growing mode, for both operators and both stress-free rules, free and clamped.
-class OperatorSpectrum : public ::testing::TestWithParam<std::tuple<double, int, int, bool>> {};
+// its spectrum, not by a short run). With the copy rule both strong-form operators have a
+// real, non-positive spectrum on a free body: every mode q'' = l (q + T q') with l <= 0
+// is bounded for any T >= 0. (Clamps do not keep it real: the Eq. 2.23 ghosts depend on
+// the consulting particle, which makes the operator non-symmetric, and so do the
+// traction-free ghosts: BoundaryGrowthRate below.)
+class OperatorSpectrum : public ::testing::TestWithParam<std::tuple<double, int>> {};
 
-TEST_P(OperatorSpectrum, HasNoGrowingModes) {
-  const auto [ratio, op, rule, clamped] = GetParam();
+TEST_P(OperatorSpectrum, CopyRuleSpectrumIsRealAndNonPositive) {
+  const auto [ratio, op] = GetParam();
   ModelSpec s;
   s.body.counts = {6, 5, 5};
   s.smoothing_ratio = ratio;
   s.operator_kind = static_cast<OperatorKind>(op);
-  s.boundaries.stress_free_rule = static_cast<StressFreeRule>(rule);
-  if (clamped) s.boundaries.faces[0].type = FaceType::Fixed;
+  s.boundaries.stress_free_rule = StressFreeRule::Copy;
   const Model m = build_model(s);
   const Eigen::MatrixXd k = dense_matrix(m.op, m.particle_count());
   const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(k, false).eigenvalues();
@@ -148,11 +151,12 @@ TEST_P(OperatorSpectrum, HasNoGrowingModes) {
   // Rigid-body modes of a free body are zero eigenvalues; round-off of the dense solver
   // is ~1e-14 of the largest eigenvalue, so 1e-10 separates zero from growth.
   EXPECT_LT(ev.real().maxCoeff(), 1e-10 * largest);
+  EXPECT_LT(ev.imag().cwiseAbs().maxCoeff(), 1e-10 * largest);
 }
 
 INSTANTIATE_TEST_SUITE_P(Kernels, OperatorSpectrum,
-                         ::testing::Combine(::testing::Values(0.75, 1.0), ::testing::Values(0, 1),
-                                            ::testing::Values(0, 1), ::testing::Bool()));
+                         ::testing::Combine(::testing::Values(0.75, 1.0, 1.5),
+                                            ::testing::Values(0, 1)));
 
 }  // namespace
 }  // namespace sphcut
@@ -169,13 +173,11 @@ ModelSpec variational_box(double nu) {
   return s;
 }
 
-// Patch test on the free faces: uniaxial stress with the exact lateral contraction leaves
-// no force on any particle beyond the two-hop reach of the clamps, free faces, edges and corners
-// included (the traction-free condition is natural). The particles near the clamps do feel a force:
-// the extrapolated ghosts of Eq. 2.23 make the clamp a constraint on them rather than on
-// nodes of their own (characterised here; it is the O(dx) boundary layer that the
-// stretch test measures as a 0.7 % strain error).
-TEST(VariationalOperator, UniaxialStressIsExactOffTheClamps) {
+// Patch test: uniaxial stress with the exact lateral contraction, clamped at both x faces
+// to the same field, leaves no force on any particle: the traction-free condition is the
+// energy's natural one, and the odd images of the clamp ghosts hold the prescribed
+// displacement on the face.
+TEST(VariationalOperator, UniaxialStressIsExactEquilibrium) {
   for (double nu : {0.0, 0.3, 0.49}) {
     ModelSpec s = variational_box(nu);
     AffineField f;
@@ -188,16 +190,10 @@ TEST(VariationalOperator, UniaxialStressIsExactOffTheClamps) {
     std::vector<Vec3> d(m.particle_count(), Vec3::Zero()), u = d, work = d, a = d;
     for (Index p : m.op.rows) d[p] = f.at(m.reference_position[p]);
     evaluate_acceleration(m, d, u, work, a);
-    Real off_clamp = 0, at_clamp = 0;
-    for (Index p : m.op.rows) {
-      const Index x = m.lattice.coord_of(p)[0];
-      // Within the operator's two-hop reach of a clamp, or beyond it.
-      Real& worst = (x <= 1 || x >= s.body.counts[0] - 2) ? at_clamp : off_clamp;
-      worst = std::max(worst, a[p].norm());
-    }
+    Real worst = 0;
+    for (Index p : m.op.rows) worst = std::max(worst, a[p].norm());
     // Round-off: blocks ~ (lambda + 2 mu) / (rho dx^2) ~ 100 at nu = 0.49, 125 terms.
-    EXPECT_LT(off_clamp, 1e-10) << "nu " << nu;
-    EXPECT_GT(at_clamp, 1e-3) << "nu " << nu;
+    EXPECT_LT(worst, 1e-10) << "nu " << nu;
   }
 }
 
@@ -263,17 +259,30 @@ namespace sphcut {
 namespace {
 
 // Characterisation (docs/physics.md): the strong-form operator with traction-free ghosts
-// is not symmetric and grows boundary modes for high Poisson ratios (and for bodies only
-// two or three particles thick); run and info detect them with this probe.
-TEST(BoundaryGrowthRate, DetectsTractionFreeInstabilityAtHighPoissonRatio) {
+// is not symmetric; its complex eigenvalues make modes grow unless the Kelvin-Voigt
+// damping outweighs them, and at high Poisson ratios even real ones cross zero. The
+// probe that run and info use detects both.
+TEST(BoundaryGrowthRate, DetectsTractionFreeGrowth) {
+  // The thesis scene with the corrected operator (scenes/thesis_prestretch.json).
   ModelSpec s;
+  s.operator_kind = OperatorKind::Corrected;
   s.body.counts = {9, 9, 9};
-  s.boundaries.faces[0].type = FaceType::Fixed;
-  s.material.poisson_ratio = 0.3;
-  EXPECT_EQ(boundary_growth_rate(s), 0.0);  // the thesis cube at nu = 0.3: stable
+  s.body.spacing = 0.25;
+  AffineField prestretch;
+  prestretch.gradient(0, 0) = 0.1;
+  s.boundaries.faces[0] = {FaceType::Fixed, prestretch};
+  s.boundaries.faces[1] = {FaceType::Fixed, prestretch};
+  s.material = {0.7, 0.3, 0.2, 1.0};
+  EXPECT_EQ(boundary_growth_rate(s), 0.0);  // damped enough (the thesis parameters)
+  s.material.relaxation_time = 0;
+  EXPECT_GT(boundary_growth_rate(s), 1e-3);  // undamped: the complex modes grow
+  s.material.relaxation_time = 0.2;
   s.material.poisson_ratio = 0.45;
-  EXPECT_GT(boundary_growth_rate(s), 1e-4);
+  EXPECT_GT(boundary_growth_rate(s), 1e-3);              // high nu: grows despite the damping
   s.boundaries.stress_free_rule = StressFreeRule::Copy;  // the copy rule is stable
+  EXPECT_EQ(boundary_growth_rate(s), 0.0);
+  s.operator_kind = OperatorKind::Variational;  // and so is the variational operator
+  s.boundaries.stress_free_rule = StressFreeRule::TractionFree;
   EXPECT_EQ(boundary_growth_rate(s), 0.0);
 }
 

@@ -70,7 +70,7 @@ void expect_thesis_scene(const Scene& s) {
   EXPECT_EQ(m.body.spacing, 0.25);
   EXPECT_EQ(m.body.origin, Vec3::Zero());
   EXPECT_EQ(m.smoothing_ratio, 0.75);
-  EXPECT_EQ(m.operator_kind, OperatorKind::Corrected);
+  EXPECT_EQ(m.operator_kind, OperatorKind::Variational);
   EXPECT_EQ(m.boundaries.stress_free_rule, StressFreeRule::TractionFree);
   for (int f = 0; f < face_count; ++f) {
     const FaceCondition& c = m.boundaries.faces[static_cast<std::size_t>(f)];
@@ -426,6 +426,21 @@ TEST(SceneLoad, ErrorsNameTheFile) {
   }
   EXPECT_THROW(load_scene(dir), SceneError);
   std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace sphcut
+
+namespace sphcut {
+namespace {
+
+// A sheet one particle thick has no gradient across it without stress-free ghosts.
+TEST(SceneReject, VariationalSheetOneParticleThick) {
+  EXPECT_TRUE(rejected(R"({"body": {"particles": [9, 9, 1], "spacing": 0.25}})",
+                       {"body.particles[2] = 1", "variational", "corrected"}));
+  EXPECT_TRUE(rejected(R"({"operator": "variational",
+                           "body": {"particles": [9, 9, 1], "spacing": 0.25}})",
+                       {"body.particles[2] = 1"}));
 }
 
 }  // namespace

@@ -15,14 +15,15 @@ namespace sphcut {
 
 enum class OperatorKind : std::uint8_t {
   // Per-particle Taylor correction of the kernel Hessian: reproduces every linear and
-  // quadratic field exactly (DESIGN.md section 2). The default.
+  // quadratic field exactly (DESIGN.md section 2). With traction-free ghosts it is not
+  // symmetric and grows modes on slender bodies and at high nu (docs/physics.md).
   Corrected,
   // The plain SPH second derivative of thesis Eq. 2.6 with the normalised kernel.
   Thesis,
   // Forces from the discrete elastic energy sum_a V_a psi(grad w_a) (corrected gradients,
   // plus a pairwise hourglass term): symmetric, so stable for every nu, and traction-free
-  // as its natural boundary condition (stress-free ghosts are not used). See
-  // variational_operator.hpp.
+  // as its natural boundary condition (stress-free ghosts are not used); exact for every
+  // affine field meeting the face conditions. The default. See variational_operator.hpp.
   Variational,
 };
 
@@ -30,7 +31,7 @@ struct ModelSpec {
   Material material;
   BoxBody body;
   Real smoothing_ratio = 0.75;  // h / dx
-  OperatorKind operator_kind = OperatorKind::Corrected;
+  OperatorKind operator_kind = OperatorKind::Variational;
   BoxBoundaries boundaries;
   Vec3 gravity = Vec3::Zero();  // body acceleration
 };

@@ -15,8 +15,8 @@ struct StabilityEstimate {
   Real dt_beeman = 0;        // largest stable dt for Beeman
   Real dt_euler_cromer = 0;  // largest stable dt for Euler-Cromer
   int iterations = 0;
-  // Largest real part of an eigenvalue of the compiled operator of a probe body, relative
-  // to kappa_max: > 0 means a mode that grows at any dt (see boundary_growth_rate).
+  // Largest growth exponent of a mode of a probe body, relative to sqrt(kappa_max):
+  // > 0 means a mode that grows at any dt (see boundary_growth_rate).
   Real growth_rate = 0;
   Real dt_limit(IntegratorKind kind) const {
     return kind == IntegratorKind::Beeman ? dt_beeman : dt_euler_cromer;
@@ -35,8 +35,11 @@ Real stable_time_step(IntegratorKind kind, Real kappa_max, Real relaxation_time)
 // bodies or high Poisson ratios its spectrum has eigenvalues with a positive real part
 // (docs/physics.md). They are boundary modes, so a probe box with the model's material,
 // kernel, rules and faces and at most 6 particles along each axis shows them: its dense
-// spectrum is computed (about a second). Returns max Re(eigenvalue) / max |eigenvalue|, or 0
-// without computing for the operators measured stable for every nu (variational; copy rule).
+// spectrum is computed (about a second). Returns the largest growth exponent of its modes
+// (Kelvin-Voigt damping included) over sqrt(max |eigenvalue|), or 0 without computing for
+// the operators measured stable (variational; copy rule). Modes of long slender bodies
+// can escape the probe (a 30x4x4 clamped bar at nu = 0.3 does); the run's runaway and
+// energy checks stay the backstop.
 Real boundary_growth_rate(const ModelSpec& spec);
 
 StabilityEstimate estimate_stability(const Model& model);
