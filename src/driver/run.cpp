@@ -2,7 +2,9 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -12,6 +14,7 @@
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/io/atomic_file.hpp"
+#include "sphcut/io/checkpoint.hpp"
 #include "sphcut/io/vtk.hpp"
 
 namespace sphcut {
@@ -34,31 +37,49 @@ std::string describe_particle(const Model& model, Index p) {
   return s.str();
 }
 
-// Probe recorder: snaps each probe once, appends one CSV line per step.
+// Probe recorder: snaps each probe once, appends one CSV line per step. The text is kept
+// whole so that a checkpoint can store it and a resumed run continue it.
 class ProbeRecorder {
  public:
   ProbeRecorder(const Model& model, const std::vector<Probe>& probes) {
-    csv_ << "step,time";
+    csv_ = "step,time";
     for (const Probe& p : probes) {
       particles_.push_back(nearest_material_particle(model, p.position));
-      csv_ << ',' << p.name << "_dx," << p.name << "_dy," << p.name << "_dz";
+      csv_ += ',' + p.name + "_dx," + p.name + "_dy," + p.name + "_dz";
     }
-    csv_ << '\n';
-    csv_.precision(17);
+    csv_ += '\n';
   }
+  // %.17g: the text an ostream with precision 17 writes, enough to round-trip.
   void record(const State& s) {
-    csv_ << s.step << ',' << s.time;
+    append("%lld", static_cast<long long>(s.step));
+    append(",%.17g", s.time);
     for (Index p : particles_)
-      csv_ << ',' << s.displacement[p].x() << ',' << s.displacement[p].y() << ','
-           << s.displacement[p].z();
-    csv_ << '\n';
+      for (int k = 0; k < 3; ++k) append(",%.17g", s.displacement[p][k]);
+    csv_ += '\n';
   }
-  std::string text() const { return csv_.str(); }
+  const std::string& text() const { return csv_; }
   const std::vector<Index>& particles() const { return particles_; }
+  // Continues a stored CSV: it must have this recorder's header and one row per step
+  // 0 .. `step`.
+  bool restore(std::string text, std::int64_t step) {
+    const std::size_t header = csv_.size();
+    if (text.compare(0, header, csv_) != 0) return false;
+    const auto rows =
+        std::count(text.begin() + static_cast<std::ptrdiff_t>(header), text.end(), '\n');
+    if (rows != step + 1 || (!text.empty() && text.back() != '\n')) return false;
+    csv_ = std::move(text);
+    return true;
+  }
 
  private:
+  template <class T>
+  void append(const char* format, T value) {
+    char buffer[40];
+    const int n = std::snprintf(buffer, sizeof buffer, format, value);
+    csv_.append(buffer, static_cast<std::size_t>(n));
+  }
   std::vector<Index> particles_;
-  std::ostringstream csv_;
+  std::string csv_;
 };
 
 nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
@@ -71,11 +92,12 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
                     {"ghost", r.ghost_particles},
                     {"total", r.material_particles + r.ghost_particles}};
   j["steps"] = r.steps;
+  if (r.resumed_from) j["resumed_from"] = *r.resumed_from;
   j["dt"] = scene.dt;
   j["integrator"] = integrator_name(scene.integrator.kind);
   j["simulated_time"] = r.simulated_time;
   j["wall_time_s"] = r.wall_time;
-  const Real sps = r.wall_time > 0 ? static_cast<Real>(r.steps) / r.wall_time : 0;
+  const Real sps = r.wall_time > 0 ? static_cast<Real>(r.steps_taken()) / r.wall_time : 0;
   j["steps_per_second"] = sps;
   j["particle_steps_per_second"] = sps * r.material_particles;
   j["threads"] = threads;
@@ -86,7 +108,9 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
                     {"dt_limit_beeman", r.stability.dt_beeman},
                     {"dt_limit_euler_cromer", r.stability.dt_euler_cromer},
                     {"growth_rate", r.stability.growth_rate}};
+  j["energy_bound"] = r.energy_bound;
   j["frames"] = r.frames;
+  if (!r.last_good_checkpoint.empty()) j["last_good_checkpoint"] = r.last_good_checkpoint.string();
   nlohmann::json probes = nlohmann::json::array();
   for (std::size_t i = 0; i < scene.probes.size(); ++i)
     probes.push_back({{"name", scene.probes[i].name}, {"particle", probe_particles[i]}});
@@ -94,11 +118,11 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
   return j;
 }
 
-// A linear model displaced by many body sizes beyond what its initial and prescribed
-// displacements account for has blown up, whatever the numbers say.
-Real runaway_displacement(const Scene& scene, const Model& model, const State& state) {
+// The largest displacement the fixed faces prescribe anywhere on the body (at a corner:
+// the fields are affine).
+Real largest_imposed_displacement(const Scene& scene) {
   const BoxBody& body = scene.model.body;
-  Real imposed = max_displacement(model, state);
+  Real imposed = 0;
   for (const FaceCondition& face : scene.model.boundaries.faces) {
     if (face.type != FaceType::Fixed) continue;
     for (int corner = 0; corner < 8; ++corner) {
@@ -108,7 +132,238 @@ Real runaway_displacement(const Scene& scene, const Model& model, const State& s
       imposed = std::max(imposed, face.displacement.at(x).norm());
     }
   }
-  return 10 * body.extent().maxCoeff() + 2 * imposed;
+  return imposed;
+}
+
+// A linear model displaced by many body sizes beyond what its initial and prescribed
+// displacements account for has blown up, whatever the numbers say.
+Real runaway_displacement(const Scene& scene, const Model& model, const State& initial) {
+  const Real imposed =
+      std::max(max_displacement(model, initial), largest_imposed_displacement(scene));
+  return 10 * scene.model.body.extent().maxCoeff() + 2 * imposed;
+}
+
+// Energy enters a Kelvin-Voigt solid only as the initial state, the work of gravity and the
+// static field the fixed faces prescribe; damping only removes it. So a sound run stays
+// within a small multiple of the largest of these (the discrete energy is not exactly the
+// operator's, hence the generous factor applied to it). Gravity can do at most m |g| times
+// a body size before the runaway check fires anyway; the prescribed field is bounded by a
+// uniform strain of twice the largest prescribed displacement over the smallest extent.
+Real reference_energy(const Scene& scene, const Model& model, const State& initial) {
+  const Vec3 extent = scene.model.body.extent();
+  const Index material = model.count(ParticleKind::Material);
+  const Real volume = model.particle_volume * material;
+  const Real initial_energy = kinetic_energy(model, initial) + elastic_energy(model, initial);
+  const Real gravity_work =
+      model.particle_mass * material * scene.model.gravity.norm() * extent.maxCoeff();
+  const Real strain = 2 * largest_imposed_displacement(scene) / extent.minCoeff();
+  const Real stiffness = model.lame.mu + 1.5 * std::abs(model.lame.lambda);  // psi <= this |eps|^2
+  const Real prescribed = volume * stiffness * strain * strain;
+  // A run at rest has no energy at all; strain 1e-6 keeps the bound above rounding.
+  const Real floor = volume * model.lame.mu * 1e-12;
+  return std::max({initial_energy, gravity_work, prescribed}) + floor;
+}
+
+constexpr Real energy_growth_factor = 100;
+
+Index largest_norm(const Model& model, const std::vector<Vec3>& v) {
+  Index best = model.op.rows.empty() ? 0 : model.op.rows.front();
+  Real largest = -1;
+  for (Index p : model.op.rows)
+    if (v[p].squaredNorm() > largest) {
+      largest = v[p].squaredNorm();
+      best = p;
+    }
+  return best;
+}
+
+// The dynamic part of a state (the scratch arrays are not needed to continue).
+void copy_dynamic(const State& from, State& to) {
+  to.displacement = from.displacement;
+  to.velocity = from.velocity;
+  to.acceleration = from.acceleration;
+  to.previous_acceleration = from.previous_acceleration;
+  to.time = from.time;
+  to.step = from.step;
+  to.acceleration_valid = from.acceleration_valid;
+  to.history = from.history;
+}
+
+// Everything a run needs besides its options: a new one starts at the scene's initial
+// state, a resumed one at the checkpoint's.
+struct RunStart {
+  RunStart(const Scene& s, std::string_view text, const Model& m, const StabilityEstimate& e)
+      : scene(s), scene_text(text), model(m), stability(e) {}
+  const Scene& scene;
+  std::string_view scene_text;  // empty: no checkpoints can be written
+  const Model& model;
+  StabilityEstimate stability;
+  std::int64_t total = 0;
+  std::int64_t checkpoint_every = 0;
+  State state;
+  std::optional<std::string> probes_csv;  // set when resumed
+  std::vector<CheckpointFrame> frames;
+  std::optional<std::int64_t> resumed_from;
+};
+
+void check_checkpoint_interval(std::int64_t every, bool have_scene_text) {
+  if (every < 0) throw RunError("checkpoint interval " + std::to_string(every) + " is negative");
+  if (every > 0 && !have_scene_text)
+    throw RunError("checkpoints need the scene's JSON text (run_scene with scene_text)");
+}
+
+int apply_threads(const RunOptions& options) {
+  if (options.threads > 0) omp_set_num_threads(options.threads);
+  return options.threads > 0 ? options.threads : omp_get_max_threads();
+}
+
+RunSummary execute(RunStart start, const RunOptions& options, int threads) {
+  const Scene& scene = start.scene;
+  const Model& model = start.model;
+  RunSummary r;
+  r.material_particles = model.count(ParticleKind::Material);
+  r.ghost_particles = model.count(ParticleKind::Ghost);
+  r.stability = start.stability;
+  r.resumed_from = start.resumed_from;
+  const bool can_checkpoint = !start.scene_text.empty();
+  check_checkpoint_interval(start.checkpoint_every, can_checkpoint);
+
+  const std::filesystem::path& dir = options.output_directory;
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw RunError("cannot create output directory '" + dir.string() + "': " + ec.message());
+
+  State& state = start.state;
+  ProbeRecorder probes(model, scene.probes);
+  if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
+    throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +
+                          std::to_string(state.step));
+  std::vector<CheckpointFrame>& frames = start.frames;
+  PvdIndex pvd;
+  for (const CheckpointFrame& f : frames) pvd.add(f.time, f.file);
+  auto write_frame = [&] {
+    const std::string name = frame_name(state.step);
+    write_particles_vtu(dir / name, model, state);
+    pvd.add(state.time, name);
+    frames.push_back({state.time, name});
+    pvd.write(dir / "particles.pvd");  // after every frame: a killed run keeps a valid index
+  };
+  auto checkpoint_of = [&](const State& s, std::size_t csv_size, std::size_t frame_count) {
+    Checkpoint c;
+    c.scene_text = start.scene_text;
+    c.total_steps = start.total;
+    c.checkpoint_every = start.checkpoint_every;
+    c.stability = start.stability;
+    copy_dynamic(s, c.state);
+    c.probes_csv = probes.text().substr(0, csv_size);
+    c.frames.assign(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(frame_count));
+    return c;
+  };
+
+  // Both bounds from the scene's initial state, so that a resumed run has the same ones.
+  const State initial = initial_state(model, scene);
+  const Real runaway_bound = runaway_displacement(scene, model, initial);
+  const std::int64_t energy_interval = std::max<std::int64_t>(options.energy_check_interval, 0);
+  const Real energy_reference = energy_interval > 0 ? reference_energy(scene, model, initial) : 0;
+  r.energy_bound = energy_growth_factor * energy_reference;
+
+  // The state most recently checked good, with how far its outputs had got, for
+  // last_good_checkpoint.bin: copied at energy checks, frames and checkpoints.
+  State good;
+  std::size_t good_csv = 0, good_frames = 0;
+  auto keep_good = [&] {
+    copy_dynamic(state, good);
+    good_csv = probes.text().size();
+    good_frames = frames.size();
+  };
+
+  const auto clock_start = std::chrono::steady_clock::now();
+  if (!start.resumed_from) {
+    probes.record(state);
+    write_frame();
+  }
+  keep_good();
+  const std::int64_t total = start.total;
+  const std::int64_t every = start.checkpoint_every;
+  // Cuts come later: the step of the last edit of the model, for the blow-up cause.
+  const std::optional<std::int64_t> last_model_edit_step;
+  while (state.step < total) {
+    step(model, state, scene.dt, scene.integrator);
+    const std::int64_t n = state.step;
+    const bool last = n == total;
+    const bool frame = last || (scene.output_interval > 0 && n % scene.output_interval == 0);
+    const bool checkpoint = every > 0 && (n % every == 0 || last);
+    const bool check_energy =
+        energy_interval > 0 && (n % energy_interval == 0 || frame || checkpoint);
+
+    // Text only on a stop: an ostringstream per step would cost more than the checks.
+    auto text = [](const auto&... parts) {
+      std::ostringstream m;
+      m.precision(6);
+      (m << ... << parts);
+      return m.str();
+    };
+    std::optional<Index> bad = first_non_finite(model, state);
+    std::string what;
+    if (bad) {
+      what = text("non-finite displacement, velocity or acceleration at step ", n, ", ",
+                  describe_particle(model, *bad));
+    } else if (first_runaway(model, state, runaway_bound)) {
+      bad = largest_norm(model, state.displacement);
+      what = text("runaway displacement (over 10 body sizes beyond the imposed ones) at step ", n,
+                  ", largest at ", describe_particle(model, *bad),
+                  " (|d| = ", state.displacement[*bad].norm(), ")");
+    } else if (check_energy) {
+      const Real energy = kinetic_energy(model, state) + elastic_energy(model, state);
+      if (!(energy <= r.energy_bound)) {
+        bad = largest_norm(model, state.acceleration);
+        what = text("energy growth at step ", n, ": total energy ", energy, " is over ",
+                    energy_growth_factor, " times the reference energy ", energy_reference,
+                    "; largest |acceleration| at ", describe_particle(model, *bad), " (",
+                    state.acceleration[*bad].norm(), ")");
+      }
+    }
+    if (bad) {
+      r.status = RunStatus::Diverged;
+      what += "; likely cause: " + likely_blow_up_cause(scene, r.stability, last_model_edit_step);
+      if (can_checkpoint) {
+        r.last_good_checkpoint = dir / "last_good_checkpoint.bin";
+        write_checkpoint(r.last_good_checkpoint, checkpoint_of(good, good_csv, good_frames));
+        what += "; the last good state (step " + std::to_string(good.step) + ") is kept in " +
+                r.last_good_checkpoint.string();
+      } else {
+        what += "; no last good state kept (the run has no scene text to checkpoint)";
+      }
+      r.message = std::move(what);
+      break;
+    }
+    probes.record(state);
+    if (frame) write_frame();
+    if (check_energy || frame || checkpoint) keep_good();
+    if (checkpoint) {
+      write_checkpoint(dir / "checkpoint.bin",
+                       checkpoint_of(state, probes.text().size(), frames.size()));
+      ++r.checkpoints;
+    }
+    if (options.progress) options.progress(state.step, total);
+  }
+  r.wall_time = std::chrono::duration<Real>(std::chrono::steady_clock::now() - clock_start).count();
+  r.steps = state.step;
+  r.simulated_time = state.time;
+  r.frames = static_cast<int>(frames.size());
+  if (r.status == RunStatus::Completed) {
+    r.max_displacement = max_displacement(model, state);
+    r.kinetic_energy = kinetic_energy(model, state);
+    r.elastic_energy = elastic_energy(model, state);
+  } else {
+    const Real nan = std::numeric_limits<Real>::quiet_NaN();
+    r.max_displacement = r.kinetic_energy = r.elastic_energy = nan;
+  }
+  write_file_atomically(dir / "probes.csv", probes.text());
+  write_file_atomically(dir / "summary.json",
+                        summary_json(scene, r, probes.particles(), threads).dump(2) + "\n");
+  return r;
 }
 
 }  // namespace
@@ -145,97 +400,106 @@ SceneInfo describe(const Scene& scene) {
   return info;
 }
 
+std::string likely_blow_up_cause(const Scene& scene, const StabilityEstimate& stability,
+                                 std::optional<std::int64_t> last_model_edit_step) {
+  const Real limit = stability.dt_limit(scene.integrator.kind);
+  std::ostringstream m;
+  m.precision(6);
+  if (last_model_edit_step) {
+    // A cut frees particles and changes the operator; its limit was estimated before.
+    m << "too little damping after a cut (the model was edited at step " << *last_model_edit_step
+      << "; raise material.relaxation_time = " << scene.model.material.relaxation_time
+      << " or lower time.dt = " << scene.dt << ", whose stable limit before the cut was " << limit
+      << ")";
+  } else if (scene.dt > limit) {
+    m << "dt too large for the material (stable limit " << limit << " for "
+      << integrator_name(scene.integrator.kind) << ", time.dt = " << scene.dt << ")";
+  } else if (stability.growth_rate > 0) {
+    m << "a growing boundary mode of the operator (growth exponent / sqrt(kappa_max) = "
+      << stability.growth_rate << "), which grows at any dt; use \"operator\": \"variational\"";
+  } else {
+    m << "dt = " << scene.dt << " is inside the estimated stable limit " << limit
+      << ", so the damping is too small or the estimate too optimistic: lower dt or raise "
+         "material.relaxation_time";
+  }
+  return m.str();
+}
+
 RunSummary run_scene(const Scene& scene, const RunOptions& options) {
-  if (options.threads > 0) omp_set_num_threads(options.threads);
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  return run_scene(scene, std::string_view(), options);
+}
+
+RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options) {
+  check_checkpoint_interval(options.checkpoint_every.value_or(0), !scene_text.empty());
+  const int threads = apply_threads(options);
   const Model model = build_model(scene.model);
-  RunSummary r;
-  r.material_particles = model.count(ParticleKind::Material);
-  r.ghost_particles = model.count(ParticleKind::Ghost);
-  r.stability = estimate_stability(model);
-  const Real limit = r.stability.dt_limit(scene.integrator.kind);
+  const StabilityEstimate stability = estimate_stability(model);
+  const Real limit = stability.dt_limit(scene.integrator.kind);
   if (scene.dt > limit && !options.force) {
     std::ostringstream m;
     m.precision(6);
     m << "time.dt = " << scene.dt << " is above the largest stable explicit step " << limit
       << " for this model (" << integrator_name(scene.integrator.kind)
-      << ", kappa_max = " << r.stability.kappa_max
-      << ", T = " << scene.model.material.relaxation_time
+      << ", kappa_max = " << stability.kappa_max << ", T = " << scene.model.material.relaxation_time
       << "); lower dt (or relaxation_time), or pass --force to run anyway";
     throw RunError(m.str());
   }
 
-  if (r.stability.growth_rate > 0 && !options.force) {
+  if (stability.growth_rate > 0 && !options.force) {
     std::ostringstream m;
     m.precision(3);
     m << "the corrected operator with the traction_free stress-free rule has a growing "
          "boundary mode for this material and shape (poisson_ratio = "
       << scene.model.material.poisson_ratio
-      << ", max Re(eigenvalue) / kappa_max = " << r.stability.growth_rate
+      << ", growth exponent / sqrt(kappa_max) = " << stability.growth_rate
       << "), which blows up at any dt; use \"operator\": \"variational\" (stable for every "
          "Poisson ratio) or \"stress_free_rule\": \"copy\", or pass --force to run anyway";
     throw RunError(m.str());
   }
-  const std::filesystem::path& dir = options.output_directory;
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir))
-    throw RunError("cannot create output directory '" + dir.string() + "': " + ec.message());
+  RunStart start(scene, scene_text, model, stability);
+  start.total = options.steps.value_or(scene.steps);
+  start.checkpoint_every = options.checkpoint_every.value_or(0);
+  start.state = initial_state(model, scene);
+  return execute(std::move(start), options, threads);
+}
 
-  State state = initial_state(model, scene);
-  ProbeRecorder probes(model, scene.probes);
-  PvdIndex pvd;
-  const std::int64_t total = options.steps.value_or(scene.steps);
-  auto write_frame = [&] {
-    const std::string name = frame_name(state.step);
-    write_particles_vtu(dir / name, model, state);
-    pvd.add(state.time, name);
-    pvd.write(dir / "particles.pvd");  // after every frame: a killed run keeps a valid index
-    ++r.frames;
-  };
+RunSummary resume_run(const std::filesystem::path& file, const RunOptions& options) {
+  const int threads = apply_threads(options);
+  Checkpoint c = read_checkpoint(file);
+  const std::string name = file.string();
+  Scene scene;
+  try {
+    scene = parse_scene(c.scene_text);
+  } catch (const SceneError& e) {
+    throw CheckpointError("checkpoint " + name + ": its scene does not parse: " + e.what());
+  }
+  const Model model = build_model(scene.model);
+  check_against_model(c, model, name);
 
-  const Real runaway_bound = runaway_displacement(scene, model, state);
-  const auto start = std::chrono::steady_clock::now();
-  probes.record(state);
-  write_frame();
-  for (std::int64_t i = 0; i < total; ++i) {
-    step(model, state, scene.dt, scene.integrator);
-    std::optional<Index> bad = first_non_finite(model, state);
-    const char* what = "non-finite displacement, velocity or acceleration";
-    if (!bad) {
-      bad = first_runaway(model, state, runaway_bound);
-      what = "runaway displacement (over 10 body sizes beyond the imposed ones)";
-    }
-    if (bad) {
-      r.status = RunStatus::Diverged;
-      std::ostringstream m;
-      m << what << " at step " << state.step << ", " << describe_particle(model, *bad)
-        << "; dt = " << scene.dt << " is likely too large for the material (stable limit "
-        << limit << "), or the damping too small";
-      r.message = m.str();
-      break;
-    }
-    probes.record(state);
-    const bool last = i + 1 == total;
-    if (last || (scene.output_interval > 0 && state.step % scene.output_interval == 0))
-      write_frame();
-    if (options.progress) options.progress(state.step, total);
+  RunStart start(scene, c.scene_text, model, c.stability);
+  start.total = options.steps.value_or(c.total_steps);
+  if (start.total < c.state.step)
+    throw RunError("cannot resume " + name + " to step " + std::to_string(start.total) +
+                   ": the checkpoint is already at step " + std::to_string(c.state.step));
+  start.checkpoint_every = options.checkpoint_every.value_or(c.checkpoint_every);
+  // make_state sizes the scratch arrays; the stored ones carry the run.
+  start.state = make_state(model);
+  start.state.displacement = std::move(c.state.displacement);
+  start.state.velocity = std::move(c.state.velocity);
+  start.state.acceleration = std::move(c.state.acceleration);
+  start.state.previous_acceleration = std::move(c.state.previous_acceleration);
+  start.state.time = c.state.time;
+  start.state.step = c.state.step;
+  start.state.acceleration_valid = c.state.acceleration_valid;
+  start.state.history = c.state.history;
+  start.probes_csv = std::move(c.probes_csv);
+  start.frames = std::move(c.frames);
+  start.resumed_from = c.state.step;
+  try {
+    return execute(std::move(start), options, threads);
+  } catch (const CheckpointError& e) {
+    throw CheckpointError("checkpoint " + name + ": " + e.what());
   }
-  r.wall_time = std::chrono::duration<Real>(std::chrono::steady_clock::now() - start).count();
-  r.steps = state.step;
-  r.simulated_time = state.time;
-  if (r.status == RunStatus::Completed) {
-    r.max_displacement = max_displacement(model, state);
-    r.kinetic_energy = kinetic_energy(model, state);
-    r.elastic_energy = elastic_energy(model, state);
-  } else {
-    const Real nan = std::numeric_limits<Real>::quiet_NaN();
-    r.max_displacement = r.kinetic_energy = r.elastic_energy = nan;
-  }
-  write_file_atomically(dir / "probes.csv", probes.text());
-  write_file_atomically(dir / "summary.json",
-                        summary_json(scene, r, probes.particles(), threads).dump(2) + "\n");
-  return r;
 }
 
 }  // namespace sphcut

@@ -1,16 +1,28 @@
 #include "sphcut/driver/run.hpp"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <omp.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/state.hpp"
+#include "sphcut/io/checkpoint.hpp"
+#include "sphcut/io/default_scene.hpp"
+
+extern char** environ;
 
 namespace sphcut {
 namespace {
@@ -24,10 +36,45 @@ fs::path fresh_directory(const std::string& name) {
 }
 
 std::string read(const fs::path& p) {
-  std::ifstream in(p);
+  std::ifstream in(p, std::ios::binary);
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// The default scene's JSON text with some keys replaced: a checkpoint needs the text.
+std::string scene_text(const std::function<void(nlohmann::json&)>& edit) {
+  nlohmann::json j = nlohmann::json::parse(default_scene_json());
+  // Pinned, so that the figures below do not follow the default; the copy rule is stable
+  // without the dense spectrum (fast set-up) and the corrected operator steps fast.
+  j["operator"] = "corrected";
+  j["stress_free_rule"] = "copy";
+  edit(j);
+  return j.dump(2) + "\n";
+}
+
+// Every output of two runs that must be the same run: probes.csv, particles.pvd, every
+// frame it lists, checkpoint.bin, and the final state as summary.json reports it.
+void expect_same_outputs(const fs::path& a, const fs::path& b) {
+  for (const char* f : {"probes.csv", "particles.pvd", "checkpoint.bin"}) {
+    ASSERT_TRUE(fs::exists(a / f)) << a / f;
+    EXPECT_TRUE(read(a / f) == read(b / f)) << f << " differs";
+  }
+  const std::string pvd = read(a / "particles.pvd");
+  int frames = 0;
+  for (std::size_t at = pvd.find("file=\""); at != std::string::npos;
+       at = pvd.find("file=\"", at + 1)) {
+    const std::size_t begin = at + 6;
+    const std::string file = pvd.substr(begin, pvd.find('"', begin) - begin);
+    EXPECT_TRUE(read(a / file) == read(b / file)) << file << " differs";
+    ++frames;
+  }
+  EXPECT_GT(frames, 1);
+  const nlohmann::json sa = nlohmann::json::parse(read(a / "summary.json"));
+  const nlohmann::json sb = nlohmann::json::parse(read(b / "summary.json"));
+  for (const char* key : {"status", "steps", "simulated_time", "max_displacement", "kinetic_energy",
+                          "elastic_energy", "frames", "stability"})
+    EXPECT_EQ(sa[key], sb[key]) << key;  // doubles round-trip in JSON: equal means identical
 }
 
 TEST(Run, DefaultSceneWritesEveryOutput) {
@@ -100,6 +147,9 @@ TEST(Run, DivergenceStopsAtOnceNamingStepAndParticleAndKeepsOutput) {
   const nlohmann::json summary = nlohmann::json::parse(read(dir / "summary.json"));
   EXPECT_EQ(summary["status"], "diverged");
   EXPECT_EQ(summary["message"], r.message);
+  // A Scene without its text cannot be checkpointed, and the message says so.
+  EXPECT_NE(r.message.find("no last good state kept"), std::string::npos) << r.message;
+  EXPECT_FALSE(fs::exists(dir / "last_good_checkpoint.bin"));
 }
 
 // A blow-up is caught while the numbers are still finite: the displacement runs away.
@@ -115,6 +165,120 @@ TEST(Run, RunawayDisplacementStopsTheRunBeforeOverflow) {
   ASSERT_EQ(r.status, RunStatus::Diverged);
   EXPECT_NE(r.message.find("runaway displacement"), std::string::npos) << r.message;
   EXPECT_LT(r.steps, 100);
+}
+
+// A run stopped at step 60 and resumed to 100 is the run of 100 steps, bit for bit, and its
+// checkpoints continue at the stored interval.
+TEST(Run, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
+  const std::string text = scene_text([](nlohmann::json& j) {
+    j["time"]["steps"] = 100;
+    j["output"]["interval"] = 20;
+  });
+  const Scene scene = parse_scene(text);
+  RunOptions whole;
+  whole.output_directory = fresh_directory("resume_whole");
+  whole.checkpoint_every = 30;
+  const RunSummary a = run_scene(scene, text, whole);
+  ASSERT_EQ(a.status, RunStatus::Completed);
+  EXPECT_EQ(a.checkpoints, 4);  // steps 30, 60, 90 and the last
+
+  RunOptions part = whole;
+  part.output_directory = fresh_directory("resume_part");
+  part.steps = 60;
+  ASSERT_EQ(run_scene(scene, text, part).steps, 60);
+  EXPECT_EQ(read_checkpoint(part.output_directory / "checkpoint.bin").state.step, 60);
+
+  RunOptions rest;
+  rest.output_directory = part.output_directory;
+  rest.steps = 100;
+  const RunSummary b = resume_run(part.output_directory / "checkpoint.bin", rest);
+  ASSERT_EQ(b.status, RunStatus::Completed);
+  EXPECT_EQ(b.resumed_from, 60);
+  EXPECT_EQ(b.steps, 100);
+  EXPECT_EQ(b.checkpoints, 2);  // 90 and 100: the stored interval
+  EXPECT_EQ(b.frames, a.frames);
+  expect_same_outputs(whole.output_directory, part.output_directory);
+  EXPECT_EQ(nlohmann::json::parse(read(part.output_directory / "summary.json"))["resumed_from"],
+            60);
+
+  rest.steps = 50;
+  try {
+    resume_run(part.output_directory / "checkpoint.bin", rest);
+    FAIL() << "expected a RunError";
+  } catch (const RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("already at step 100"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Run, CheckpointsNeedTheSceneText) {
+  RunOptions options;
+  options.output_directory = fresh_directory("no_text");
+  options.checkpoint_every = 10;
+  EXPECT_THROW(run_scene(default_scene(), options), RunError);
+}
+
+// dt above the limit, forced: the energy check stops the run long before anything
+// overflows, names the step, the particle and the cause, and keeps the last good state,
+// from which a resumed run reproduces the same stop.
+TEST(Run, UnstableSceneStopsWithThePromisedMessageAndKeepsTheLastGoodState) {
+  const std::string text = scene_text([](nlohmann::json& j) {
+    j["body"]["particles"] = {6, 6, 6};
+    j["body"]["spacing"] = 0.375;  // same 2.25 cube, stable limit 0.094
+    j["time"]["dt"] = 0.1;
+    j["time"]["steps"] = 5000;
+    j["output"]["interval"] = 100;
+  });
+  const Scene scene = parse_scene(text);
+  RunOptions options;
+  options.output_directory = fresh_directory("unstable");
+  options.force = true;
+  const RunSummary r = run_scene(scene, text, options);
+  ASSERT_EQ(r.status, RunStatus::Diverged);
+  EXPECT_LT(r.steps, 5000);
+  const std::string& m = r.message;
+  EXPECT_EQ(m.rfind("energy growth at step " + std::to_string(r.steps) + ": total energy ", 0), 0u)
+      << m;
+  EXPECT_NE(m.find("times the reference energy"), std::string::npos) << m;
+  EXPECT_NE(m.find("largest |acceleration| at particle "), std::string::npos) << m;
+  EXPECT_NE(m.find("(lattice "), std::string::npos) << m;
+  EXPECT_NE(m.find("likely cause: dt too large for the material (stable limit 0.09"),
+            std::string::npos)
+      << m;
+  const fs::path kept = options.output_directory / "last_good_checkpoint.bin";
+  EXPECT_EQ(r.last_good_checkpoint, kept);
+  EXPECT_NE(m.find(kept.string()), std::string::npos) << m;
+
+  // The kept state: checked good at an energy check before the stop, and finite.
+  const Checkpoint c = read_checkpoint(kept);
+  EXPECT_LT(c.state.step, r.steps);
+  EXPECT_GE(c.state.step, r.steps - options.energy_check_interval);
+  EXPECT_NE(m.find("last good state (step " + std::to_string(c.state.step) + ")"),
+            std::string::npos)
+      << m;
+  for (const Vec3& d : c.state.displacement) ASSERT_TRUE(d.allFinite());
+  EXPECT_EQ(std::count(c.probes_csv.begin(), c.probes_csv.end(), '\n'), c.state.step + 2);
+
+  RunOptions again;
+  again.output_directory = options.output_directory;
+  const RunSummary r2 = resume_run(kept, again);
+  EXPECT_EQ(r2.steps, r.steps);
+  EXPECT_EQ(r2.message, r.message);
+}
+
+TEST(Run, LikelyCauseNamesTheDtLimitAGrowingModeOrACut) {
+  Scene scene = default_scene();
+  StabilityEstimate stability;
+  stability.dt_beeman = 0.05;
+  scene.dt = 0.1;
+  EXPECT_NE(likely_blow_up_cause(scene, stability, std::nullopt)
+                .find("dt too large for the material (stable limit 0.05"),
+            std::string::npos);
+  EXPECT_NE(likely_blow_up_cause(scene, stability, 120).find("too little damping after a cut"),
+            std::string::npos);
+  scene.dt = 0.01;
+  stability.growth_rate = 0.01;
+  EXPECT_NE(likely_blow_up_cause(scene, stability, std::nullopt).find("growing boundary mode"),
+            std::string::npos);
 }
 
 TEST(Run, IsDeterministicAcrossRepeatsAndThreadCounts) {
@@ -169,6 +333,134 @@ TEST(Cli, RunInfoAndErrors) {
                    (dir / "fast").string() + " 2> " + (dir / "err2.txt").string()),
             2);
   EXPECT_NE(read(dir / "err2.txt").find("largest stable explicit step"), std::string::npos);
+}
+
+pid_t spawn(const std::vector<std::string>& args, const fs::path& out, const fs::path& err) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return rc == 0 ? pid : -1;
+}
+
+int wait_status(pid_t pid) {
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return status;
+}
+
+// The issue's test: a CLI run killed with SIGKILL after a checkpoint appeared, resumed
+// with --resume, gives the outputs of the same run left alone, bit for bit. The
+// uninterrupted run goes alongside (one thread each).
+TEST(Cli, KilledRunResumedFromItsCheckpointIsBitIdentical) {
+  const fs::path dir = fresh_directory("kill");
+  fs::create_directories(dir);
+  // About a second and a half of stepping: the kill lands well before the end.
+  std::ofstream(dir / "scene.json") << scene_text([](nlohmann::json& j) {
+    j["time"]["steps"] = 8000;
+    j["output"]["interval"] = 1000;
+  });
+  const std::string cli = SPHCUT_CLI;
+  auto run_args = [&](const std::string& out) {
+    return std::vector<std::string>{cli,     "run",       (dir / "scene.json").string(),
+                                    "--out", out,         "--checkpoint-every",
+                                    "1000",  "--threads", "1"};
+  };
+  const pid_t whole =
+      spawn(run_args((dir / "whole").string()), dir / "whole.out", dir / "whole.err");
+  const pid_t killed =
+      spawn(run_args((dir / "killed").string()), dir / "killed.out", dir / "killed.err");
+  ASSERT_GT(whole, 0);
+  ASSERT_GT(killed, 0);
+
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!fs::exists(dir / "killed" / "checkpoint.bin") &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // into the next interval
+  kill(killed, SIGKILL);
+  const int killed_status = wait_status(killed);
+  ASSERT_TRUE(WIFSIGNALED(killed_status) && WTERMSIG(killed_status) == SIGKILL)
+      << "the run finished before it was killed: make the scene longer";
+  const std::int64_t at = read_checkpoint(dir / "killed" / "checkpoint.bin").state.step;
+  EXPECT_GT(at, 0);
+  EXPECT_LT(at, 8000);
+  EXPECT_FALSE(fs::exists(dir / "killed" / "summary.json"));  // it never got to the end
+
+  // --out defaults to the checkpoint's directory: the outputs are appended to.
+  const pid_t resumed =
+      spawn({cli, "run", "--resume", (dir / "killed" / "checkpoint.bin").string()},
+            dir / "resumed.out", dir / "resumed.err");
+  ASSERT_GT(resumed, 0);
+  const int resumed_status = wait_status(resumed);
+  const int whole_status = wait_status(whole);
+  ASSERT_TRUE(WIFEXITED(resumed_status) && WEXITSTATUS(resumed_status) == 0)
+      << read(dir / "resumed.err");
+  ASSERT_TRUE(WIFEXITED(whole_status) && WEXITSTATUS(whole_status) == 0) << read(dir / "whole.err");
+  EXPECT_NE(read(dir / "resumed.out").find("resumed at step " + std::to_string(at)),
+            std::string::npos)
+      << read(dir / "resumed.out");
+  expect_same_outputs(dir / "whole", dir / "killed");
+}
+
+// Exit codes and messages of checkpointing: SCENE with --resume, a corrupt checkpoint, a
+// target below the checkpoint, and a blow-up.
+TEST(Cli, ResumeErrorsAndBlowUpExitCodes) {
+  const fs::path dir = fresh_directory("cli_resume");
+  fs::create_directories(dir);
+  const std::string cli = SPHCUT_CLI;
+  auto status = [](const std::string& cmd) {
+    const int s = std::system(cmd.c_str());
+    return WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+  };
+  const std::string err = " 2> " + (dir / "err.txt").string();
+  std::ofstream(dir / "scene.json")
+      << scene_text([](nlohmann::json& j) { j["time"]["steps"] = 20; });
+  const std::string scene = (dir / "scene.json").string();
+  const std::string out = (dir / "out").string();
+  ASSERT_EQ(status(cli + " run " + scene + " --out " + out + " --checkpoint-every 10 > " +
+                   (dir / "stdout.txt").string() + err),
+            0);
+  EXPECT_NE(read(dir / "stdout.txt").find("checkpoint.bin"), std::string::npos);
+  const fs::path checkpoint = dir / "out" / "checkpoint.bin";
+  ASSERT_TRUE(fs::exists(checkpoint));
+
+  EXPECT_EQ(status(cli + " run " + scene + " --resume " + checkpoint.string() + err), 108);
+  EXPECT_NE(read(dir / "err.txt").find("give no SCENE with it"), std::string::npos)
+      << read(dir / "err.txt");
+
+  EXPECT_EQ(status(cli + " run --resume " + checkpoint.string() + " --steps 5" + err), 2);
+  EXPECT_NE(read(dir / "err.txt").find("already at step 20"), std::string::npos)
+      << read(dir / "err.txt");
+
+  std::string bytes = read(checkpoint);
+  bytes[bytes.size() / 2] = static_cast<char>(bytes[bytes.size() / 2] ^ 1);
+  std::ofstream(dir / "corrupt.bin", std::ios::binary) << bytes;
+  EXPECT_EQ(status(cli + " run --resume " + (dir / "corrupt.bin").string() + err), 4);
+  EXPECT_NE(read(dir / "err.txt").find("checksum mismatch: the file is corrupt"), std::string::npos)
+      << read(dir / "err.txt");
+
+  std::ofstream(dir / "unstable.json") << scene_text([](nlohmann::json& j) {
+    j["body"]["particles"] = {6, 6, 6};
+    j["body"]["spacing"] = 0.375;
+    j["time"]["dt"] = 0.1;
+    j["time"]["steps"] = 5000;
+  });
+  EXPECT_EQ(status(cli + " run " + (dir / "unstable.json").string() + " --force --out " +
+                   (dir / "unstable").string() + " > /dev/null" + err),
+            3);
+  const std::string stopped = read(dir / "err.txt");
+  EXPECT_NE(stopped.find("sphcut: run stopped: energy growth at step "), std::string::npos)
+      << stopped;
+  EXPECT_NE(stopped.find("last_good_checkpoint.bin"), std::string::npos) << stopped;
+  EXPECT_TRUE(fs::exists(dir / "unstable" / "last_good_checkpoint.bin"));
 }
 
 }  // namespace

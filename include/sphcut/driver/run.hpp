@@ -1,12 +1,15 @@
 #pragma once
 // Runs a scene headless: the loop behind `sphcut run`, with its outputs
-// (particles_NNNNNN.vtu + particles.pvd, probes.csv, summary.json), all written atomically.
+// (particles_NNNNNN.vtu + particles.pvd, probes.csv, summary.json, checkpoint.bin), all
+// written atomically. A run stopped by a blow-up keeps its last good state as
+// last_good_checkpoint.bin.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/stability.hpp"
@@ -19,6 +22,15 @@ struct RunOptions {
   std::optional<std::int64_t> steps;  // overrides the scene's
   int threads = 0;                    // 0: the OpenMP default
   bool force = false;                 // run even with dt above the stability limit
+  // Steps between checkpoints (DIR/checkpoint.bin, also written at the last step);
+  // 0: none. Unset: none for a new run, the stored interval for a resumed one.
+  std::optional<std::int64_t> checkpoint_every;
+  // Steps between checks of the total energy against its bound (also checked at frames,
+  // checkpoints and the last step); 0: no energy check. A check (the elastic energy
+  // evaluates every ghost rule per pair) costs about two steps of the variational operator,
+  // four of the corrected one: 2-6 % of the run at 50, 15-30 % at 10. Non-finite values
+  // and runaways are checked every step.
+  std::int64_t energy_check_interval = 50;
   // Called after every step (for progress display); may be empty.
   std::function<void(std::int64_t step, std::int64_t total)> progress;
 };
@@ -27,8 +39,10 @@ enum class RunStatus { Completed, Diverged };
 
 struct RunSummary {
   RunStatus status = RunStatus::Completed;
-  std::string message;  // why it diverged
-  std::int64_t steps = 0;
+  std::string message;     // why it diverged
+  std::int64_t steps = 0;  // the step the run ended at
+  // The step of the checkpoint a resumed run started from.
+  std::optional<std::int64_t> resumed_from;
   Real simulated_time = 0;
   Real wall_time = 0;  // seconds
   Index material_particles = 0;
@@ -37,10 +51,18 @@ struct RunSummary {
   Real kinetic_energy = 0;
   Real elastic_energy = 0;
   StabilityEstimate stability;
-  int frames = 0;
+  // The total energy that stops the run (0: not checked).
+  Real energy_bound = 0;
+  int frames = 0;       // .vtu frames of the whole run (a resumed run counts the earlier ones)
+  int checkpoints = 0;  // checkpoint.bin writes of this call
+  // Where the last good state went when a blow-up stopped the run; empty otherwise.
+  std::filesystem::path last_good_checkpoint;
+  // Steps taken by this call (the rate figures divide by it).
+  std::int64_t steps_taken() const { return steps - resumed_from.value_or(0); }
 };
 
-// Refusals before the first step (dt above the limit, unusable output directory).
+// Refusals before the first step (dt above the limit, unusable output directory, a
+// resume target below the checkpoint's step).
 class RunError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -64,6 +86,23 @@ State initial_state(const Model& model, const Scene& scene);
 // The material particle nearest to a point (probes snap to it).
 Index nearest_material_particle(const Model& model, const Vec3& point);
 
+// Without the scene's JSON text a run cannot write checkpoints (a checkpoint stores the
+// text): checkpoint_every > 0 is refused, and a blow-up keeps no last good state.
 RunSummary run_scene(const Scene& scene, const RunOptions& options);
+// `scene` must be parse_scene(scene_text).
+RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options);
+
+// Continues the run stored in a checkpoint, with the scene stored in it, up to
+// options.steps as the new total (default: the stored total), appending to the outputs
+// in options.output_directory. The result is bit-identical to that of a run never
+// interrupted. The stability refusal is not repeated: the stored run passed it (or was
+// forced). Throws CheckpointError for an unusable checkpoint.
+RunSummary resume_run(const std::filesystem::path& checkpoint, const RunOptions& options);
+
+// The likely cause of a blow-up, for the stop message: dt above the material's stable
+// limit, a growing boundary mode, or too little damping after a cut (a model edit at
+// `last_model_edit_step`).
+std::string likely_blow_up_cause(const Scene& scene, const StabilityEstimate& stability,
+                                 std::optional<std::int64_t> last_model_edit_step);
 
 }  // namespace sphcut
