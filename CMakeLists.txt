@@ -11,6 +11,29 @@ endif()
 option(SPHCUT_BUILD_TESTS "Build the test suite" ON)
 option(SPHCUT_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(SPHCUT_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
+option(SPHCUT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SPHCUT_FUZZ "Build the libFuzzer targets in fuzz/ (Clang only; implies ASan and UBSan)" OFF)
+
+# Sanitizers and fuzzing instrument every target of this tree (library, CLI, tests, fuzz
+# targets), so they are set before any target exists. They are directory options, not usage
+# requirements: the installed package does not carry them. See docs/reliability.md.
+set(SPHCUT_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
+                           -fno-sanitize-recover=all)
+if(SPHCUT_SANITIZE)
+  add_compile_options(${SPHCUT_SANITIZER_FLAGS})
+  add_link_options(${SPHCUT_SANITIZER_FLAGS})
+endif()
+if(SPHCUT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "SPHCUT_FUZZ needs Clang's libFuzzer: configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++-14 (scripts/fuzz.sh does)")
+  endif()
+  # Coverage instrumentation everywhere (Eigen's internals excepted, see the list); only
+  # the fuzz targets link libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link ${SPHCUT_SANITIZER_FLAGS}
+                      -fsanitize-coverage-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/fuzz/coverage.ignorelist)
+  add_link_options(${SPHCUT_SANITIZER_FLAGS})
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -64,4 +87,7 @@ if(SPHCUT_BUILD_TESTS)
 endif()
 if(SPHCUT_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(SPHCUT_FUZZ)
+  add_subdirectory(fuzz)
 endif()

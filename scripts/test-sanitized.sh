@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Runs the whole test suite a second time under AddressSanitizer (with LeakSanitizer) and
+# UndefinedBehaviorSanitizer, in its own tree build-sanitize/. Any sanitizer report aborts
+# the test that triggered it, so the script fails. Extra arguments go to ctest.
+#
+# Environment: SPHCUT_JOBS (parallel build jobs, default: nproc).
+# See docs/reliability.md ("Sanitizers").
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+# The same packages as the Release build; setup.sh installs only what is missing and, when
+# build/ is already up to date (as in CI after scripts/test.sh), returns in seconds.
+./scripts/setup.sh
+
+jobs="${SPHCUT_JOBS:-$(nproc)}"
+# RelWithDebInfo at -O1 -g: readable stacks at about half the cost of -O0. NDEBUG is left
+# out on purpose, so that assert() and Eigen's bounds checks run as well.
+cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DSPHCUT_SANITIZE=ON \
+  -DSPHCUT_WARNINGS_AS_ERRORS=ON -DSPHCUT_BUILD_TESTS=ON -DSPHCUT_BUILD_BENCHMARKS=OFF
+cmake --build build-sanitize -j"${jobs}"
+
+# Stop at the first report of either sanitizer (abort, so ctest counts it as a failure);
+# leaks are checked at exit. Programs the tests start (the CLI) inherit these settings.
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+
+# The install test (label "install") is left out: it installs this instrumented libsphcut.a
+# and links a consumer built without -fsanitize against it, which cannot link (undefined
+# __asan_*/__ubsan_* symbols). The Release run of scripts/test.sh covers it.
+exec ctest --test-dir build-sanitize --output-on-failure -j2 -LE install "$@"
