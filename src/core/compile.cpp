@@ -13,6 +13,16 @@ struct Entry {
   Mat3 block;
 };
 
+// The rule of pair (a, k) when a cut severs it, else -1.
+Index rule_of_severed_pair(const Model& model, Index a, Index k) {
+  const auto begin = model.pairs.neighbor.begin() + model.pairs.offsets[a];
+  const auto end = model.pairs.neighbor.begin() + model.pairs.offsets[a + 1];
+  const auto it = std::lower_bound(begin, end, k);
+  if (it == end || *it != k) return -1;
+  const auto e = it - model.pairs.neighbor.begin();
+  return model.pairs.severed[e] ? model.pairs.rule[e] : -1;
+}
+
 // Row a as (column, block) entries, merged and sorted by column; `constant` receives c_a.
 void compile_row(const Model& model, Index a, std::vector<Entry>& entries, Vec3& constant) {
   const PairTable& pairs = model.pairs;
@@ -30,7 +40,19 @@ void compile_row(const Model& model, Index a, std::vector<Entry>& entries, Vec3&
     }
     for (Index t = model.rules.begin(rule); t < model.rules.end(rule); ++t) {
       const SourceTerm& term = model.rules.term(t);
-      entries.push_back({term.particle, b * term.coefficient});
+      // A ghost's rule may read a particle across a cut from a; a then sees that
+      // particle as the cut makes it appear to a (thesis 3.3: stress-free ghosts follow
+      // their hybrid neighbours), through the copy rule of the severed pair (a, k).
+      const Index severed = rule_of_severed_pair(model, a, term.particle);
+      if (severed < 0 || severed == rule) {
+        entries.push_back({term.particle, b * term.coefficient});
+        continue;
+      }
+      for (Index u = model.rules.begin(severed); u < model.rules.end(severed); ++u) {
+        const SourceTerm& copy = model.rules.term(u);
+        entries.push_back({copy.particle, b * term.coefficient * copy.coefficient});
+      }
+      constant += b * term.coefficient * model.rules.constant(severed);
     }
     constant += b * model.rules.constant(rule);
   }
@@ -47,17 +69,13 @@ void compile_row(const Model& model, Index a, std::vector<Entry>& entries, Vec3&
   entries.resize(out);
 }
 
-}  // namespace
-
-CompiledOperator compile_operator(const Model& model) {
-  if (model.spec.operator_kind == OperatorKind::Variational)
-    return compile_variational_operator(model);
+// The strong-form rows of `rows`.
+CompiledOperator compile_strong_rows(const Model& model, const std::vector<Index>& rows) {
   CompiledOperator op;
   op.offsets.push_back(0);
   std::vector<Entry> entries;
   Vec3 constant;
-  for (Index a = 0; a < model.particle_count(); ++a) {
-    if (model.kind[a] != ParticleKind::Material) continue;
+  for (const Index a : rows) {
     compile_row(model, a, entries, constant);
     op.rows.push_back(a);
     for (const Entry& e : entries) {
@@ -68,6 +86,60 @@ CompiledOperator compile_operator(const Model& model) {
     op.constant.push_back(constant);
   }
   return op;
+}
+
+std::vector<Index> rows_with_state(const Model& model) {
+  std::vector<Index> rows;
+  for (Index p = 0; p < model.particle_count(); ++p)
+    if (has_state(model.kind[p])) rows.push_back(p);
+  return rows;
+}
+
+}  // namespace
+
+CompiledOperator compile_operator(const Model& model) {
+  if (model.spec.operator_kind == OperatorKind::Variational)
+    return compile_variational_operator(model);
+  return compile_strong_rows(model, rows_with_state(model));
+}
+
+CompiledOperator compile_operator_rows(const Model& model, const std::vector<Index>& rows) {
+  if (model.spec.operator_kind == OperatorKind::Variational)
+    return compile_variational_rows(model, rows);
+  return compile_strong_rows(model, rows);
+}
+
+void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
+                 const std::vector<ParticleKind>& kind) {
+  CompiledOperator out;
+  out.rows.reserve(op.rows.size());
+  out.offsets.reserve(op.offsets.size());
+  out.columns.reserve(op.columns.size());
+  out.blocks.reserve(op.blocks.size());
+  out.constant.reserve(op.constant.size());
+  out.offsets.push_back(0);
+  auto append = [&out](const CompiledOperator& from, Index r) {
+    out.rows.push_back(from.rows[r]);
+    out.columns.insert(out.columns.end(), from.columns.begin() + from.offsets[r],
+                       from.columns.begin() + from.offsets[r + 1]);
+    out.blocks.insert(out.blocks.end(), from.blocks.begin() + from.offsets[r],
+                      from.blocks.begin() + from.offsets[r + 1]);
+    out.offsets.push_back(static_cast<Index>(out.columns.size()));
+    out.constant.push_back(from.constant[r]);
+  };
+  // Both row lists are increasing: merge them, the patch winning.
+  Index p = 0;
+  for (Index r = 0; r < op.row_count(); ++r) {
+    const Index particle = op.rows[r];
+    while (p < patch.row_count() && patch.rows[p] < particle) append(patch, p++);
+    if (p < patch.row_count() && patch.rows[p] == particle) {
+      append(patch, p++);
+    } else if (has_state(kind[particle])) {
+      append(op, r);
+    }
+  }
+  while (p < patch.row_count()) append(patch, p++);
+  op = std::move(out);
 }
 
 }  // namespace sphcut

@@ -85,7 +85,8 @@ std::size_t Model::memory_bytes() const {
          nearest_material.capacity() * sizeof(Index) + display_rule.capacity() * sizeof(Index) +
          pairs.offsets.capacity() * sizeof(Index) + pairs.neighbor.capacity() * sizeof(Index) +
          pairs.block.capacity() * sizeof(Mat3) + pairs.gradient_weight.capacity() * sizeof(Vec3) +
-         pairs.rule.capacity() * sizeof(Index) + rules.memory_bytes() + op.memory_bytes();
+         pairs.rule.capacity() * sizeof(Index) + pairs.severed.capacity() + rules.memory_bytes() +
+         op.memory_bytes();
 }
 
 Model build_model(const ModelSpec& spec) {
@@ -142,6 +143,7 @@ Model build_model(const ModelSpec& spec) {
   pairs.block.resize(pair_count);
   pairs.gradient_weight.resize(pair_count);
   pairs.rule.assign(pair_count, -1);
+  pairs.severed.assign(pair_count, 0);
   std::vector<Vec3> stencil;
   std::vector<PairWeights> weights;
   for (Index a = 0; a < n; ++a) {

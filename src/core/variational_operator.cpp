@@ -110,144 +110,206 @@ std::optional<OddImage> odd_image(const Model& model, Index ghost) {
     sign = -sign;
     g = image;
   }
-  if (!lat.is_material(g)) return std::nullopt;  // a body too thin for the image
+  // A body too thin for the image, or an image cut out of the body (converted).
+  if (!lat.is_material(g) || !has_state(model.kind[lat.index_of(g)])) return std::nullopt;
   return OddImage{lat.index_of(g), sign, constant};
 }
 
 }  // namespace
 
-CompiledOperator compile_variational_operator(const Model& model) {
-  const Lattice& lat = model.lattice;
-  const M5Kernel kernel(model.smoothing_length);
-  const Real volume = model.particle_volume;
-  const Mat9 elasticity = elasticity_matrix(model.lame);
-  const Real hourglass = variational_hourglass_stiffness * model.lame.mu;
-  const Real scale = -1.0 / (model.spec.material.density * volume);  // a = -dE/dw / (rho V)
+Index variational_reach(const Model& model) {
+  return static_cast<Index>(
+      std::floor(M5Kernel(model.smoothing_length).support_radius() / model.lattice.body.spacing));
+}
 
-  const Index n = model.particle_count();
-  std::vector<Index> slot_of(n, -1);
-  Index rows = 0;
-  for (Index p = 0; p < n; ++p)
-    if (model.kind[p] == ParticleKind::Material) slot_of[p] = rows++;
-  const Index one_hop = static_cast<Index>(std::floor(kernel.support_radius() / lat.body.spacing));
-  OffsetAccumulator acc(lat, 2 * one_hop);
-  acc.start(rows);
-  std::vector<Vec3> constant(rows, Vec3::Zero());
+namespace {
 
-  struct Involved {
-    Index particle;
-    Mat93 p;  // d vec(G) / d w_particle
-  };
-  struct StencilPair {
-    Vec3 r;      // xi_b - xi_c
-    Vec3 g;      // gradient weight
-    Real gamma;  // hourglass stiffness
-    Index pair;  // in model.pairs
-  };
+// What every energy cell shares.
+struct CellContext {
+  const Model& model;
+  M5Kernel kernel;
+  Real volume;
+  Mat9 elasticity;
+  Real hourglass;
+  Real scale;  // a = -dE/dw / (rho V)
+  Index one_hop;
+
+  explicit CellContext(const Model& m)
+      : model(m),
+        kernel(m.smoothing_length),
+        volume(m.particle_volume),
+        elasticity(elasticity_matrix(m.lame)),
+        hourglass(variational_hourglass_stiffness * m.lame.mu),
+        scale(-1.0 / (m.spec.material.density * m.particle_volume)),
+        one_hop(variational_reach(m)) {}
+};
+
+struct Involved {
+  Index particle;
+  Mat93 p;  // d vec(G) / d w_particle
+};
+struct StencilPair {
+  Vec3 r;      // xi_b - xi_c
+  Vec3 g;      // gradient weight
+  Real gamma;  // hourglass stiffness
+  Index pair;  // in model.pairs
+};
+
+// Scratch space of one cell, reused from cell to cell.
+struct CellWorkspace {
   std::vector<StencilPair> stencil;
   std::vector<Involved> involved;
-  auto local_index = [&](Index particle) {
+  std::vector<Vec3> pair_constant;
+  std::vector<std::vector<std::pair<std::size_t, Real>>> d;
+  std::vector<Mat93> y, wp;
+  std::vector<std::vector<Real>> z;
+  std::vector<Vec3> z_constant;
+
+  std::size_t local_index(Index particle) {
     for (std::size_t i = 0; i < involved.size(); ++i)
       if (involved[i].particle == particle) return i;
     involved.push_back({particle, Mat93::Zero()});
     return involved.size() - 1;
-  };
-
-  for (Index c = 0; c < n; ++c) {
-    if (slot_of[c] < 0) continue;
-    const Vec3& xc = model.reference_position[c];
-    // Stencil: material neighbours and ghosts beyond fixed faces (through their Eq. 2.23
-    // rules); stress-free ghosts are left out, the free face being the energy's natural
-    // boundary.
-    stencil.clear();
-    Real kernel_sum = volume * kernel.value(0);
-    Mat3 moment = Mat3::Zero();
-    for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e) {
-      const Index b = model.pairs.neighbor[e];
-      if (model.kind[b] != ParticleKind::Material && !odd_image(model, b)) continue;
-      const Vec3 r = model.reference_position[b] - xc;
-      const Vec3 k = volume * kernel.gradient(-r);
-      moment += r * k.transpose();
-      kernel_sum += volume * kernel.value(r.norm());
-      stencil.push_back({r, k, volume * kernel.value(r.norm()), e});
-    }
-    const Eigen::FullPivLU<Mat3> lu(moment);
-    if (lu.rank() < 3)
-      throw std::runtime_error(
-          "variational operator: a particle's stencil spans fewer than 3 dimensions");
-    const Mat3 correction = lu.inverse().transpose();  // g = A^T k with sum r g^T = I
-    for (StencilPair& s : stencil) {
-      s.g = correction * s.g;
-      s.gamma = hourglass * volume * (s.gamma / kernel_sum) / s.r.squaredNorm();
-    }
-
-    // Delta w_b = w_b|c - w_c = sum over unknowns D_bu w_u + pair constant, and
-    // vec(G_c) = sum_u P_u w_u + q. The rules of fixed-face ghosts are multiples of the
-    // identity (Eq. 2.23), so D_bu = s I.
-    involved.clear();
-    Vec9 q = Vec9::Zero();
-    Mat9 w_matrix = volume * elasticity;
-    std::vector<Vec3> pair_constant(stencil.size(), Vec3::Zero());
-    std::vector<std::vector<std::pair<std::size_t, Real>>> d(stencil.size());  // D_bu = s I
-    for (std::size_t si = 0; si < stencil.size(); ++si) {
-      const StencilPair& s = stencil[si];
-      d[si].push_back({local_index(c), -1.0});
-      const Index b = model.pairs.neighbor[s.pair];
-      if (model.kind[b] == ParticleKind::Material) {
-        d[si].push_back({local_index(b), 1.0});
-      } else {
-        const OddImage image = *odd_image(model, b);
-        d[si].push_back({local_index(image.particle), image.sign});
-        pair_constant[si] = image.constant;
-      }
-      for (const auto& [u, sign] : d[si])
-        for (int i = 0; i < 3; ++i)
-          for (int j = 0; j < 3; ++j) involved[u].p(3 * i + j, i) += sign * s.g[j];
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) q(3 * i + j) += s.g[j] * pair_constant[si][i];
-      const Mat39 r = apply_to(s.r);
-      w_matrix += s.gamma * r.transpose() * r;
-    }
-
-    // E_c = 1/2 vec(G)^T V C vec(G) + 1/2 sum_b gamma |Delta w_b - R_b vec(G)|^2; blocks
-    // (t, u) of its Hessian: P_t^T W P_u - P_t^T Y_u - Y_t^T P_u + Z_tu.
-    const std::size_t m = involved.size();
-    std::vector<Mat93> y(m, Mat93::Zero());                          // sum_b gamma R_b^T D_bu
-    std::vector<std::vector<Real>> z(m, std::vector<Real>(m, 0.0));  // sum_b gamma D_bt D_bu
-    std::vector<Vec3> z_constant(m, Vec3::Zero());                   // sum_b gamma D_bt^T e_b
-    Vec9 y_constant = Vec9::Zero();                                  // sum_b gamma R_b^T e_b
-    for (std::size_t si = 0; si < stencil.size(); ++si) {
-      const StencilPair& s = stencil[si];
-      const Mat39 r = apply_to(s.r);
-      for (const auto& [u, su] : d[si]) {
-        y[u] += s.gamma * su * r.transpose();
-        z_constant[u] += s.gamma * su * pair_constant[si];
-        for (const auto& [t, st] : d[si]) z[t][u] += s.gamma * st * su;
-      }
-      y_constant += s.gamma * r.transpose() * pair_constant[si];
-    }
-    // Constant part of dE/dw_t: P_t^T (W q - y_c) - Y_t^T q + z_t.
-    const Vec9 wq = w_matrix * q - y_constant;
-    std::vector<Mat93> wp(m);
-    for (std::size_t u = 0; u < m; ++u) wp[u] = w_matrix * involved[u].p;
-    for (std::size_t t = 0; t < m; ++t) {
-      const Index row_particle = involved[t].particle;
-      const Index row = slot_of[row_particle];
-      const Int3 from = lat.coord_of(row_particle);
-      const Mat93& pt = involved[t].p;
-      for (std::size_t u = 0; u < m; ++u) {
-        const Mat3 block = pt.transpose() * wp[u] - pt.transpose() * y[u] -
-                           y[t].transpose() * involved[u].p + z[t][u] * Mat3::Identity();
-        acc.add(row, from, lat.coord_of(involved[u].particle), scale * block);
-      }
-      constant[row] += scale * (pt.transpose() * wq - y[t].transpose() * q + z_constant[t]);
-    }
   }
+};
+
+// The corrected gradient weights: g = A^T k with sum r g^T = I on the spanned directions.
+// A stencil that spans fewer than 3 dimensions (a sliver or a lone particle left by cuts)
+// measures gradients only along what it spans: the pseudo-inverse keeps the energy
+// positive semi-definite there and zero in the directions it cannot see.
+Mat3 gradient_correction(const Mat3& moment) {
+  const Eigen::FullPivLU<Mat3> lu(moment);
+  if (lu.rank() == 3) return lu.inverse().transpose();
+  return Eigen::CompleteOrthogonalDecomposition<Mat3>(moment).pseudoInverse().transpose();
+}
+
+// Adds the Hessian of cell c's energy, E_c = V psi(G_c) + hourglass terms, to the rows it
+// involves: sink.block(row_particle, column_particle, K) and sink.constant(row_particle, c).
+template <class Sink>
+void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
+  const Model& model = ctx.model;
+  const Vec3& xc = model.reference_position[c];
+  // Stencil: neighbours with state and ghosts beyond fixed faces (through their odd
+  // images); stress-free ghosts and pairs severed by a cut are left out, the free face
+  // being the energy's natural boundary.
+  ws.stencil.clear();
+  Real kernel_sum = ctx.volume * ctx.kernel.value(0);
+  Mat3 moment = Mat3::Zero();
+  for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e) {
+    if (model.pairs.severed[e]) continue;
+    const Index b = model.pairs.neighbor[e];
+    if (!has_state(model.kind[b]) && !odd_image(model, b)) continue;
+    const Vec3 r = model.reference_position[b] - xc;
+    const Vec3 k = ctx.volume * ctx.kernel.gradient(-r);
+    moment += r * k.transpose();
+    kernel_sum += ctx.volume * ctx.kernel.value(r.norm());
+    ws.stencil.push_back({r, k, ctx.volume * ctx.kernel.value(r.norm()), e});
+  }
+  const Mat3 correction = gradient_correction(moment);
+  for (StencilPair& s : ws.stencil) {
+    s.g = correction * s.g;
+    s.gamma = ctx.hourglass * ctx.volume * (s.gamma / kernel_sum) / s.r.squaredNorm();
+  }
+
+  // Delta w_b = w_b|c - w_c = sum over unknowns D_bu w_u + pair constant, and
+  // vec(G_c) = sum_u P_u w_u + q. Odd images are multiples of the identity, so D_bu = s I.
+  ws.involved.clear();
+  Vec9 q = Vec9::Zero();
+  Mat9 w_matrix = ctx.volume * ctx.elasticity;
+  const std::size_t stencil_size = ws.stencil.size();
+  ws.pair_constant.assign(stencil_size, Vec3::Zero());
+  ws.d.resize(stencil_size);
+  for (std::size_t si = 0; si < stencil_size; ++si) {
+    const StencilPair& s = ws.stencil[si];
+    ws.d[si].clear();
+    ws.d[si].push_back({ws.local_index(c), -1.0});
+    const Index b = model.pairs.neighbor[s.pair];
+    if (has_state(model.kind[b])) {
+      ws.d[si].push_back({ws.local_index(b), 1.0});
+    } else {
+      const OddImage image = *odd_image(model, b);
+      ws.d[si].push_back({ws.local_index(image.particle), image.sign});
+      ws.pair_constant[si] = image.constant;
+    }
+    for (const auto& [u, sign] : ws.d[si])
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) ws.involved[u].p(3 * i + j, i) += sign * s.g[j];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) q(3 * i + j) += s.g[j] * ws.pair_constant[si][i];
+    const Mat39 r = apply_to(s.r);
+    w_matrix += s.gamma * r.transpose() * r;
+  }
+
+  // E_c = 1/2 vec(G)^T V C vec(G) + 1/2 sum_b gamma |Delta w_b - R_b vec(G)|^2; blocks
+  // (t, u) of its Hessian: P_t^T W P_u - P_t^T Y_u - Y_t^T P_u + Z_tu.
+  const std::size_t m = ws.involved.size();
+  ws.y.assign(m, Mat93::Zero());  // sum_b gamma R_b^T D_bu
+  ws.z.resize(m);                 // sum_b gamma D_bt D_bu
+  for (auto& row : ws.z) row.assign(m, 0.0);
+  ws.z_constant.assign(m, Vec3::Zero());  // sum_b gamma D_bt^T e_b
+  Vec9 y_constant = Vec9::Zero();         // sum_b gamma R_b^T e_b
+  for (std::size_t si = 0; si < stencil_size; ++si) {
+    const StencilPair& s = ws.stencil[si];
+    const Mat39 r = apply_to(s.r);
+    for (const auto& [u, su] : ws.d[si]) {
+      ws.y[u] += s.gamma * su * r.transpose();
+      ws.z_constant[u] += s.gamma * su * ws.pair_constant[si];
+      for (const auto& [t, st] : ws.d[si]) ws.z[t][u] += s.gamma * st * su;
+    }
+    y_constant += s.gamma * r.transpose() * ws.pair_constant[si];
+  }
+  // Constant part of dE/dw_t: P_t^T (W q - y_c) - Y_t^T q + z_t.
+  const Vec9 wq = w_matrix * q - y_constant;
+  ws.wp.resize(m);
+  for (std::size_t u = 0; u < m; ++u) ws.wp[u] = w_matrix * ws.involved[u].p;
+  for (std::size_t t = 0; t < m; ++t) {
+    const Index row_particle = ws.involved[t].particle;
+    if (!sink.wants(row_particle)) continue;
+    const Mat93& pt = ws.involved[t].p;
+    for (std::size_t u = 0; u < m; ++u) {
+      const Mat3 block = pt.transpose() * ws.wp[u] - pt.transpose() * ws.y[u] -
+                         ws.y[t].transpose() * ws.involved[u].p + ws.z[t][u] * Mat3::Identity();
+      sink.block(row_particle, ws.involved[u].particle, ctx.scale * block);
+    }
+    sink.constant(row_particle,
+                  ctx.scale * (pt.transpose() * wq - ws.y[t].transpose() * q + ws.z_constant[t]));
+  }
+}
+
+// Accumulates the rows of the particles with slot_of >= 0.
+struct RowSink {
+  const Lattice& lattice;
+  const std::vector<Index>& slot_of;
+  OffsetAccumulator& acc;
+  std::vector<Vec3>& constants;
+
+  bool wants(Index particle) const { return slot_of[particle] >= 0; }
+  void block(Index row, Index column, const Mat3& k) {
+    acc.add(slot_of[row], lattice.coord_of(row), lattice.coord_of(column), k);
+  }
+  void constant(Index row, const Vec3& c) { constants[slot_of[row]] += c; }
+};
+
+// The rows `rows` (increasing particle indices with state), from the cells `cells`
+// (increasing), which must include every cell that involves one of the rows. Summing the
+// cells in increasing order makes a row the same to the last bit however many rows are
+// compiled with it.
+CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
+                              const std::vector<Index>& cells) {
+  const Model& model = ctx.model;
+  const Lattice& lat = model.lattice;
+  std::vector<Index> slot_of(model.particle_count(), -1);
+  for (std::size_t r = 0; r < rows.size(); ++r) slot_of[rows[r]] = static_cast<Index>(r);
+  OffsetAccumulator acc(lat, 2 * ctx.one_hop);
+  acc.start(static_cast<Index>(rows.size()));
+  std::vector<Vec3> constant(rows.size(), Vec3::Zero());
+  RowSink sink{lat, slot_of, acc, constant};
+  CellWorkspace ws;
+  for (const Index c : cells) add_cell(ctx, c, ws, sink);
 
   CompiledOperator op;
   op.offsets.push_back(0);
-  for (Index p = 0; p < n; ++p) {
-    if (slot_of[p] < 0) continue;
+  for (const Index p : rows) {
     op.rows.push_back(p);
     acc.for_each(slot_of[p], lat.coord_of(p), [&](Index column, const Mat3& block) {
       op.columns.push_back(column);
@@ -257,6 +319,42 @@ CompiledOperator compile_variational_operator(const Model& model) {
     op.constant.push_back(constant[slot_of[p]] + model.spec.gravity);
   }
   return op;
+}
+
+}  // namespace
+
+CompiledOperator compile_variational_operator(const Model& model) {
+  std::vector<Index> rows;
+  for (Index p = 0; p < model.particle_count(); ++p)
+    if (has_state(model.kind[p])) rows.push_back(p);
+  return compile_rows(CellContext(model), rows, rows);
+}
+
+CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows) {
+  const CellContext ctx(model);
+  const Lattice& lat = model.lattice;
+  // Every cell involving particle t lies within one hop of it (lattice steps along each
+  // axis): its neighbours do, and so do the odd images of its fixed-face ghosts.
+  std::vector<std::uint8_t> is_cell(model.particle_count(), 0);
+  const Int3 dims = lat.dims();
+  for (const Index t : rows) {
+    const Int3 ct = lat.coord_of(t);
+    for (Index dz = -ctx.one_hop; dz <= ctx.one_hop; ++dz)
+      for (Index dy = -ctx.one_hop; dy <= ctx.one_hop; ++dy)
+        for (Index dx = -ctx.one_hop; dx <= ctx.one_hop; ++dx) {
+          const Int3 c{ct[0] + dx, ct[1] + dy, ct[2] + dz};
+          bool inside = true;
+          for (int a = 0; a < 3; ++a)
+            inside = inside && c[a] >= -lat.layers && c[a] < dims[a] - lat.layers;
+          if (!inside) continue;
+          const Index p = lat.index_of(c);
+          if (has_state(model.kind[p])) is_cell[p] = 1;
+        }
+  }
+  std::vector<Index> cells;
+  for (Index p = 0; p < model.particle_count(); ++p)
+    if (is_cell[p]) cells.push_back(p);
+  return compile_rows(ctx, rows, cells);
 }
 
 }  // namespace sphcut

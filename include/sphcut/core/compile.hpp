@@ -12,4 +12,13 @@ struct Model;
 
 CompiledOperator compile_operator(const Model& model);
 
+// Only the rows of `rows` (particles with state, in increasing order), as they are in a
+// full compile of the model now: the recompile of a model edit (DESIGN.md section 3).
+CompiledOperator compile_operator_rows(const Model& model, const std::vector<Index>& rows);
+
+// Replaces op's rows by the patch's (adding the patch rows op lacks) and drops the rows
+// of particles that no longer have state.
+void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
+                 const std::vector<ParticleKind>& kind);
+
 }  // namespace sphcut

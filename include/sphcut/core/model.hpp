@@ -47,6 +47,11 @@ struct PairTable {
   std::vector<Mat3> block;            // (pairs) B_ab = V_b[(lambda+mu) H + mu tr(H) I]
   std::vector<Vec3> gradient_weight;  // (pairs) g_ab with grad w_a ~ sum_b g_ab (w_b - w_a)^T
   std::vector<Index> rule;            // (pairs) source rule of b as seen by a; -1: b itself
+  // (pairs) 1 when a cut lies between a and b: b then acts towards a as a stress-free
+  // ghost. The strong-form operators read `rule` (a copy of particles on a's side); the
+  // variational operator leaves the pair out of a's stencil (traction-free is its
+  // natural boundary condition).
+  std::vector<std::uint8_t> severed;
 };
 
 struct Model {

@@ -16,6 +16,8 @@
 // everywhere and, on the uniform interior stencil, for quadratic ones, so the interior
 // stays exact for quadratics and every affine field meeting the conditions is exact.
 // The stencil spans two neighbour hops (125 blocks per row for h = 0.75 dx).
+#include <vector>
+
 #include "sphcut/core/compiled_operator.hpp"
 
 namespace sphcut {
@@ -26,5 +28,12 @@ struct Model;
 constexpr double variational_hourglass_stiffness = 1.0;
 
 CompiledOperator compile_variational_operator(const Model& model);
+
+// Only the rows of `rows` (particles with state, increasing): after an edit of the model
+// (a cut) these rows are identical to the bit with those of a full compile.
+CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows);
+
+// Lattice steps along each axis within which a particle's energy cell reaches (one hop).
+Index variational_reach(const Model& model);
 
 }  // namespace sphcut

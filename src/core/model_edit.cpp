@@ -1,0 +1,240 @@
+#include "sphcut/core/model_edit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "sphcut/core/compile.hpp"
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/variational_operator.hpp"
+
+namespace sphcut {
+namespace {
+
+bool in_lattice(const Lattice& lat, const Int3& c) {
+  const Int3 dims = lat.dims();
+  for (int a = 0; a < 3; ++a)
+    if (c[a] < -lat.layers || c[a] >= dims[a] - lat.layers) return false;
+  return true;
+}
+
+// Calls f(particle) for the lattice points at Chebyshev distance `ring` from `centre`
+// (ring 0: the centre itself), in lattice order.
+template <class F>
+void for_each_on_ring(const Lattice& lat, const Int3& centre, Index ring, F&& f) {
+  for (Index dz = -ring; dz <= ring; ++dz)
+    for (Index dy = -ring; dy <= ring; ++dy)
+      for (Index dx = -ring; dx <= ring; ++dx) {
+        if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != ring) continue;
+        const Int3 c{centre[0] + dx, centre[1] + dy, centre[2] + dz};
+        if (in_lattice(lat, c)) f(lat.index_of(c));
+      }
+}
+
+// Particles with state within `reach` lattice steps (along each axis) of any centre, in
+// increasing order.
+std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centres, Index reach) {
+  std::vector<std::uint8_t> wanted(model.particle_count(), 0);
+  for (const Index c : centres)
+    for (Index ring = 0; ring <= reach; ++ring)
+      for_each_on_ring(model.lattice, model.lattice.coord_of(c), ring, [&](Index p) {
+        if (has_state(model.kind[p])) wanted[p] = 1;
+      });
+  std::vector<Index> rows;
+  for (Index p = 0; p < model.particle_count(); ++p)
+    if (wanted[p]) rows.push_back(p);
+  return rows;
+}
+
+void recompile(Model& model, const std::vector<Index>& rows, EditResult& result) {
+  splice_rows(model.op, compile_operator_rows(model, rows), model.kind);
+  result.rows_recompiled += static_cast<Index>(rows.size());
+}
+
+Index copy_rule(Model& model, const std::vector<Index>& references) {
+  std::vector<SourceTerm> terms;
+  const Real weight = 1.0 / static_cast<Real>(references.size());
+  for (const Index r : references) terms.push_back({r, weight * Mat3::Identity()});
+  return model.rules.add(terms, Vec3::Zero());
+}
+
+bool references_ghost(const Model& model, Index rule) {
+  for (Index t = model.rules.begin(rule); t < model.rules.end(rule); ++t)
+    if (!has_state(model.kind[model.rules.term(t).particle])) return true;
+  return false;
+}
+
+// The particles with state nearest to `particle` (all within a relative 1e-9 of the
+// least distance), in increasing order. The lattice is its own cell list: the search
+// grows ring by ring and stops once no closer particle can follow.
+std::vector<Index> nearest_with_state(const Model& model, Index particle) {
+  const Lattice& lat = model.lattice;
+  const Real dx = lat.body.spacing;
+  const Vec3& x = model.reference_position[particle];
+  const Int3 dims = lat.dims();
+  const Index max_ring = std::max({dims[0], dims[1], dims[2]});
+  Real best = std::numeric_limits<Real>::infinity();
+  std::vector<Index> found;
+  for (Index ring = 1; ring <= max_ring && ring * dx <= best * (1 + 1e-9); ++ring)
+    for_each_on_ring(lat, lat.coord_of(particle), ring, [&](Index p) {
+      if (!has_state(model.kind[p])) return;
+      const Real d = (model.reference_position[p] - x).norm();
+      if (d < best * (1 - 1e-9)) {
+        best = d;
+        found.clear();
+      }
+      if (d <= best * (1 + 1e-9)) found.push_back(p);
+    });
+  std::sort(found.begin(), found.end());
+  return found;
+}
+
+// The links of a converted particle: its six axis neighbours with state (thesis 3.2,
+// step 2), or the nearest particles with state when none is left.
+std::vector<Index> links_of_converted(const Model& model, Index particle) {
+  const Lattice& lat = model.lattice;
+  const Int3 c = lat.coord_of(particle);
+  std::vector<Index> links;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const Index step : {-1, 1}) {
+      Int3 n = c;
+      n[axis] += step;
+      if (in_lattice(lat, n) && has_state(model.kind[lat.index_of(n)]))
+        links.push_back(lat.index_of(n));
+    }
+  std::sort(links.begin(), links.end());
+  return links.empty() ? nearest_with_state(model, particle) : links;
+}
+
+// The references particle `consultant` copies from a ghost at `ghost` with `links`.
+std::vector<Index> chosen_links(const Model& model, Index ghost, Index consultant,
+                                const std::vector<Index>& links) {
+  std::vector<Vec3> positions;
+  for (const Index l : links) positions.push_back(model.reference_position[l]);
+  std::vector<Index> chosen;
+  for (const std::size_t i :
+       best_links(model.reference_position[ghost], model.reference_position[consultant], positions))
+    chosen.push_back(links[i]);
+  return chosen;
+}
+
+Index row_of_pair(const Model& model, Index pair) {
+  const auto& offsets = model.pairs.offsets;
+  return static_cast<Index>(std::upper_bound(offsets.begin(), offsets.end(), pair) -
+                            offsets.begin() - 1);
+}
+
+bool is_variational(const Model& model) {
+  return model.spec.operator_kind == OperatorKind::Variational;
+}
+
+}  // namespace
+
+std::vector<std::size_t> best_links(const Vec3& ghost, const Vec3& consultant,
+                                    const std::vector<Vec3>& links, Real tie) {
+  const Vec3 d1 = (consultant - ghost).normalized();
+  std::vector<Real> score(links.size());
+  Real best = -std::numeric_limits<Real>::infinity();
+  for (std::size_t n = 0; n < links.size(); ++n) {
+    score[n] = d1.dot((links[n] - ghost).normalized());
+    best = std::max(best, score[n]);
+  }
+  std::vector<std::size_t> chosen;
+  for (std::size_t n = 0; n < links.size(); ++n)
+    if (score[n] >= best - tie) chosen.push_back(n);
+  return chosen;
+}
+
+EditResult sever_pairs(Model& model, const std::vector<PairCut>& cuts) {
+  EditResult result;
+  std::vector<Index> invokers;
+  for (const PairCut& cut : cuts) {
+    const Index e = cut.pair;
+    if (model.pairs.severed[e]) continue;
+    model.pairs.severed[e] = 1;
+    ++result.pairs_severed;
+    const Index a = row_of_pair(model, e);
+    const Index b = model.pairs.neighbor[e];
+    if (model.kind[b] == ParticleKind::Material) {
+      model.kind[b] = ParticleKind::Hybrid;
+      ++result.hybrids_created;
+    }
+    // Without a reference on a's side the ghost mirrors a itself (the outer edge of
+    // thesis figure 3-4): the pair then adds nothing to a's strong-form row. The
+    // variational operator ignores the rule of a severed pair; it is kept all the same,
+    // for the cutting's edge pass and for output.
+    model.pairs.rule[e] =
+        copy_rule(model, cut.references.empty() ? std::vector<Index>{a} : cut.references);
+    invokers.push_back(a);
+  }
+  if (result.pairs_severed == 0) return result;
+  recompile(model, rows_near(model, invokers, is_variational(model) ? variational_reach(model) : 0),
+            result);
+  return result;
+}
+
+EditResult convert_to_ghosts(Model& model, const std::vector<Index>& particles) {
+  EditResult result;
+  std::vector<Index> converted;
+  for (const Index p : particles)
+    if (has_state(model.kind[p])) {
+      model.kind[p] = ParticleKind::Ghost;
+      converted.push_back(p);
+    }
+  if (converted.empty()) return result;
+  std::sort(converted.begin(), converted.end());
+  result.particles_converted = static_cast<Index>(converted.size());
+
+  // Links of every ghost that needs new ones, found once.
+  std::vector<std::vector<Index>> links(model.particle_count());
+  std::vector<std::uint8_t> has_links(model.particle_count(), 0);
+  auto links_of = [&](Index g) -> const std::vector<Index>& {
+    if (!has_links[g]) {
+      links[g] = std::binary_search(converted.begin(), converted.end(), g)
+                     ? links_of_converted(model, g)
+                     : nearest_with_state(model, g);
+      has_links[g] = 1;
+      ++result.ghosts_relinked;
+    }
+    return links[g];
+  };
+
+  // What the output shows for a ghost: the average of its links.
+  for (Index g = 0; g < model.particle_count(); ++g) {
+    if (has_state(model.kind[g])) continue;
+    const Index rule = model.display_rule[g];
+    if (rule >= 0 && !references_ghost(model, rule)) continue;
+    if (links_of(g).empty()) continue;  // nothing with state is left in the body
+    model.display_rule[g] = copy_rule(model, links_of(g));
+    model.nearest_material[g] = links_of(g).front();
+  }
+
+  std::vector<Index> rows;
+  if (is_variational(model)) {
+    // Converted particles leave every energy cell within one hop; the rows those cells
+    // reach lie one hop further.
+    rows = rows_near(model, converted, 2 * variational_reach(model));
+  } else {
+    // Strong form: each pair whose source is gone answers by Eq. 3.3 from the links.
+    for (Index a = 0; a < model.particle_count(); ++a) {
+      if (!has_state(model.kind[a])) continue;
+      bool changed = false;
+      for (Index e = model.pairs.offsets[a]; e < model.pairs.offsets[a + 1]; ++e) {
+        const Index b = model.pairs.neighbor[e];
+        const Index rule = model.pairs.rule[e];
+        const bool source_gone =
+            rule < 0 ? !has_state(model.kind[b]) : references_ghost(model, rule);
+        if (!source_gone) continue;
+        const std::vector<Index>& l = links_of(b);
+        model.pairs.rule[e] =
+            copy_rule(model, l.empty() ? std::vector<Index>{a} : chosen_links(model, b, a, l));
+        changed = true;
+      }
+      if (changed) rows.push_back(a);
+    }
+  }
+  recompile(model, rows, result);
+  return result;
+}
+
+}  // namespace sphcut

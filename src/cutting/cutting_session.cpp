@@ -1,0 +1,101 @@
+#include "sphcut/cutting/cutting_session.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/state.hpp"
+#include "sphcut/cutting/blade_contact.hpp"
+
+namespace sphcut {
+namespace {
+
+class Stopwatch {
+ public:
+  explicit Stopwatch(Real& total) : total_(total), start_(std::chrono::steady_clock::now()) {}
+  ~Stopwatch() {
+    total_ += std::chrono::duration<Real>(std::chrono::steady_clock::now() - start_).count();
+  }
+  Stopwatch(const Stopwatch&) = delete;
+  Stopwatch& operator=(const Stopwatch&) = delete;
+
+ private:
+  Real& total_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace
+
+void validate(const CuttingSettings& settings) {
+  if (!std::isfinite(settings.blade.length) || settings.blade.length <= 0) {
+    std::ostringstream m;
+    m << "blade.length = " << settings.blade.length << ": must be finite and > 0";
+    throw std::invalid_argument(m.str());
+  }
+}
+
+std::vector<Vec3> current_positions(const Model& model, const State& state) {
+  std::vector<Vec3> x(model.particle_count());
+  for (Index p = 0; p < model.particle_count(); ++p)
+    x[p] = model.reference_position[p] + displayed_value(model, p, state.displacement);
+  return x;
+}
+
+CuttingSession::CuttingSession(const Model& model, const CuttingSettings& settings)
+    : settings_((validate(settings), settings)),
+      generator_(model.lattice.body.spacing, settings.blade) {}
+
+std::vector<Vec3> CuttingSession::separation_positions(const Model& model,
+                                                       const State& state) const {
+  return settings_.positions == CutPositions::Current ? current_positions(model, state)
+                                                      : model.reference_position;
+}
+
+bool CuttingSession::apply(Model& model, State& state, const CutSurface& surface) {
+  const SplitResult r = split_along(model, surface, separation_positions(model, state));
+  surfaces_.push_back(surface);
+  ++statistics_.surfaces;
+  statistics_.pairs_severed += r.edit.pairs_severed;
+  statistics_.edge_links += r.edge_links;
+  statistics_.rows_recompiled += r.edit.rows_recompiled;
+  if (r.edit.pairs_severed == 0) return false;
+  mark_topology_change(state);
+  return true;
+}
+
+bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose) {
+  Stopwatch watch(statistics_.seconds);
+  // The collision test runs on the current geometry (thesis 3.3.1), whatever decides
+  // the sides.
+  const std::vector<Vec3> current = current_positions(model, state);
+  std::vector<std::uint8_t> counted(model.particle_count());
+  for (Index p = 0; p < model.particle_count(); ++p) counted[p] = has_state(model.kind[p]);
+  const BodyProximity body(current, counted, default_contact_radius(model.lattice.body.spacing));
+  const bool inside = body.touches(pose, settings_.blade);
+
+  if (settings_.method == CutMethod::Convert) {
+    if (!inside) return false;
+    const std::vector<Vec3> positions =
+        settings_.positions == CutPositions::Current ? current : model.reference_position;
+    const ConvertResult r = convert_under_blade(model, pose, settings_.blade, positions);
+    statistics_.converted += r.converted;
+    statistics_.volume_lost += r.volume_lost;
+    statistics_.rows_recompiled += r.edit.rows_recompiled;
+    if (r.converted == 0) return false;
+    mark_topology_change(state);
+    return true;
+  }
+  const std::optional<CutSurface> surface = generator_.update(pose, inside);
+  return surface && apply(model, state, *surface);
+}
+
+bool CuttingSession::finish(Model& model, State& state) {
+  Stopwatch watch(statistics_.seconds);
+  if (settings_.method == CutMethod::Convert) return false;
+  const std::optional<CutSurface> surface = generator_.finish();
+  return surface && apply(model, state, *surface);
+}
+
+}  // namespace sphcut

@@ -1,0 +1,209 @@
+#include "sphcut/cutting/split.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <stdexcept>
+
+#include "sphcut/core/kernel.hpp"
+#include "sphcut/core/model.hpp"
+
+namespace sphcut {
+namespace {
+
+enum class Side : std::uint8_t { Away = 0, A = 1, B = 2 };
+
+bool in_lattice(const Lattice& lat, const Int3& c) {
+  const Int3 dims = lat.dims();
+  for (int a = 0; a < 3; ++a)
+    if (c[a] < -lat.layers || c[a] >= dims[a] - lat.layers) return false;
+  return true;
+}
+
+// The particle of `set` nearest to `position` (ties within a relative 1e-9 all kept, in
+// increasing order), searched on the lattice ring by ring around `around`; the lattice is
+// its own cell list. Empty when the set holds nothing within `max_ring` steps.
+std::vector<Index> nearest_in(const Model& model, const std::vector<std::uint8_t>& set,
+                              const std::vector<Vec3>& positions, Index around, Index max_ring) {
+  const Lattice& lat = model.lattice;
+  const Real dx = lat.body.spacing;
+  const Vec3& x = positions[around];
+  const Int3 c = lat.coord_of(around);
+  Real best = std::numeric_limits<Real>::infinity();
+  std::vector<Index> found;
+  for (Index ring = 0; ring <= max_ring && (ring - 1) * dx <= best; ++ring)
+    for (Index dz = -ring; dz <= ring; ++dz)
+      for (Index dy = -ring; dy <= ring; ++dy)
+        for (Index dxs = -ring; dxs <= ring; ++dxs) {
+          if (std::max({std::abs(dxs), std::abs(dy), std::abs(dz)}) != ring) continue;
+          const Int3 n{c[0] + dxs, c[1] + dy, c[2] + dz};
+          if (!in_lattice(lat, n)) continue;
+          const Index p = lat.index_of(n);
+          if (!set[p]) continue;
+          const Real d = (positions[p] - x).norm();
+          if (d < best * (1 - 1e-9)) {
+            best = d;
+            found.clear();
+          }
+          if (d <= best * (1 + 1e-9)) found.push_back(p);
+        }
+  std::sort(found.begin(), found.end());
+  return found;
+}
+
+// Pair index of (a, b), or -1. Neighbour lists are sorted by index.
+Index find_pair(const Model& model, Index a, Index b) {
+  const auto begin = model.pairs.neighbor.begin() + model.pairs.offsets[a];
+  const auto end = model.pairs.neighbor.begin() + model.pairs.offsets[a + 1];
+  const auto it = std::lower_bound(begin, end, b);
+  return it != end && *it == b ? static_cast<Index>(it - model.pairs.neighbor.begin()) : -1;
+}
+
+// The particles a severed pair's rule copies from.
+std::vector<Index> references_of(const Model& model, Index pair) {
+  std::vector<Index> refs;
+  const Index rule = model.pairs.rule[pair];
+  for (Index t = model.rules.begin(rule); t < model.rules.end(rule); ++t)
+    refs.push_back(model.rules.term(t).particle);
+  return refs;
+}
+
+}  // namespace
+
+SplitResult split_along(Model& model, const CutSurface& surface,
+                        const std::vector<Vec3>& positions) {
+  const Index n = model.particle_count();
+  const Lattice& lat = model.lattice;
+  const Real dx = lat.body.spacing;
+  const Real support = M5Kernel(model.smoothing_length).support_radius();
+  SplitResult result;
+  if (model.spec.operator_kind != OperatorKind::Variational &&
+      model.spec.boundaries.stress_free_rule == StressFreeRule::TractionFree)
+    // A traction-free ghost's rule reads particles two and more layers along the face,
+    // beyond its consultant's support, so a ghost on one side of a cut would pass the
+    // other side's motion on (measured: 816 coupling entries after a full cut of the
+    // 9^3 cube). The thesis's copy rule reads only the nearest particle.
+    throw std::invalid_argument(
+        "cutting: operator \"corrected\" or \"thesis\" with stress_free_rule "
+        "\"traction_free\" cannot be cut (its ghost rules reach across the cut); use "
+        "operator \"variational\" or stress_free_rule \"copy\"");
+
+  // Steps 1-2: particles that project onto the surface, no farther from it than the
+  // kernel support, sorted into sides. Ghosts count too: a fixed-face ghost across the
+  // cut must stop clamping the other side (it becomes stress-free towards it), and a
+  // stress-free ghost across the cut must not pass the other side's motion on.
+  std::vector<Side> side(n, Side::Away);
+  for (Index p = 0; p < n; ++p) {
+    const Real distance = signed_distance(surface, positions[p]);
+    if (std::abs(distance) >= support || !projects_inside(surface, positions[p], 1e-9 * dx))
+      continue;
+    side[p] = distance < 0 ? Side::A : Side::B;
+    ++result.near_particles;
+    ++(side[p] == Side::A ? result.side_a : result.side_b);
+  }
+
+  // Step 3: A_min and B_min, the particles with state of each side that face the other
+  // across one lattice step: the layers between which the cut runs.
+  std::vector<std::uint8_t> is_min(n, 0);
+  std::vector<Index> minimal;
+  for (Index p = 0; p < n; ++p) {
+    if (side[p] == Side::Away || !has_state(model.kind[p])) continue;
+    const Int3 c = lat.coord_of(p);
+    bool faces_other = false;
+    for (Index dz = -1; dz <= 1 && !faces_other; ++dz)
+      for (Index dy = -1; dy <= 1 && !faces_other; ++dy)
+        for (Index dxs = -1; dxs <= 1 && !faces_other; ++dxs) {
+          const Int3 q{c[0] + dxs, c[1] + dy, c[2] + dz};
+          if (!in_lattice(lat, q)) continue;
+          const Side s = side[lat.index_of(q)];
+          faces_other = s != Side::Away && s != side[p];
+        }
+    if (faces_other) {
+      is_min[p] = 1;
+      minimal.push_back(p);
+    }
+  }
+  std::vector<std::uint8_t> min_a(n, 0), min_b(n, 0);
+  for (const Index p : minimal) (side[p] == Side::A ? min_a : min_b)[p] = 1;
+
+  // Steps 4-5: for each particle with state, every pair partner across the surface acts
+  // as a ghost copying the nearest particle of the consultant's minimal set.
+  const Index reach = static_cast<Index>(std::ceil(support / dx)) + 1;
+  std::map<Index, std::vector<Index>> cuts;  // pair -> references, in pair order
+  for (Index a = 0; a < n; ++a) {
+    if (side[a] == Side::Away || !has_state(model.kind[a])) continue;
+    for (Index e = model.pairs.offsets[a]; e < model.pairs.offsets[a + 1]; ++e) {
+      const Index s = model.pairs.neighbor[e];
+      if (side[s] == Side::Away || side[s] == side[a] || model.pairs.severed[e]) continue;
+      cuts[e] = nearest_in(model, side[a] == Side::A ? min_a : min_b, positions, s, reach);
+    }
+  }
+
+  // Edge pass (thesis figure 3-7): when a particle next to the cut sees two or three of
+  // its axis neighbours, in orthogonal directions, as ghosts copying the same particle r,
+  // its diagonal across them must be a ghost towards it too, copying r; and towards that
+  // diagonal particle it answers with the average of those neighbours.
+  auto severed = [&](Index e) { return e >= 0 && (model.pairs.severed[e] || cuts.count(e)); };
+  auto references = [&](Index e) {
+    const auto it = cuts.find(e);
+    return it != cuts.end() ? it->second : references_of(model, e);
+  };
+  std::map<Index, std::vector<Index>> edge_cuts;
+  for (const Index a : minimal) {
+    const Int3 c = lat.coord_of(a);
+    struct AxisGhost {
+      int axis;
+      Index particle;
+      std::vector<Index> refs;
+    };
+    std::vector<AxisGhost> ghosts;
+    for (int axis = 0; axis < 3; ++axis)
+      for (const Index step : {-1, 1}) {
+        Int3 q = c;
+        q[axis] += step;
+        if (!in_lattice(lat, q)) continue;
+        const Index g = lat.index_of(q);
+        const Index e = find_pair(model, a, g);
+        if (severed(e)) ghosts.push_back({axis, g, references(e)});
+      }
+    auto add_diagonal = [&](const std::vector<const AxisGhost*>& set) {
+      for (std::size_t i = 0; i < set.size(); ++i)
+        for (std::size_t j = i + 1; j < set.size(); ++j)
+          if (set[i]->axis == set[j]->axis || set[i]->refs != set[j]->refs) return;
+      Int3 h = c;
+      for (const AxisGhost* g : set) {
+        const Int3 gc = lat.coord_of(g->particle);
+        for (int k = 0; k < 3; ++k) h[k] += gc[k] - c[k];
+      }
+      if (!in_lattice(lat, h)) return;
+      const Index hp = lat.index_of(h);
+      const Index e = find_pair(model, a, hp);
+      if (e < 0 || severed(e) || edge_cuts.count(e)) return;
+      edge_cuts[e] = set[0]->refs;
+      const Index back = find_pair(model, hp, a);
+      if (back >= 0 && !severed(back) && !edge_cuts.count(back)) {
+        std::vector<Index> refs;
+        for (const AxisGhost* g : set)
+          if (has_state(model.kind[g->particle])) refs.push_back(g->particle);
+        edge_cuts[back] = refs;
+      }
+    };
+    for (std::size_t i = 0; i < ghosts.size(); ++i)
+      for (std::size_t j = i + 1; j < ghosts.size(); ++j) {
+        add_diagonal({&ghosts[i], &ghosts[j]});
+        for (std::size_t k = j + 1; k < ghosts.size(); ++k)
+          add_diagonal({&ghosts[i], &ghosts[j], &ghosts[k]});
+      }
+  }
+  result.edge_links = static_cast<Index>(edge_cuts.size());
+  cuts.insert(edge_cuts.begin(), edge_cuts.end());
+
+  std::vector<PairCut> edits;
+  edits.reserve(cuts.size());
+  for (auto& [pair, refs] : cuts) edits.push_back({pair, std::move(refs)});
+  result.edit = sever_pairs(model, edits);
+  return result;
+}
+
+}  // namespace sphcut

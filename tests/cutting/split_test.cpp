@@ -1,0 +1,333 @@
+// Cutting by splitting (thesis 3.3.2) on the compiled operator and in motion.
+#include "sphcut/cutting/split.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "sphcut/core/compile.hpp"
+#include "sphcut/core/diagnostics.hpp"
+#include "sphcut/core/integrator.hpp"
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/stability.hpp"
+#include "sphcut/core/state.hpp"
+
+namespace sphcut {
+namespace {
+
+// The thesis chapter 5 cube (scenes/thesis_prestretch.json) without gravity: 9^3
+// particles at spacing 0.25, clamped x faces prescribing d(x) = 0.1 x.
+ModelSpec prestretched_cube(OperatorKind op = OperatorKind::Variational, Real ratio = 0.75) {
+  ModelSpec spec;
+  spec.material = {0.7, 0.3, 0.2, 1.0};
+  spec.body.counts = {9, 9, 9};
+  spec.body.spacing = 0.25;
+  spec.smoothing_ratio = ratio;
+  spec.operator_kind = op;
+  for (Face f : {Face::MinusX, Face::PlusX}) {
+    FaceCondition& c = spec.boundaries.faces[static_cast<int>(f)];
+    c.type = FaceType::Fixed;
+    c.displacement.gradient = Mat3::Zero();
+    c.displacement.gradient(0, 0) = 0.1;
+  }
+  return spec;
+}
+
+// A plane x = x0 across the whole lattice, ghosts included: edge along z, sweep along y.
+CutSurface plane_x(Real x0, Real lo = -5, Real length = 20) {
+  CutSurface s;
+  s.origin = Vec3(x0, lo, lo);
+  s.edge = Vec3::UnitZ();
+  s.sweep = Vec3::UnitY();
+  s.edge_length = length;
+  s.sweep_length = length;
+  return s;
+}
+
+// Which side of x = x0 a particle lies on, as split_along decides it (on the plane: the
+// normal's side, here -x, with the lower x).
+bool upper_side(const Model& m, Index p, Real x0) { return m.reference_position[p].x() > x0; }
+
+TEST(Split, FullPlanarCutDecouplesTheCompiledOperator) {
+  for (OperatorKind op : {OperatorKind::Variational, OperatorKind::Corrected}) {
+    ModelSpec spec = prestretched_cube(op);
+    spec.boundaries.stress_free_rule = StressFreeRule::Copy;  // strong form: thesis rule
+    Model m = build_model(spec);
+    const Real x0 = 1.125;  // the mid-plane, through the particles of column 4
+    const SplitResult r = split_along(m, plane_x(x0), m.reference_position);
+    EXPECT_GT(r.edit.pairs_severed, 0);
+    EXPECT_GT(r.edit.hybrids_created, 0);
+    Index coupling = 0;
+    for (Index row = 0; row < m.op.row_count(); ++row)
+      for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
+        coupling += upper_side(m, m.op.rows[row], x0) != upper_side(m, m.op.columns[e], x0);
+    EXPECT_EQ(coupling, 0) << "operator entries coupling the two halves, operator " << int(op);
+
+    // Pushing one piece moves nothing on the other: the acceleration of the lower half
+    // from a displacement of the upper half alone is exactly zero.
+    std::vector<Vec3> w(m.particle_count(), Vec3::Zero()), a(m.particle_count(), Vec3::Zero());
+    for (Index p : m.op.rows)
+      if (upper_side(m, p, x0)) w[p] = Vec3(0.3, -0.2, 0.1) + 0.05 * m.reference_position[p];
+    apply(m.op, w, a, false);
+    for (Index p : m.op.rows) {
+      if (!upper_side(m, p, x0)) {
+        ASSERT_EQ(a[p], Vec3::Zero()) << "particle " << p;
+      }
+    }
+  }
+}
+
+TEST(Split, StrongFormWithTractionFreeGhostsIsRefused) {
+  Model m = build_model(prestretched_cube(OperatorKind::Corrected));
+  EXPECT_THROW(split_along(m, plane_x(1.0), m.reference_position), std::invalid_argument);
+}
+
+TEST(Split, RecompiledRowsEqualAFullCompileToTheBit) {
+  for (OperatorKind op : {OperatorKind::Variational, OperatorKind::Corrected}) {
+    ModelSpec spec = prestretched_cube(op);
+    spec.boundaries.stress_free_rule = StressFreeRule::Copy;
+    Model m = build_model(spec);
+    CutSurface diagonal;
+    diagonal.origin = Vec3(0.3, -1, -1);
+    diagonal.edge = Vec3::UnitZ();
+    diagonal.sweep = Vec3(1, 1, 0).normalized();
+    diagonal.edge_length = 2.0;  // a partial cut: ends inside the body
+    diagonal.sweep_length = 5;
+    split_along(m, diagonal, m.reference_position);
+    split_along(m, plane_x(0.9, -5, 6.2), m.reference_position);
+    const CompiledOperator full = compile_operator(m);
+    ASSERT_EQ(m.op.rows, full.rows);
+    ASSERT_EQ(m.op.offsets, full.offsets);
+    ASSERT_EQ(m.op.columns, full.columns);
+    for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(m.op.blocks[e], full.blocks[e]);
+    for (std::size_t r = 0; r < full.constant.size(); ++r)
+      ASSERT_EQ(m.op.constant[r], full.constant[r]);
+  }
+}
+
+TEST(Split, CuttingTwiceAlongTheSameSurfaceChangesNothing) {
+  Model m = build_model(prestretched_cube());
+  split_along(m, plane_x(1.0), m.reference_position);
+  const SplitResult again = split_along(m, plane_x(1.0), m.reference_position);
+  EXPECT_EQ(again.edit.pairs_severed, 0);
+  EXPECT_EQ(again.edit.rows_recompiled, 0);
+}
+
+// Runs `steps` steps of the thesis's dt = 0.01 with Beeman; returns the largest energy.
+Real run(const Model& m, State& s, int steps) {
+  Real largest = 0;
+  for (int i = 0; i < steps; ++i) {
+    step(m, s, 0.01, IntegratorSettings{});
+    if (i % 100 == 99) {
+      if (first_non_finite(m, s)) ADD_FAILURE() << "non-finite at step " << i;
+      largest = std::max(largest, kinetic_energy(m, s) + elastic_energy(m, s));
+    }
+  }
+  return largest;
+}
+
+State prestretched_state(const Model& m) {
+  State s = make_state(m);
+  for (Index p : m.op.rows) s.displacement[p] = Vec3(0.1 * m.reference_position[p].x(), 0, 0);
+  return s;
+}
+
+// Mean x displacement of the particles of lattice column i (x index).
+Real column_displacement(const Model& m, const State& s, Index i) {
+  Real sum = 0;
+  int n = 0;
+  for (Index p : m.op.rows)
+    if (m.lattice.coord_of(p)[0] == i) {
+      sum += s.displacement[p].x();
+      ++n;
+    }
+  return sum / n;
+}
+
+// Thesis figure 5-2, analytically: a cube prestretched by d = 0.1 x between its clamped x
+// faces and cut through along its mid-plane relaxes into two unstrained halves, the one
+// at rest and the other moved by the full 0.1 L: the cut opens by 10 % of the length.
+TEST(Split, ThesisVerticalCutOpensByTenPercentOfTheLength) {
+  Model m = build_model(prestretched_cube());
+  State s = prestretched_state(m);
+  run(m, s, 500);  // the lateral contraction of the prestretch settles a little
+  split_along(m, plane_x(1.125), m.reference_position);
+  mark_topology_change(s);
+  const Real largest = run(m, s, 15000);
+  const Real length = m.spec.body.extent().x();
+  const Real gap = column_displacement(m, s, 5) - column_displacement(m, s, 4);
+  std::printf("gap %.6f (0.1 L = %.6f), lower half %.2e, upper half %.6f\n", gap, 0.1 * length,
+              column_displacement(m, s, 0), column_displacement(m, s, 8));
+  // Issue 3: within 5 %. The halves are exactly affine at rest (the variational operator
+  // reproduces affine fields), so what remains is the decay of the slowest mode.
+  EXPECT_NEAR(gap, 0.1 * length, 0.05 * 0.1 * length);
+  EXPECT_LT(largest, 1.0);
+}
+
+// A cut through half the depth from the top opens and stays stable.
+TEST(Split, PartialIncisionOpensAndStaysStable) {
+  Model m = build_model(prestretched_cube());
+  State s = prestretched_state(m);
+  const Real depth = 0.5 * m.spec.body.extent().z();
+  split_along(m, plane_x(1.0, m.spec.body.extent().z() - depth, 20), m.reference_position);
+  mark_topology_change(s);
+  const Real energy0 = elastic_energy(m, s);
+  const Real largest = run(m, s, 20000);
+  EXPECT_LE(largest, 1.01 * energy0) << "energy grew after the cut";
+  // The top opens (columns 3 and 4 around x = 1.0 part), the bottom stays joined.
+  const auto gap_at = [&](Index k) {
+    Real upper = 0, lower = 0;
+    int nu = 0, nl = 0;
+    for (Index p : m.op.rows) {
+      const Int3 c = m.lattice.coord_of(p);
+      if (c[2] != k) continue;
+      if (c[0] == 4) {
+        upper += s.displacement[p].x();
+        ++nu;
+      }
+      if (c[0] == 3) {
+        lower += s.displacement[p].x();
+        ++nl;
+      }
+    }
+    return upper / nu - lower / nl;
+  };
+  std::printf("gap at top %.5f, at bottom %.5f (uncut spacing strain 0.025)\n", gap_at(8),
+              gap_at(0));
+  EXPECT_GT(gap_at(8), 2 * gap_at(0));
+}
+
+// A diagonal surface cut (thesis figure 5-3) through part of the body.
+CutSurface diagonal_cut() {
+  CutSurface d;
+  d.origin = Vec3(0.2, -1, 1.0);
+  d.edge = Vec3::UnitY();
+  d.sweep = Vec3(1, 0, 1).normalized();
+  d.edge_length = 5;
+  d.sweep_length = 2.0;
+  return d;
+}
+
+// Two orthogonal cuts meeting in an edge (thesis figure 3-7): a vertical one from the
+// top down to mid-depth and a horizontal one at mid-depth from the side to meet it.
+void orthogonal_cuts(Model& m, SplitResult& vertical, SplitResult& horizontal) {
+  vertical = split_along(m, plane_x(1.0, 1.0, 6), m.reference_position);
+  CutSurface h;
+  h.origin = Vec3(1.0, -1, 1.0);
+  h.edge = Vec3::UnitY();
+  h.sweep = Vec3::UnitX();
+  h.edge_length = 6;
+  h.sweep_length = 3;
+  horizontal = split_along(m, h, m.reference_position);
+}
+
+TEST(Split, DiagonalCutRunsTwentyThousandStepsBounded) {
+  Model m = build_model(prestretched_cube());
+  State s = prestretched_state(m);
+  const SplitResult r = split_along(m, diagonal_cut(), m.reference_position);
+  EXPECT_GT(r.edit.pairs_severed, 0);
+  mark_topology_change(s);
+  const Real energy0 = elastic_energy(m, s);
+  // Damped and linear, a cut body can only lose energy: bounded by the start.
+  EXPECT_LE(run(m, s, 20000), 1.01 * energy0);
+}
+
+TEST(Split, OrthogonalCutsFindTheEdgeAndRunTwentyThousandStepsBounded) {
+  Model m = build_model(prestretched_cube());
+  State s = prestretched_state(m);
+  SplitResult vertical, horizontal;
+  orthogonal_cuts(m, vertical, horizontal);
+  EXPECT_GT(horizontal.edge_links, 0) << "the edge pass found no diagonal link";
+  mark_topology_change(s);
+  const Real energy0 = elastic_energy(m, s);
+  EXPECT_LE(run(m, s, 20000), 1.01 * energy0);
+  // The corner block above the horizontal cut and right of the vertical one is cut
+  // free on two sides but still joined to the rest beyond the cuts' ends.
+  EXPECT_FALSE(first_non_finite(m, s));
+}
+
+// The cut operator keeps what makes it stable: symmetric, no eigenvalue above zero.
+TEST(Split, CutOperatorStaysSymmetricNegativeSemidefinite) {
+  ModelSpec spec = prestretched_cube();
+  spec.body.counts = {6, 6, 6};
+  Model m = build_model(spec);
+  split_along(m, diagonal_cut(), m.reference_position);
+  SplitResult v, h;
+  orthogonal_cuts(m, v, h);
+  const Eigen::MatrixXd k = dense_matrix(m.op, m.particle_count());
+  const Real scale = k.cwiseAbs().maxCoeff();
+  EXPECT_LT((k - k.transpose()).cwiseAbs().maxCoeff(), 1e-12 * scale);  // round-off
+  const Eigen::VectorXd eigenvalues =
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(0.5 * (k + k.transpose())).eigenvalues();
+  EXPECT_LT(eigenvalues.maxCoeff(), 1e-10 * scale);
+}
+
+// Thesis Future Work: a cut reaching a clamped face, and a kernel of h = 1.5 dx.
+TEST(Split, CutAtAClampedFaceIsStable) {
+  Model m = build_model(prestretched_cube());
+  State s = prestretched_state(m);
+  // A horizontal cut at mid-depth from the clamped -x face a third into the body: the
+  // fixed ghosts across it stop holding the material on the other side.
+  CutSurface c;
+  c.origin = Vec3(-1, -1, 1.125 - 0.125);
+  c.edge = Vec3::UnitY();
+  c.sweep = Vec3::UnitX();
+  c.edge_length = 5;
+  c.sweep_length = 1.75;
+  const SplitResult r = split_along(m, c, m.reference_position);
+  Index ghost_pairs = 0;
+  for (Index a : m.op.rows)
+    for (Index e = m.pairs.offsets[a]; e < m.pairs.offsets[a + 1]; ++e)
+      ghost_pairs += m.pairs.severed[e] && m.kind[m.pairs.neighbor[e]] == ParticleKind::Ghost;
+  EXPECT_GT(ghost_pairs, 0) << "no fixed ghost was cut off";
+  EXPECT_GT(r.edit.pairs_severed, 0);
+  mark_topology_change(s);
+  const Real energy0 = elastic_energy(m, s);
+  EXPECT_LE(run(m, s, 20000), 1.01 * energy0);
+}
+
+TEST(Split, CutWithKernelRatioOnePointFiveIsStable) {
+  ModelSpec spec = prestretched_cube(OperatorKind::Variational, 1.5);
+  spec.body.counts = {7, 6, 6};
+  Model m = build_model(spec);
+  State s = prestretched_state(m);
+  const SplitResult r = split_along(m, plane_x(0.875, 0.75, 6), m.reference_position);
+  EXPECT_GT(r.edit.pairs_severed, 0);
+  mark_topology_change(s);
+  const Real energy0 = elastic_energy(m, s);
+  EXPECT_LE(run(m, s, 5000), 1.01 * energy0);
+}
+
+TEST(Split, SamePathGivesBitIdenticalResults) {
+  auto simulate = [] {
+    Model m = build_model(prestretched_cube());
+    State s = prestretched_state(m);
+    split_along(m, diagonal_cut(), m.reference_position);
+    mark_topology_change(s);
+    for (int i = 0; i < 200; ++i) step(m, s, 0.01, IntegratorSettings{});
+    SplitResult v, h;
+    orthogonal_cuts(m, v, h);
+    mark_topology_change(s);
+    for (int i = 0; i < 200; ++i) step(m, s, 0.01, IntegratorSettings{});
+    return s;
+  };
+  const State a = simulate(), b = simulate();
+  EXPECT_EQ(a.displacement, b.displacement);
+  EXPECT_EQ(a.velocity, b.velocity);
+}
+
+TEST(Split, CurrentPositionsDecideTheSidesWhenAsked) {
+  Model m = build_model(prestretched_cube());
+  // Shift every particle by a full spacing along x: the plane x = 1.0 then separates
+  // other columns than on the reference positions.
+  std::vector<Vec3> current = m.reference_position;
+  for (Vec3& x : current) x.x() += 0.25;
+  split_along(m, plane_x(1.0), current);
+  for (Index row = 0; row < m.op.row_count(); ++row)
+    for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
+      ASSERT_EQ(current[m.op.rows[row]].x() > 1.0, current[m.op.columns[e]].x() > 1.0);
+}
+
+}  // namespace
+}  // namespace sphcut
