@@ -1,6 +1,7 @@
 #pragma once
 // Scene files (JSON, docs/scene-format.md) parsed and validated into plain data.
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -8,6 +9,7 @@
 #include "sphcut/core/boundary.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/cutting/cutting_session.hpp"
 
 namespace sphcut {
 
@@ -15,6 +17,12 @@ namespace sphcut {
 struct Probe {
   std::string name;
   Vec3 position = Vec3::Zero();
+};
+
+// A scripted scalpel (scene key "cutting"): how it cuts and the path its blade follows.
+struct SceneCutting {
+  CuttingSettings settings;
+  ScalpelPath path;
 };
 
 struct Scene {
@@ -27,6 +35,7 @@ struct Scene {
   IntegratorSettings integrator;
   std::int64_t output_interval = 10;  // steps between .vtu frames; 0: first and last only
   std::vector<Probe> probes;
+  std::optional<SceneCutting> cutting;  // none: the body is not cut
 };
 
 // Thrown for any malformed scene; what() names the key path and the offending value,
