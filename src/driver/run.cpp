@@ -24,6 +24,12 @@ const char* integrator_name(IntegratorKind k) {
   return k == IntegratorKind::Beeman ? "beeman" : "euler_cromer";
 }
 
+std::string cut_frame_name(std::int64_t step) {
+  char name[48];
+  std::snprintf(name, sizeof name, "cut_surfaces_%06lld.vtp", static_cast<long long>(step));
+  return name;
+}
+
 std::string frame_name(std::int64_t step) {
   char name[64];
   std::snprintf(name, sizeof name, "particles_%06lld.vtu", static_cast<long long>(step));
@@ -110,6 +116,19 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
                     {"growth_rate", r.stability.growth_rate}};
   j["energy_bound"] = r.energy_bound;
   j["frames"] = r.frames;
+  if (r.cutting) {
+    const CutStatistics& c = *r.cutting;
+    j["cutting"] = {
+        {"method", scene.cutting->settings.method == CutMethod::Split ? "split" : "convert"},
+        {"cut_surfaces", c.surfaces},
+        {"pairs_severed", c.pairs_severed},
+        {"edge_links", c.edge_links},
+        {"hybrid_particles", r.hybrid_particles},
+        {"converted_particles", c.converted},
+        {"volume_lost", c.volume_lost},
+        {"rows_recompiled", c.rows_recompiled},
+        {"seconds", c.seconds}};
+  }
   if (!r.last_good_checkpoint.empty()) j["last_good_checkpoint"] = r.last_good_checkpoint.string();
   nlohmann::json probes = nlohmann::json::array();
   for (std::size_t i = 0; i < scene.probes.size(); ++i)
@@ -192,11 +211,11 @@ void copy_dynamic(const State& from, State& to) {
 // Everything a run needs besides its options: a new one starts at the scene's initial
 // state, a resumed one at the checkpoint's.
 struct RunStart {
-  RunStart(const Scene& s, std::string_view text, const Model& m, const StabilityEstimate& e)
+  RunStart(const Scene& s, std::string_view text, Model& m, const StabilityEstimate& e)
       : scene(s), scene_text(text), model(m), stability(e) {}
   const Scene& scene;
   std::string_view scene_text;  // empty: no checkpoints can be written
-  const Model& model;
+  Model& model;                 // edited by the scalpel of a scene with cutting
   StabilityEstimate stability;
   std::int64_t total = 0;
   std::int64_t checkpoint_every = 0;
@@ -206,10 +225,14 @@ struct RunStart {
   std::optional<std::int64_t> resumed_from;
 };
 
-void check_checkpoint_interval(std::int64_t every, bool have_scene_text) {
+void check_checkpoint_interval(std::int64_t every, bool have_scene_text, bool cutting) {
   if (every < 0) throw RunError("checkpoint interval " + std::to_string(every) + " is negative");
   if (every > 0 && !have_scene_text)
     throw RunError("checkpoints need the scene's JSON text (run_scene with scene_text)");
+  if (every > 0 && cutting)
+    throw RunError(
+        "checkpoints of scenes with \"cutting\" are not supported yet: a checkpoint does not "
+        "store the cuts made so far, so a resumed run would continue an uncut body");
 }
 
 int apply_threads(const RunOptions& options) {
@@ -219,14 +242,21 @@ int apply_threads(const RunOptions& options) {
 
 RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   const Scene& scene = start.scene;
-  const Model& model = start.model;
+  Model& model = start.model;
   RunSummary r;
   r.material_particles = model.count(ParticleKind::Material);
   r.ghost_particles = model.count(ParticleKind::Ghost);
   r.stability = start.stability;
   r.resumed_from = start.resumed_from;
-  const bool can_checkpoint = !start.scene_text.empty();
-  check_checkpoint_interval(start.checkpoint_every, can_checkpoint);
+  // A checkpoint does not store cuts yet: a cut scene keeps none, not even the last good
+  // state of a blow-up.
+  const bool can_checkpoint = !start.scene_text.empty() && !scene.cutting;
+  check_checkpoint_interval(start.checkpoint_every, !start.scene_text.empty(),
+                            scene.cutting.has_value());
+  std::optional<CuttingSession> cutter;
+  if (scene.cutting) cutter.emplace(model, scene.cutting->settings);
+  bool cut_finished = false;
+  PvdIndex cut_pvd;
 
   const std::filesystem::path& dir = options.output_directory;
   std::error_code ec;
@@ -248,6 +278,12 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     pvd.add(state.time, name);
     frames.push_back({state.time, name});
     pvd.write(dir / "particles.pvd");  // after every frame: a killed run keeps a valid index
+    if (cutter) {
+      const std::string cuts = cut_frame_name(state.step);
+      write_cut_surfaces_vtp(dir / cuts, cutter->surfaces());
+      cut_pvd.add(state.time, cuts);
+      cut_pvd.write(dir / "cut_surfaces.pvd");
+    }
   };
   auto checkpoint_of = [&](const State& s, std::size_t csv_size, std::size_t frame_count) {
     Checkpoint c;
@@ -286,11 +322,21 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   keep_good();
   const std::int64_t total = start.total;
   const std::int64_t every = start.checkpoint_every;
-  // Cuts come later: the step of the last edit of the model, for the blow-up cause.
-  const std::optional<std::int64_t> last_model_edit_step;
+  // The step of the last edit of the model (a cut), for the blow-up cause.
+  std::optional<std::int64_t> last_model_edit_step;
   while (state.step < total) {
     step(model, state, scene.dt, scene.integrator);
     const std::int64_t n = state.step;
+    if (cutter) {
+      // The blade where the path has it at the new time; the cut applies from the next
+      // step on, which starts again with Euler-Cromer (mark_topology_change).
+      const ScalpelPath& path = scene.cutting->path;
+      if (cutter->move_to(model, state, pose_at(path, state.time))) last_model_edit_step = n;
+      if (!cut_finished && state.time >= path.keyframes.back().time) {
+        cut_finished = true;
+        if (cutter->finish(model, state)) last_model_edit_step = n;
+      }
+    }
     const bool last = n == total;
     const bool frame = last || (scene.output_interval > 0 && n % scene.output_interval == 0);
     const bool checkpoint = every > 0 && (n % every == 0 || last);
@@ -333,7 +379,9 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
         what += "; the last good state (step " + std::to_string(good.step) + ") is kept in " +
                 r.last_good_checkpoint.string();
       } else {
-        what += "; no last good state kept (the run has no scene text to checkpoint)";
+        what += scene.cutting ? "; no last good state kept (checkpoints do not store cuts yet)"
+                              : "; no last good state kept (the run has no scene text to "
+                                "checkpoint)";
       }
       r.message = std::move(what);
       break;
@@ -352,6 +400,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   r.steps = state.step;
   r.simulated_time = state.time;
   r.frames = static_cast<int>(frames.size());
+  r.hybrid_particles = model.count(ParticleKind::Hybrid);
+  if (cutter) r.cutting = cutter->statistics();
   if (r.status == RunStatus::Completed) {
     r.max_displacement = max_displacement(model, state);
     r.kinetic_energy = kinetic_energy(model, state);
@@ -430,9 +480,10 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options) {
 }
 
 RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options) {
-  check_checkpoint_interval(options.checkpoint_every.value_or(0), !scene_text.empty());
+  check_checkpoint_interval(options.checkpoint_every.value_or(0), !scene_text.empty(),
+                            scene.cutting.has_value());
   const int threads = apply_threads(options);
-  const Model model = build_model(scene.model);
+  Model model = build_model(scene.model);
   const StabilityEstimate stability = estimate_stability(model);
   const Real limit = stability.dt_limit(scene.integrator.kind);
   if (scene.dt > limit && !options.force) {
@@ -473,7 +524,10 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   } catch (const SceneError& e) {
     throw CheckpointError("checkpoint " + name + ": its scene does not parse: " + e.what());
   }
-  const Model model = build_model(scene.model);
+  if (scene.cutting)
+    throw CheckpointError("checkpoint " + name +
+                          ": its scene has \"cutting\", whose cuts checkpoints do not store yet");
+  Model model = build_model(scene.model);
   check_against_model(c, model, name);
 
   RunStart start(scene, c.scene_text, model, c.stability);

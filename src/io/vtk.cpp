@@ -183,6 +183,50 @@ void write_particles_vtu(const std::filesystem::path& file, const Model& model,
   write_file_atomically(file, particles_vtu(model, state));
 }
 
+std::string cut_surfaces_vtp(const std::vector<CutSurface>& surfaces) {
+  const long long n = static_cast<long long>(surfaces.size());
+  std::string out =
+      "<?xml version=\"1.0\"?>\n"
+      "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
+      "  <PolyData>\n    <Piece NumberOfPoints=\"";
+  append(out, 4 * n);
+  out += "\" NumberOfPolys=\"";
+  append(out, n);
+  out +=
+      "\">\n      <Points>\n        <DataArray type=\"Float64\" NumberOfComponents=\"3\" "
+      "format=\"ascii\">\n";
+  for (const CutSurface& s : surfaces)
+    for (const Vec3& c : corners(s)) append_tuple(out, c);
+  out +=
+      "        </DataArray>\n      </Points>\n      <CellData Scalars=\"surface\">\n"
+      "        <DataArray type=\"Int32\" Name=\"surface\" format=\"ascii\">\n";
+  for (long long i = 0; i < n; ++i) {
+    append(out, i);
+    out += '\n';
+  }
+  out +=
+      "        </DataArray>\n      </CellData>\n      <Polys>\n"
+      "        <DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n";
+  for (long long i = 0; i < 4 * n; ++i) {
+    append(out, i);
+    out += (i % 4 == 3) ? '\n' : ' ';
+  }
+  out +=
+      "        </DataArray>\n"
+      "        <DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n";
+  for (long long i = 1; i <= n; ++i) {
+    append(out, 4 * i);
+    out += '\n';
+  }
+  out += "        </DataArray>\n      </Polys>\n    </Piece>\n  </PolyData>\n</VTKFile>\n";
+  return out;
+}
+
+void write_cut_surfaces_vtp(const std::filesystem::path& file,
+                            const std::vector<CutSurface>& surfaces) {
+  write_file_atomically(file, cut_surfaces_vtp(surfaces));
+}
+
 void PvdIndex::add(double time, const std::string& relative_file) {
   // A non-finite timestep would make ParaView reject or misorder the whole series.
   if (!std::isfinite(time))

@@ -49,6 +49,7 @@ std::string scene_text(const std::function<void(nlohmann::json&)>& edit) {
   // without the dense spectrum (fast set-up) and the corrected operator steps fast.
   j["operator"] = "corrected";
   j["stress_free_rule"] = "copy";
+  j.erase("cutting");  // checkpoints do not store cuts yet (run_cutting_test.cpp)
   edit(j);
   return j.dump(2) + "\n";
 }

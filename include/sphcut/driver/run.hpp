@@ -44,9 +44,12 @@ struct RunSummary {
   // The step of the checkpoint a resumed run started from.
   std::optional<std::int64_t> resumed_from;
   Real simulated_time = 0;
-  Real wall_time = 0;  // seconds
-  Index material_particles = 0;
-  Index ghost_particles = 0;
+  Real wall_time = 0;            // seconds
+  Index material_particles = 0;  // at the start
+  Index ghost_particles = 0;     // at the start
+  Index hybrid_particles = 0;    // at the end (cut scenes)
+  // What the scalpel did (scenes with "cutting"); unset otherwise.
+  std::optional<CutStatistics> cutting;
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;

@@ -7,15 +7,23 @@
 
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/state.hpp"
+#include "sphcut/cutting/cut_surface.hpp"
 
 namespace sphcut {
 
 // All particles (ghosts included) as VTK_VERTEX cells. Points: current positions
 // xi + d; point data: "displacement" (Float64 x3), "velocity" (Float64 x3),
-// "kind" (UInt8: 0 material, 1 ghost), "id" (Int32). Ghosts show the displacement
+// "kind" (UInt8: 0 material, 1 ghost, 2 hybrid), "id" (Int32). Ghosts show the displacement
 // their display rule gives. Written atomically.
 std::string particles_vtu(const Model& model, const State& state);
 void write_particles_vtu(const std::filesystem::path& file, const Model& model, const State& state);
+
+// Cut surfaces as VTK polydata (.vtp): one quadrilateral polygon per surface, corners in
+// the order of corners() (so its normal is the surface's), with cell data "surface" (Int32,
+// the order issued). Written atomically.
+std::string cut_surfaces_vtp(const std::vector<CutSurface>& surfaces);
+void write_cut_surfaces_vtp(const std::filesystem::path& file,
+                            const std::vector<CutSurface>& surfaces);
 
 // The .pvd collection: (time, file name relative to the .pvd) per frame.
 class PvdIndex {
