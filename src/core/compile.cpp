@@ -1,6 +1,8 @@
 #include "sphcut/core/compile.hpp"
 
 #include <algorithm>
+#include <cstdint>
+#include <optional>
 
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/variational_operator.hpp"
@@ -109,14 +111,79 @@ CompiledOperator compile_operator_rows(const Model& model, const std::vector<Ind
   return compile_strong_rows(model, rows);
 }
 
+namespace {
+
+// The patch row of each op row (-1: kept), or nothing when splicing in place is not
+// possible: a patch row op lacks, or rows growing beyond what the rows before them free.
+std::optional<std::vector<Index>> in_place_plan(const CompiledOperator& op,
+                                                const CompiledOperator& patch,
+                                                const std::vector<ParticleKind>& kind) {
+  std::vector<Index> plan(op.rows.size(), -1);
+  Index p = 0;
+  std::int64_t freed = 0;  // entries of the rows so far minus what they keep
+  for (Index r = 0; r < op.row_count(); ++r) {
+    const Index particle = op.rows[r];
+    if (p < patch.row_count() && patch.rows[p] < particle) return std::nullopt;
+    const std::int64_t old_length = op.offsets[r + 1] - op.offsets[r];
+    std::int64_t new_length = old_length;
+    if (p < patch.row_count() && patch.rows[p] == particle) {
+      plan[r] = p;
+      new_length = patch.offsets[p + 1] - patch.offsets[p];
+      ++p;
+    } else if (!has_state(kind[particle])) {
+      new_length = 0;
+    }
+    freed += old_length - new_length;
+    if (freed < 0) return std::nullopt;
+  }
+  if (p < patch.row_count()) return std::nullopt;
+  return plan;
+}
+
+}  // namespace
+
 void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
                  const std::vector<ParticleKind>& kind) {
+  // A cut only removes couplings, so the rows shrink: compact in place, moving only the
+  // entries after the first changed row instead of copying the whole operator.
+  if (const std::optional<std::vector<Index>> plan = in_place_plan(op, patch, kind)) {
+    Index first = 0;
+    while (first < op.row_count() && (*plan)[first] < 0 && has_state(kind[op.rows[first]])) ++first;
+    Index write_row = first;
+    Index write = op.offsets[first];
+    Index next_begin = op.offsets[first];  // the old offsets are overwritten as we go
+    for (Index r = first; r < op.row_count(); ++r) {
+      const Index particle = op.rows[r];
+      const Index from = (*plan)[r];
+      const Index begin = next_begin, end = op.offsets[r + 1];
+      next_begin = end;
+      if (from < 0 && !has_state(kind[particle])) continue;
+      const Vec3 constant = from >= 0 ? patch.constant[from] : op.constant[r];
+      if (from >= 0) {
+        const Index pb = patch.offsets[from], pe = patch.offsets[from + 1];
+        std::copy(patch.columns.begin() + pb, patch.columns.begin() + pe,
+                  op.columns.begin() + write);
+        std::copy(patch.blocks.begin() + pb, patch.blocks.begin() + pe, op.blocks.begin() + write);
+        write += pe - pb;
+      } else {
+        // Forward moves within one array: the destination never lies after the source.
+        std::copy(op.columns.begin() + begin, op.columns.begin() + end, op.columns.begin() + write);
+        std::copy(op.blocks.begin() + begin, op.blocks.begin() + end, op.blocks.begin() + write);
+        write += end - begin;
+      }
+      op.rows[write_row] = particle;
+      op.constant[write_row] = constant;
+      op.offsets[write_row + 1] = write;
+      ++write_row;
+    }
+    op.rows.resize(write_row);
+    op.constant.resize(write_row);
+    op.offsets.resize(write_row + 1);
+    op.columns.resize(write);
+    op.blocks.resize(write);
+    return;
+  }
   CompiledOperator out;
-  out.rows.reserve(op.rows.size());
-  out.offsets.reserve(op.offsets.size());
-  out.columns.reserve(op.columns.size());
-  out.blocks.reserve(op.blocks.size());
-  out.constant.reserve(op.constant.size());
   out.offsets.push_back(0);
   auto append = [&out](const CompiledOperator& from, Index r) {
     out.rows.push_back(from.rows[r]);
