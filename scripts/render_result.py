@@ -2,7 +2,7 @@
 """Render a picture of an `sphcut run` result (for the README and the docs).
 
 Reads one frame of a run's output -- by default the last frame listed in
-DIR/particles.pvd -- and draws the material particles (point array "kind" == 0) at
+DIR/particles.pvd -- and draws the material particles (point array "kind" 0, and hybrids, kind 2) at
 their current positions, coloured by |displacement|, over the outline of the
 undeformed body (reference positions = points - displacement, bounding box padded by
 half a lattice spacing, i.e. the body's surface; see docs/scene-format.md).
@@ -123,9 +123,9 @@ def main():
     for name in ("displacement", "kind"):
         if name not in arrays:
             sys.exit(f"render_result: {vtu} has no point array '{name}'")
-    material = arrays["kind"][:, 0] == 0
+    material = arrays["kind"][:, 0] != 1  # material and hybrid
     if not np.any(material):
-        sys.exit(f"render_result: {vtu} has no material particles (kind == 0)")
+        sys.exit(f"render_result: {vtu} has no material particles (kind 0 or 2)")
     x = points[material]
     d = arrays["displacement"][material]
     magnitude = np.linalg.norm(d, axis=1)
