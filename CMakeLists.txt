@@ -49,7 +49,9 @@ if(SPHCUT_WARNINGS_AS_ERRORS)
 endif()
 
 # Embed the default scene so that `sphcut run` works without any file.
-file(READ ${CMAKE_CURRENT_SOURCE_DIR}/scenes/thesis_prestretch.json SPHCUT_DEFAULT_SCENE_JSON)
+set(SPHCUT_DEFAULT_SCENE scenes/thesis_vertical_cut.json)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${SPHCUT_DEFAULT_SCENE} SPHCUT_DEFAULT_SCENE_JSON)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SPHCUT_DEFAULT_SCENE})
 configure_file(cmake/default_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/default_scene.cpp @ONLY)
 
 file(GLOB_RECURSE SPHCUT_SOURCES CONFIGURE_DEPENDS src/*.cpp)

@@ -1,5 +1,6 @@
 #include "sphcut/io/scene.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -279,6 +280,96 @@ void parse_probes(const json& v, std::vector<Probe>& probes) {
   }
 }
 
+// The JSON value at a key path such as "cutting.path[1].edge", or nullptr when the path
+// does not lead anywhere (used to show the value the file gave when the core refuses one).
+const json* value_at(const json& root, std::string_view path) {
+  const json* v = &root;
+  std::size_t i = 0;
+  while (i < path.size()) {
+    if (path[i] == '[') {
+      const std::size_t close = path.find(']', i);
+      if (close == path.npos || !v->is_array()) return nullptr;
+      std::size_t k = 0;
+      for (std::size_t c = i + 1; c < close; ++c) {
+        if (path[c] < '0' || path[c] > '9') return nullptr;
+        k = 10 * k + static_cast<std::size_t>(path[c] - '0');
+      }
+      if (k >= v->size()) return nullptr;
+      v = &(*v)[k];
+      i = close + 1;
+      continue;
+    }
+    if (path[i] == '.') ++i;
+    const std::size_t end = std::min(path.find_first_of(".[", i), path.size());
+    if (!v->is_object()) return nullptr;
+    const auto it = v->find(path.substr(i, end - i));
+    if (it == v->end()) return nullptr;
+    v = &*it;
+    i = end;
+  }
+  return v;
+}
+
+// Rethrows a core message "FIELD = VALUE: REQUIREMENT" about the cutting section with the
+// scene's key path (the core says "scalpel.path[2].time" or "blade.length") and the value
+// as the file wrote it (the core sees the edges normalised).
+[[noreturn]] void fail_cutting(const json& root, const std::string& core_message) {
+  const auto eq = core_message.find(" = ");
+  if (eq == std::string::npos) fail("cutting: " + core_message);
+  std::string field = core_message.substr(0, eq);
+  if (field.rfind("scalpel.", 0) == 0) field = field.substr(8);
+  const std::string path = join("cutting", field);
+  const std::string rest = core_message.substr(eq + 3);
+  const auto colon = rest.find(": ");
+  if (const json* v = value_at(root, path); v != nullptr && colon != std::string::npos)
+    fail(path, *v, rest.substr(colon + 2));
+  fail(path + " = " + rest);
+}
+
+// A keyframe's edge direction, normalised. Scaled by its largest component first, so that
+// neither a tiny ([1e-200, 0, 0]) nor a huge direction under- or overflows.
+Vec3 edge_direction(const json& v, const std::string& path) {
+  const Vec3 e = vec3(v, path);
+  const Real largest = e.cwiseAbs().maxCoeff();
+  if (!(largest > 0)) fail(path, v, "edge direction must be non-zero");
+  return (e / largest).normalized();
+}
+
+SceneCutting parse_cutting(const json& v) {
+  const Object o(v, "cutting", {"method", "positions", "blade", "path"});
+  SceneCutting c;
+  if (const json* x = o.find("method"))
+    c.settings.method = choice<CutMethod>(
+        *x, o.path("method"), {{"split", CutMethod::Split}, {"convert", CutMethod::Convert}});
+  if (const json* x = o.find("positions"))
+    c.settings.positions = choice<CutPositions>(
+        *x, o.path("positions"),
+        {{"reference", CutPositions::Reference}, {"current", CutPositions::Current}});
+  const Object blade(o.require("blade"), o.path("blade"), {"length"});
+  c.settings.blade.length = number(blade.require("length"), blade.path("length"));
+
+  const std::string path = o.path("path");
+  const json& keys = o.require("path");
+  if (!keys.is_array())
+    fail(path, keys, "expected an array of keyframes {\"time\", \"tip\", \"edge\"}");
+  // One keyframe would be a blade that never moves: a split needs motion to sweep a cut
+  // surface, so it would cut nothing. A resting blade is two keyframes with the same pose.
+  if (keys.size() < 2)
+    fail(path, keys,
+         "needs at least 2 keyframes, has " + std::to_string(keys.size()) +
+             " (the blade must move to cut; for a blade at rest give two keyframes with the "
+             "same tip and edge)");
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const Object k(keys[i], indexed(path, i), {"time", "tip", "edge"});
+    ScalpelKeyframe key;
+    key.time = number(k.require("time"), k.path("time"));
+    key.tip = vec3(k.require("tip"), k.path("tip"));
+    key.edge = edge_direction(k.require("edge"), k.path("edge"));
+    c.path.keyframes.push_back(key);
+  }
+  return c;
+}
+
 // Checks that need a valid body: done after validate(), which vouches for it.
 void check_against_body(const Scene& s, const json& root, const std::string& counts_path) {
   const BoxBody& body = s.model.body;
@@ -301,6 +392,32 @@ void check_against_body(const Scene& s, const json& root, const std::string& cou
       box << (a ? " x " : "") << "[" << show(lo[a]) << ", " << show(hi[a]) << "]";
     const std::string path = indexed("probes", i) + ".position";
     fail(path, root["probes"][i]["position"], "outside the body " + box.str());
+  }
+}
+
+// The cutting section against the core's checks and the rest of the scene.
+void check_cutting(const Scene& s, const json& root) {
+  const SceneCutting& c = *s.cutting;
+  try {
+    validate(c.settings);
+    validate(c.path, c.settings.blade);
+  } catch (const std::invalid_argument& e) {
+    fail_cutting(root, e.what());
+  }
+  // split_along refuses these: a traction-free ghost's rule reads particles several layers
+  // along its face, so across a cut. Conversion is refused with them too: a face ghost whose
+  // rule read a converted particle is relinked to a copy of the nearest one, so the face is
+  // no longer traction-free there (and the core tests conversion with the copy rule only).
+  // Refused here, with the scene's keys, rather than mid-run.
+  const ModelSpec& m = s.model;
+  if (m.operator_kind != OperatorKind::Variational &&
+      m.boundaries.stress_free_rule == StressFreeRule::TractionFree) {
+    const bool rule_given = root.contains("stress_free_rule");
+    fail("operator", root.at("operator"),
+         "a scene with \"cutting\" cannot use it with stress_free_rule \"traction_free\"" +
+             std::string(rule_given ? "" : " (the default)") +
+             ": its ghost rules reach across the cut; use operator \"variational\" or "
+             "stress_free_rule \"copy\"");
   }
 }
 
@@ -377,7 +494,7 @@ Scene parse_scene(std::string_view json_text) {
   const Object o(
       root, "",
       {"name", "description", "material", "body", "kernel", "operator", "stress_free_rule",
-       "boundaries", "gravity", "initial", "time", "output", "probes"});
+       "boundaries", "gravity", "initial", "time", "output", "probes", "cutting"});
   Scene s;
   ModelSpec& m = s.model;
   if (const json* x = o.find("name")) s.name = string(*x, "name");
@@ -415,6 +532,7 @@ Scene parse_scene(std::string_view json_text) {
     }
   }
   if (const json* x = o.find("probes")) parse_probes(*x, s.probes);
+  if (const json* x = o.find("cutting")) s.cutting = parse_cutting(*x);
 
   // Physical ranges are the core's to judge; its field names match our key paths except
   // for the kernel ratio, which the scene nests under "kernel", and the particle counts,
@@ -428,6 +546,7 @@ Scene parse_scene(std::string_view json_text) {
     fail(what);
   }
   check_against_body(s, root, counts_path);
+  if (s.cutting) check_cutting(s, root);
   return s;
 }
 

@@ -6,8 +6,11 @@
 #include <fstream>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
+#include <vector>
 
+#include "sphcut/cutting/scalpel.hpp"
 #include "sphcut/io/default_scene.hpp"
 
 namespace sphcut {
@@ -15,14 +18,22 @@ namespace {
 
 using nlohmann::json;
 
-const std::filesystem::path shipped_scene =
-    std::filesystem::path(SPHCUT_SOURCE_DIR) / "scenes" / "thesis_prestretch.json";
+const std::filesystem::path scenes_dir = std::filesystem::path(SPHCUT_SOURCE_DIR) / "scenes";
+const std::filesystem::path shipped_scene = scenes_dir / "thesis_prestretch.json";
 
-json default_json() { return json::parse(default_scene_json()); }
+std::string read_text(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
 
-// The default scene with an RFC 7386 merge patch applied (null removes a key).
+// The base of the patches below: the uncut thesis scene (the default scene is a cut).
+json base_json() { return json::parse(read_text(shipped_scene)); }
+
+// The base scene with an RFC 7386 merge patch applied (null removes a key).
 Scene parse_patched(const char* patch) {
-  json j = default_json();
+  json j = base_json();
   j.merge_patch(json::parse(patch));
   return parse_scene(j.dump());
 }
@@ -47,7 +58,7 @@ Scene parse_patched(const char* patch) {
 
 // The default scene patched as above must fail with a message holding every needle.
 ::testing::AssertionResult rejected(const char* patch, std::initializer_list<std::string> needles) {
-  json j = default_json();
+  json j = base_json();
   j.merge_patch(json::parse(patch));
   return rejected_text(j.dump(), needles);
 }
@@ -98,9 +109,48 @@ void expect_thesis_scene(const Scene& s) {
   EXPECT_EQ(s.probes[1].position, Vec3(1.125, 1.125, 2.125));
 }
 
-TEST(SceneParse, ShippedSceneFile) { expect_thesis_scene(load_scene(shipped_scene)); }
+TEST(SceneParse, ShippedSceneFile) {
+  const Scene s = load_scene(shipped_scene);
+  expect_thesis_scene(s);
+  EXPECT_FALSE(s.cutting.has_value());
+}
 
-TEST(SceneParse, DefaultSceneIsTheShippedOne) { expect_thesis_scene(default_scene()); }
+// The default scene is scenes/thesis_vertical_cut.json, embedded at build time: the
+// thesis scene above with a blade sweeping the mid-plane x = 1.125 along y.
+TEST(SceneParse, DefaultSceneIsTheVerticalCut) {
+  EXPECT_EQ(std::string(default_scene_json()), read_text(scenes_dir / "thesis_vertical_cut.json"));
+  const Scene s = default_scene();
+  EXPECT_EQ(s.name, "thesis_vertical_cut");
+  EXPECT_NE(s.description.find("Fig. 5-2"), std::string::npos);
+  EXPECT_EQ(s.model.material.youngs_modulus, 0.7);
+  EXPECT_EQ(s.model.material.poisson_ratio, 0.3);
+  EXPECT_EQ(s.model.material.relaxation_time, 0.2);
+  EXPECT_EQ(s.model.body.counts, (Int3{9, 9, 9}));
+  EXPECT_EQ(s.model.body.spacing, 0.25);
+  EXPECT_EQ(s.model.gravity, Vec3(0, 0, -0.1));
+  EXPECT_EQ(s.initial_displacement.gradient, prestretch());
+  EXPECT_EQ(s.dt, 0.01);
+  EXPECT_EQ(s.steps, 3000);
+  EXPECT_EQ(s.output_interval, 50);
+  ASSERT_GE(s.probes.size(), 2u);
+  EXPECT_EQ(s.probes[0].name, "center");
+  EXPECT_EQ(s.probes[1].name, "top_center");
+  ASSERT_TRUE(s.cutting.has_value());
+  const SceneCutting& c = *s.cutting;
+  EXPECT_EQ(c.settings.method, CutMethod::Split);
+  EXPECT_EQ(c.settings.positions, CutPositions::Reference);
+  ASSERT_EQ(c.path.keyframes.size(), 2u);
+  for (const ScalpelKeyframe& k : c.path.keyframes) {
+    EXPECT_EQ(k.tip.x(), 1.125);  // the mid-plane
+    EXPECT_EQ(k.edge, Vec3::UnitZ());
+    // Vertical and longer than the cube is high, below and above it.
+    EXPECT_LT(k.tip.z(), 0);
+    EXPECT_GT(k.tip.z() + c.settings.blade.length, 2.25);
+  }
+  // Swept along y from outside the body to outside.
+  EXPECT_LT(c.path.keyframes.front().tip.y(), 0);
+  EXPECT_GT(c.path.keyframes.back().tip.y(), 2.25);
+}
 
 TEST(SceneParse, EmptyObjectGivesStructDefaults) {
   const Scene s = parse_scene("{}");
@@ -165,7 +215,7 @@ TEST(SceneParse, AffineDisplacementRowsAndOffset) {
 
 TEST(SceneParse, ExtentAndParticlesAgree) {
   const Scene a = parse_patched(R"({"body": {"particles": null, "extent": [2.25, 2.25, 2.25]}})");
-  const Scene b = default_scene();
+  const Scene b = load_scene(shipped_scene);
   EXPECT_EQ(a.model.body.counts, b.model.body.counts);
   EXPECT_EQ(a.model.body.extent(), b.model.body.extent());
   // 0.3 / 0.1 = 2.9999999999999996 in binary: within the 1e-9 tolerance.
@@ -441,6 +491,238 @@ TEST(SceneReject, VariationalSheetOneParticleThick) {
   EXPECT_TRUE(rejected(R"({"operator": "variational",
                            "body": {"particles": [9, 9, 1], "spacing": 0.25}})",
                        {"body.particles[2] = 1"}));
+}
+
+}  // namespace
+}  // namespace sphcut
+
+// --- The cutting section ("cutting"): a scripted scalpel. ---
+
+namespace sphcut {
+namespace {
+
+// A blade sweeping x = 1 along y through the base scene's cube; patches add to it.
+json with_blade(const char* patch = "{}") {
+  json j = base_json();
+  j.merge_patch(json::parse(R"({"cutting": {"blade": {"length": 3},
+      "path": [{"time": 0, "tip": [1, -1, -0.5], "edge": [0, 0, 1]},
+               {"time": 1, "tip": [1, 3.5, -0.5], "edge": [0, 0, 1]}]}})"));
+  j.merge_patch(json::parse(patch));
+  return j;
+}
+
+// with_blade(patch) must fail with a message holding every needle.
+::testing::AssertionResult cut_rejected(const char* patch,
+                                        std::initializer_list<std::string> needles) {
+  return rejected_text(with_blade(patch).dump(), needles);
+}
+
+// The same with cutting.path replaced by `path` (merge patches replace arrays whole).
+::testing::AssertionResult path_rejected(const char* path,
+                                         std::initializer_list<std::string> needles) {
+  json j = with_blade();
+  j["cutting"]["path"] = json::parse(path);
+  return rejected_text(j.dump(), needles);
+}
+
+TEST(SceneCutting, AbsentMeansNoCut) {
+  EXPECT_FALSE(parse_patched("{}").cutting.has_value());
+  EXPECT_FALSE(parse_scene("{}").cutting.has_value());
+}
+
+TEST(SceneCutting, Defaults) {
+  const Scene s = parse_scene(with_blade().dump());
+  ASSERT_TRUE(s.cutting.has_value());
+  const CuttingSettings d;
+  EXPECT_EQ(s.cutting->settings.method, CutMethod::Split);
+  EXPECT_EQ(s.cutting->settings.method, d.method);
+  EXPECT_EQ(s.cutting->settings.positions, CutPositions::Reference);
+  EXPECT_EQ(s.cutting->settings.positions, d.positions);
+  EXPECT_EQ(s.cutting->settings.blade.length, 3.0);
+  ASSERT_EQ(s.cutting->path.keyframes.size(), 2u);
+  // The rest of the scene is that of the base.
+  expect_thesis_scene(s);
+}
+
+TEST(SceneCutting, EveryFieldRoundTrips) {
+  json j = with_blade(R"({"cutting": {"method": "convert", "positions": "current",
+                                      "blade": {"length": 2.5}}})");
+  j["cutting"]["path"] = json::parse(R"([
+      {"time": -0.5, "tip": [0.25, -1, 3], "edge": [0, 0, 2]},
+      {"time": 0, "tip": [1.5, 0.5, 2.75], "edge": [3, 4, 0]},
+      {"time": 2.25, "tip": [2, 3, -1.5], "edge": [1e-200, 0, 0]},
+      {"time": 7.0, "tip": [2, 3, -1.5], "edge": [1e300, -1e300, 0]}])");
+  const Scene s = parse_scene(j.dump());
+  ASSERT_TRUE(s.cutting.has_value());
+  const SceneCutting& c = *s.cutting;
+  EXPECT_EQ(c.settings.method, CutMethod::Convert);
+  EXPECT_EQ(c.settings.positions, CutPositions::Current);
+  EXPECT_EQ(c.settings.blade.length, 2.5);
+  ASSERT_EQ(c.path.keyframes.size(), 4u);
+  const std::vector<ScalpelKeyframe>& k = c.path.keyframes;
+  EXPECT_EQ(k[0].time, -0.5);
+  EXPECT_EQ(k[1].time, 0.0);
+  EXPECT_EQ(k[2].time, 2.25);
+  EXPECT_EQ(k[3].time, 7.0);
+  EXPECT_EQ(k[0].tip, Vec3(0.25, -1, 3));
+  EXPECT_EQ(k[1].tip, Vec3(1.5, 0.5, 2.75));
+  EXPECT_EQ(k[2].tip, Vec3(2, 3, -1.5));
+  EXPECT_EQ(k[3].tip, Vec3(2, 3, -1.5));
+  // Edges are normalised, without under- or overflow for tiny and huge ones.
+  EXPECT_EQ(k[0].edge, Vec3::UnitZ());
+  EXPECT_LT((k[1].edge - Vec3(0.6, 0.8, 0)).norm(), 1e-15);
+  EXPECT_EQ(k[2].edge, Vec3::UnitX());
+  EXPECT_LT((k[3].edge - Vec3(1, -1, 0).normalized()).norm(), 1e-15);
+  for (const ScalpelKeyframe& key : k) EXPECT_NEAR(key.edge.norm(), 1.0, 1e-15);
+  // What the core makes of it: a valid path, clamped outside its keyframes.
+  EXPECT_NO_THROW(validate(c.path, c.settings.blade));
+  EXPECT_EQ(pose_at(c.path, -10).tip, k[0].tip);
+  EXPECT_EQ(pose_at(c.path, 100).tip, k[3].tip);
+
+  const Scene split = parse_scene(
+      with_blade(R"({"cutting": {"method": "split", "positions": "reference"}})").dump());
+  EXPECT_EQ(split.cutting->settings.method, CutMethod::Split);
+  EXPECT_EQ(split.cutting->settings.positions, CutPositions::Reference);
+}
+
+TEST(SceneCutting, StrongFormOperatorsNeedTheCopyRule) {
+  // The base scene names "traction_free" explicitly; without it the default is named.
+  EXPECT_TRUE(cut_rejected(R"({"operator": "corrected"})",
+                           {"scene: operator = \"corrected\": a scene with \"cutting\" cannot",
+                            "stress_free_rule \"traction_free\": its ghost rules reach across the "
+                            "cut; use operator \"variational\" or stress_free_rule \"copy\""}));
+  EXPECT_TRUE(cut_rejected(R"({"operator": "thesis", "stress_free_rule": null})",
+                           {"operator = \"thesis\"", "\"traction_free\" (the default)"}));
+  const Scene copy =
+      parse_scene(with_blade(R"({"operator": "corrected", "stress_free_rule": "copy"})").dump());
+  EXPECT_EQ(copy.model.operator_kind, OperatorKind::Corrected);
+  EXPECT_NO_THROW(parse_scene(with_blade(R"({"operator": "thesis", "stress_free_rule": "copy",
+                                             "cutting": {"method": "convert"}})")
+                                  .dump()));
+  EXPECT_NO_THROW(parse_scene(with_blade(R"({"operator": "variational"})").dump()));
+  // Uncut, the strong-form operators keep their traction-free ghosts.
+  EXPECT_NO_THROW(parse_patched(R"({"operator": "corrected"})"));
+  EXPECT_TRUE(cut_rejected(R"({"operator": "corrected", "cutting": {"method": "convert"}})",
+                           {"operator = \"corrected\"", "\"copy\""}));
+}
+
+TEST(SceneCutting, UnknownAndMissingKeys) {
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"speed": 1}})", {"unknown key \"speed\" in cutting",
+                                                            "\"method\", \"positions\", "
+                                                            "\"blade\", \"path\""}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"blade": {"width": 0.1}}})",
+                           {"unknown key \"width\" in cutting.blade", "\"length\""}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, 1], "roll": 2}])",
+                            {"unknown key \"roll\" in cutting.path[1]"}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"blade": null}})",
+                           {"scene: cutting: missing required key \"blade\""}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"path": null}})",
+                           {"scene: cutting: missing required key \"path\""}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"blade": {"length": null}}})",
+                           {"scene: cutting.blade: missing required key \"length\""}));
+  for (const char* key : {"time", "tip", "edge"}) {
+    json j = with_blade();
+    j["cutting"]["path"][1].erase(key);
+    EXPECT_TRUE(rejected_text(
+        j.dump(), {"cutting.path[1]: missing required key \"" + std::string(key) + "\""}));
+  }
+  EXPECT_TRUE(rejected_text(R"({"cutting": {"blade": {"length": 1}, "blade": {"length": 2}}})",
+                            {"duplicate key \"blade\" in cutting"}));
+  EXPECT_TRUE(rejected_text(R"({"cutting": {"path": [{"time": 0, "time": 1}]}})",
+                            {"duplicate key \"time\" in cutting.path[0]"}));
+}
+
+TEST(SceneCutting, WrongTypesAndChoices) {
+  EXPECT_TRUE(cut_rejected(R"({"cutting": true})", {"cutting = true", "expected an object"}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"method": "slice"}})",
+                           {"scene: cutting.method = \"slice\": expected one of \"split\", "
+                            "\"convert\""}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"positions": "initial"}})",
+                           {"cutting.positions = \"initial\": expected one of \"reference\", "
+                            "\"current\""}));
+  EXPECT_TRUE(
+      cut_rejected(R"({"cutting": {"blade": 3}})", {"cutting.blade = 3", "expected an object"}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"blade": {"length": "3"}}})",
+                           {"cutting.blade.length = \"3\": expected a number"}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"path": {"time": 0}}})",
+                           {"cutting.path = {\"time\":0}", "expected an array of keyframes"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]}, 5])",
+                            {"cutting.path[1] = 5", "expected an object"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": "0", "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, 1]}])",
+                            {"cutting.path[0].time = \"0\": expected a number"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, "z"], "edge": [0, 0, 1]}])",
+                            {"scene: cutting.path[1].tip[2] = \"z\": expected a number"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, 1]}])",
+                            {"cutting.path[0].tip = [0,0]", "3 numbers"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, null, 1]}])",
+                            {"cutting.path[1].edge[1] = null", "expected a number"}));
+  EXPECT_TRUE(rejected_text(R"({"cutting": {"blade": {"length": 1e999}}})", {"malformed JSON"}));
+}
+
+TEST(SceneCutting, BladeLength) {
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"blade": {"length": 0}}})",
+                           {"scene: cutting.blade.length = 0: ", "> 0"}));
+  EXPECT_TRUE(cut_rejected(R"({"cutting": {"blade": {"length": -2.5}}})",
+                           {"scene: cutting.blade.length = -2.5: ", "> 0"}));
+}
+
+TEST(SceneCutting, KeyframeCount) {
+  EXPECT_TRUE(path_rejected("[]", {"scene: cutting.path = []: needs at least 2 keyframes, has 0"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]}])",
+                            {"cutting.path = [{", "needs at least 2 keyframes, has 1",
+                             "two keyframes with the same tip and edge"}));
+  // A resting blade: two keyframes with the same pose.
+  json j = with_blade();
+  j["cutting"]["path"][1]["tip"] = j["cutting"]["path"][0]["tip"];
+  EXPECT_NO_THROW(parse_scene(j.dump()));
+}
+
+TEST(SceneCutting, EdgeDirection) {
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, 0]}])",
+                            {"scene: cutting.path[1].edge = [0,0,0]: edge direction must be "
+                             "non-zero"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, -0.0, 0]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, 1]}])",
+                            {"cutting.path[0].edge = [0,-0.0,0]", "non-zero"}));
+  // Successive edges opposite: the core refuses it; the value is the file's, not the
+  // normalised one the core saw.
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, -2]}])",
+                            {"scene: cutting.path[1].edge = [0,0,-2]: edge is opposite to the "
+                             "previous keyframe's",
+                             "insert a keyframe in between"}));
+}
+
+TEST(SceneCutting, KeyframeTimesMustIncrease) {
+  EXPECT_TRUE(path_rejected(R"([{"time": 0, "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, 1]},
+                                {"time": 0.5, "tip": [0, 2, 0], "edge": [0, 0, 1]}])",
+                            {"scene: cutting.path[2].time = 0.5: keyframe times must increase"}));
+  EXPECT_TRUE(path_rejected(R"([{"time": 1, "tip": [0, 0, 0], "edge": [0, 0, 1]},
+                                {"time": 1, "tip": [0, 1, 0], "edge": [0, 0, 1]}])",
+                            {"cutting.path[1].time = 1: keyframe times must increase"}));
+}
+
+TEST(SceneCutting, ErrorsNameTheFile) {
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "cut_test";
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / "bad_cut.json";
+  std::ofstream(file) << with_blade(R"({"cutting": {"blade": {"length": 0}}})").dump();
+  try {
+    load_scene(file);
+    FAIL() << "accepted";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(
+        std::string(e.what()).rfind("scene " + file.string() + ": cutting.blade.length = 0", 0), 0u)
+        << e.what();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
