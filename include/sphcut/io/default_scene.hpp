@@ -2,6 +2,7 @@
 #include <string_view>
 
 namespace sphcut {
-// The JSON text of scenes/thesis_prestretch.json, embedded at build time.
+// The JSON text of the default scene (SPHCUT_DEFAULT_SCENE in CMakeLists.txt:
+// scenes/thesis_vertical_cut.json), embedded at build time.
 std::string_view default_scene_json();
 }  // namespace sphcut
