@@ -11,9 +11,9 @@ This is a documentation tool, not part of the build or of CI. It needs Debian's
 matplotlib and numpy (`apt-get install -y python3-matplotlib`); run it with the
 system interpreter:
 
-    build/sphcut run --steps 3000 --out /tmp/readme_run
+    build/sphcut run --out /tmp/readme_run
     /usr/bin/python3 scripts/render_result.py /tmp/readme_run \\
-        -o docs/images/thesis_prestretch.png
+        -o docs/images/thesis_vertical_cut.png
 
 INPUT may be a run directory, its particles.pvd, or a single particles_NNNNNN.vtu.
 """
