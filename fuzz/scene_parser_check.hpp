@@ -4,25 +4,26 @@
 //
 // - parse_scene either returns a Scene or throws SceneError; anything else escapes;
 // - a parsed scene passes validate() and its own ranges (dt > 0, steps >= 0, ...);
-// - when the lattice is small, build_model either refuses the spec with std::runtime_error
-//   (BuildRefused) or returns a consistent model (sizes, indices in range, finite
-//   positions and operator).
+// - its scripted cut, if any, passes the cutting validate()s, and the blade's pose along
+//   the path is finite with a unit edge;
+// - when the lattice is small, build_model returns a consistent model (sizes, indices in
+//   range, finite positions and operator): a spec that validate() accepts must build.
 //
-// A broken invariant throws InvariantViolation. The fuzz target lets every exception escape
+// Two open findings are exempted, each narrowly and in a comment marked OPEN, until they
+// are fixed (docs/reliability.md, "Found so far"). A broken invariant throws
+// InvariantViolation. The fuzz target lets every exception escape
 // (libFuzzer reports the abort as a crash); the replay test catches and reports them.
-//
-// BuildRefused is not counted as a finding, although a spec that validate() accepts should
-// build: build_model refuses the variational operator on a body one particle thick
-// ("stencil spans fewer than 3 dimensions"; seed build_refused_*.json). Once validate()
-// refuses such specs, make it a finding by deleting the catch in check_scene_input.
 #include <cmath>
 #include <cstddef>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "sphcut/core/body.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/cutting/cutting_session.hpp"
+#include "sphcut/cutting/scalpel.hpp"
 #include "sphcut/io/scene.hpp"
 
 namespace sphcut::fuzz {
@@ -34,13 +35,15 @@ class InvariantViolation : public std::logic_error {
 
 enum class SceneOutcome {
   Parsed,                 // parsed, built and consistent
-  ParsedTooLargeToBuild,  // parsed; the model was too large to build here
-  BuildRefused,           // parsed, then build_model threw std::runtime_error
+  ParsedTooLargeToBuild,  // parsed; the model is too large to build here
+  BuildRefusedOpen,       // parsed; build_model refused it for an open finding's cause
   Refused,                // parse_scene threw SceneError
 };
 
 // Models up to this many lattice particles (ghosts included) and this many neighbour
-// pairs are built; larger ones only parse, so that one input stays in the milliseconds.
+// pairs are built; larger ones only parse. Under ASan, UBSan and coverage instrumentation
+// the default 9x9x9 cube (2197 particles) takes about a second to build, so a higher limit
+// would spend the fuzzing time on a few model builds instead of the parser.
 inline constexpr double max_built_particles = 1000;
 inline constexpr double max_built_pairs = 50000;
 
@@ -100,6 +103,38 @@ inline void check_model(const ModelSpec& spec, const Model& model) {
   for (const Vec3& c : op.constant) require(c.allFinite(), "non-finite operator constant");
 }
 
+inline void check_cutting(const SceneCutting& cutting) {
+  try {
+    validate(cutting.settings);
+    validate(cutting.path, cutting.settings.blade);
+  } catch (const std::invalid_argument& e) {
+    throw InvariantViolation(
+        std::string("parse_scene accepted a cutting section validate() refuses: ") + e.what());
+  }
+  const std::vector<ScalpelKeyframe>& keys = cutting.path.keyframes;
+  require(keys.size() >= 2, "a scalpel path with fewer than 2 keyframes");
+  // OPEN finding (docs/reliability.md, "Found so far"; input in
+  // fuzz/regressions/scene_parser/open/): tips are only checked to be finite, so two
+  // successive tips such as -1e308 and 1e308 pass, and the tip interpolated between them
+  // overflows to infinity; a run then stops with "touches: blade pose is not finite".
+  // Until the parser or validate(ScalpelPath) refuses such paths, this one cause of a
+  // non-finite pose is not counted, so that it cannot fail the bounded CI fuzzing run;
+  // any other non-finite pose still is. Delete this exemption with the fix.
+  for (std::size_t i = 0; i + 1 < keys.size(); ++i)
+    if (!(keys[i + 1].tip - keys[i].tip).allFinite()) return;
+  // At every keyframe, halfway between successive ones, and outside the path's time range.
+  std::vector<Real> times{keys.front().time - 1, keys.back().time + 1};
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    times.push_back(keys[i].time);
+    if (i + 1 < keys.size()) times.push_back(keys[i].time / 2 + keys[i + 1].time / 2);
+  }
+  for (const Real t : times) {
+    const BladePose pose = pose_at(cutting.path, t);
+    require(pose.tip.allFinite() && pose.edge.allFinite(), "non-finite blade pose");
+    require(std::abs(pose.edge.norm() - 1) < 1e-9, "blade edge not a unit vector");
+  }
+}
+
 }  // namespace detail
 
 inline SceneOutcome check_scene_input(std::string_view text) {
@@ -119,6 +154,7 @@ inline SceneOutcome check_scene_input(std::string_view text) {
   require(std::isfinite(scene.dt) && scene.dt > 0, "dt not finite and > 0");
   require(scene.steps >= 0, "steps < 0");
   require(scene.output_interval >= 0, "output interval < 0");
+  if (scene.cutting) detail::check_cutting(*scene.cutting);
 
   const ModelSpec& spec = scene.model;
   const Index layers = ghost_layers_for(spec.smoothing_ratio);
@@ -135,7 +171,16 @@ inline SceneOutcome check_scene_input(std::string_view text) {
   try {
     model = build_model(spec);
   } catch (const std::runtime_error&) {
-    return SceneOutcome::BuildRefused;
+    // OPEN finding (docs/reliability.md, "Found so far"; input in
+    // fuzz/regressions/scene_parser/open/): validate() accepts smoothing ratios from 0.5,
+    // but the M5 support 2.5 h reaches the edge-diagonal neighbours (sqrt(2) dx away) only
+    // above sqrt(2) / 2.5 = 0.5657, and below that build_model throws ("Taylor moment
+    // matrix is singular"). The fuzzer finds it within seconds, so until validate()
+    // refuses those ratios this one cause is not counted; a refusal for any other spec
+    // still is. Delete this exemption with the fix.
+    if (2.5 * spec.smoothing_ratio <= std::sqrt(2.0) * (1 + 1e-6))
+      return SceneOutcome::BuildRefusedOpen;
+    throw;
   }
   detail::check_model(spec, model);
   return SceneOutcome::Parsed;
