@@ -30,17 +30,19 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 # __asan_*/__ubsan_* symbols). The Release run of scripts/test.sh covers it.
 #
 # So are the three slowest tests, which the Release run covers as well. Under the
-# instrumentation they took 300-490 s each on 2 cores (measured; about 10 min of the 21 min
-# of ctest), close to the 600 s test timeout, and they run code the faster tests run too:
+# instrumentation they took 213, 247 and 144 s on an idle 2-core machine (6 min of wall time
+# at -j2, next slowest test 131 s) and 491, 460 and 298 s while another build shared it,
+# close to the 600 s test timeout, so they would make CI slow and flaky. They run code the
+# faster tests run too:
 # - VtkOutput.WritesHundredThousandParticlesQuickly: a speed test of the VTK writer (its
 #   5 s bound means nothing here); nearly all its time is building a 110 592-particle
 #   model. The other VtkOutput tests check the writer under the sanitizers;
 # - UniaxialStretch.VariationalOperatorGivesAxialAndLateralStrain and
-#   WaveSpeed.VariationalOperatorAtSixCellPulse: long validation runs (thousands of steps)
+#   WaveSpeed.VariationalOperatorAtSixCellPulse: long validation runs
 #   against elasticity theory. What they run (the variational operator, its boundary
 #   rules, the time step) stays under the sanitizers through the VariationalOperator.*,
 #   Cantilever.*, ShippedScenes/* and the other UniaxialStretch and WaveSpeed tests.
-# SPHCUT_SANITIZE_ALL=1 runs them too (about 10 more minutes).
+# SPHCUT_SANITIZE_ALL=1 runs them too (about 6 more minutes on an idle machine).
 slow='^(VtkOutput\.WritesHundredThousandParticlesQuickly|UniaxialStretch\.VariationalOperatorGivesAxialAndLateralStrain|WaveSpeed\.VariationalOperatorAtSixCellPulse)$'
 exclude=()
 [[ "${SPHCUT_SANITIZE_ALL:-0}" == 1 ]] || exclude=(-E "${slow}")
