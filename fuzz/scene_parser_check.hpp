@@ -9,8 +9,8 @@
 // - when the lattice is small, build_model returns a consistent model (sizes, indices in
 //   range, finite positions and operator): a spec that validate() accepts must build.
 //
-// Two open findings are exempted, each narrowly and in a comment marked OPEN, until they
-// are fixed (docs/reliability.md, "Found so far"). A broken invariant throws
+// No finding is open: the check has no exemptions (docs/reliability.md, "Found so far").
+// A broken invariant throws
 // InvariantViolation. The fuzz target lets every exception escape
 // (libFuzzer reports the abort as a crash); the replay test catches and reports them.
 #include <cmath>
@@ -36,7 +36,6 @@ class InvariantViolation : public std::logic_error {
 enum class SceneOutcome {
   Parsed,                 // parsed, built and consistent
   ParsedTooLargeToBuild,  // parsed; the model is too large to build here
-  BuildRefusedOpen,       // parsed; build_model refused it for an open finding's cause
   Refused,                // parse_scene threw SceneError
 };
 
@@ -113,15 +112,6 @@ inline void check_cutting(const SceneCutting& cutting) {
   }
   const std::vector<ScalpelKeyframe>& keys = cutting.path.keyframes;
   require(keys.size() >= 2, "a scalpel path with fewer than 2 keyframes");
-  // OPEN finding (docs/reliability.md, "Found so far"; input in
-  // fuzz/regressions/scene_parser/open/): tips are only checked to be finite, so two
-  // successive tips such as -1e308 and 1e308 pass, and the tip interpolated between them
-  // overflows to infinity; a run then stops with "touches: blade pose is not finite".
-  // Until the parser or validate(ScalpelPath) refuses such paths, this one cause of a
-  // non-finite pose is not counted, so that it cannot fail the bounded CI fuzzing run;
-  // any other non-finite pose still is. Delete this exemption with the fix.
-  for (std::size_t i = 0; i + 1 < keys.size(); ++i)
-    if (!(keys[i + 1].tip - keys[i].tip).allFinite()) return;
   // At every keyframe, halfway between successive ones, and outside the path's time range.
   std::vector<Real> times{keys.front().time - 1, keys.back().time + 1};
   for (std::size_t i = 0; i < keys.size(); ++i) {
@@ -167,21 +157,7 @@ inline SceneOutcome check_scene_input(std::string_view text) {
   const double stencil = std::pow(5 * spec.smoothing_ratio + 1, 3);
   if (particles > max_built_particles || material * stencil > max_built_pairs)
     return SceneOutcome::ParsedTooLargeToBuild;
-  Model model;
-  try {
-    model = build_model(spec);
-  } catch (const std::runtime_error&) {
-    // OPEN finding (docs/reliability.md, "Found so far"; input in
-    // fuzz/regressions/scene_parser/open/): validate() accepts smoothing ratios from 0.5,
-    // but the M5 support 2.5 h reaches the edge-diagonal neighbours (sqrt(2) dx away) only
-    // above sqrt(2) / 2.5 = 0.5657, and below that build_model throws ("Taylor moment
-    // matrix is singular"). The fuzzer finds it within seconds, so until validate()
-    // refuses those ratios this one cause is not counted; a refusal for any other spec
-    // still is. Delete this exemption with the fix.
-    if (2.5 * spec.smoothing_ratio <= std::sqrt(2.0) * (1 + 1e-6))
-      return SceneOutcome::BuildRefusedOpen;
-    throw;
-  }
+  const Model model = build_model(spec);
   detail::check_model(spec, model);
   return SceneOutcome::Parsed;
 }

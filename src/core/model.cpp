@@ -37,12 +37,13 @@ void validate(const ModelSpec& spec) {
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("body.") + e.what());
   }
-  if (!std::isfinite(spec.smoothing_ratio) || spec.smoothing_ratio < 0.5 ||
+  if (!std::isfinite(spec.smoothing_ratio) || spec.smoothing_ratio < 0.6 ||
       spec.smoothing_ratio > 3.0) {
     std::ostringstream m;
     m << "smoothing_ratio = " << spec.smoothing_ratio
-      << ": must lie in [0.5, 3] (h / dx; below 0.5 the M5 support reaches no neighbour "
-         "in general position, above 3 the stencil grows past 1000 neighbours)";
+      << ": must lie in [0.6, 3] (h / dx; the M5 support 2.5 h must reach the edge-diagonal "
+         "neighbours, sqrt(2) dx away, or the operator's Taylor correction is singular: "
+         "ratios up to 0.566 fail; above 3 the stencil grows past 1000 neighbours)";
     throw std::invalid_argument(m.str());
   }
   if (spec.operator_kind != OperatorKind::Variational &&

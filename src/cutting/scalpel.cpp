@@ -39,6 +39,8 @@ template <typename Value>
   throw std::invalid_argument(message.str());
 }
 
+constexpr Real max_path_coordinate = 1e15;
+
 Real angle_between(const Vec3& a, const Vec3& b) {
   // atan2 of |a x b| and a.b keeps full accuracy near 0 and near pi, unlike acos.
   return std::atan2(a.cross(b).norm(), a.dot(b));
@@ -55,6 +57,13 @@ void validate(const ScalpelPath& path, const Blade& blade) {
     const ScalpelKeyframe& k = path.keyframes[i];
     if (!std::isfinite(k.time)) reject(keyframe_field(i, "time"), k.time, "must be finite");
     if (!k.tip.allFinite()) reject(keyframe_field(i, "tip"), k.tip, "must be finite");
+    // Interpolating between keyframes subtracts and scales their values: beyond 1e15
+    // the difference of two finite ones can overflow (found by fuzzing: tips -1e308 and
+    // 1e308), and no body is that large.
+    if (k.tip.cwiseAbs().maxCoeff() > max_path_coordinate)
+      reject(keyframe_field(i, "tip"), k.tip, "coordinates must lie within [-1e15, 1e15]");
+    if (std::abs(k.time) > max_path_coordinate)
+      reject(keyframe_field(i, "time"), k.time, "must lie within [-1e15, 1e15]");
     if (!k.edge.allFinite()) reject(keyframe_field(i, "edge"), k.edge, "must be finite");
     if (k.edge.squaredNorm() == 0)
       reject(keyframe_field(i, "edge"), k.edge, "edge direction must be non-zero");

@@ -423,10 +423,20 @@ void check_cutting(const Scene& s, const json& root) {
 
 // Duplicate keys are legal JSON and nlohmann keeps the last one; a scene would then
 // silently lose a setting, so we find them while parsing.
+constexpr int max_scene_depth = 32;
+
 class DuplicateKeyFinder {
  public:
-  bool operator()(int /*depth*/, json::parse_event_t event, json& parsed) {
+  bool operator()(int depth, json::parse_event_t event, json& parsed) {
     using E = json::parse_event_t;
+    // Printing or copying a value recurses once per level: a file nested thousands of
+    // levels deep overflowed the stack in an error message (found by fuzzing). No scene
+    // needs more than a few levels; deeper values are dropped and the scene refused.
+    if (depth > max_scene_depth) {
+      if (first_.empty())
+        first_ = "nesting deeper than " + std::to_string(max_scene_depth) + " levels";
+      return false;
+    }
     switch (event) {
       case E::object_start:
       case E::array_start:

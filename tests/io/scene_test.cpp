@@ -325,7 +325,7 @@ TEST(SceneReject, Spacing) {
 
 TEST(SceneReject, SmoothingRatio) {
   EXPECT_TRUE(rejected(R"({"kernel": {"smoothing_ratio": 0.3}})",
-                       {"scene: kernel.smoothing_ratio = 0.3", "[0.5, 3]"}));
+                       {"scene: kernel.smoothing_ratio = 0.3", "[0.6, 3]"}));
   EXPECT_TRUE(rejected(R"({"kernel": {"smoothing_ratio": 10}})", {"kernel.smoothing_ratio = 10"}));
 }
 
