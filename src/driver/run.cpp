@@ -327,9 +327,11 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   while (state.step < total) {
     step(model, state, scene.dt, scene.integrator);
     const std::int64_t n = state.step;
-    if (cutter) {
+    if (cutter && !cut_finished) {
       // The blade where the path has it at the new time; the cut applies from the next
-      // step on, which starts again with Euler-Cromer (mark_topology_change).
+      // step on, which starts again with Euler-Cromer (mark_topology_change). After the
+      // path's last keyframe the blade rests and is no longer tested (the contact test
+      // scans every particle).
       const ScalpelPath& path = scene.cutting->path;
       if (cutter->move_to(model, state, pose_at(path, state.time))) last_model_edit_step = n;
       if (!cut_finished && state.time >= path.keyframes.back().time) {
