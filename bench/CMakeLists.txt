@@ -1,5 +1,6 @@
 # Google Benchmark (Debian libbenchmark-dev) of the time step. See docs/performance.md.
 find_package(benchmark REQUIRED)
 
-add_executable(sphcut_bench step_benchmark.cpp cut_benchmark.cpp)
+file(GLOB SPHCUT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_benchmark.cpp)
+add_executable(sphcut_bench ${SPHCUT_BENCH_SOURCES})
 target_link_libraries(sphcut_bench PRIVATE sphcut benchmark::benchmark sphcut_warnings)
