@@ -1,0 +1,390 @@
+#include "sphcut/surface/marching_cubes.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "marching_cubes_table.hpp"
+#include "sphcut/core/parallel.hpp"
+
+namespace sphcut {
+namespace {
+
+using Word = std::uint64_t;
+constexpr int word_bits = 64;
+
+// A grid point costs a few operations here, far less than a particle in the step, so the
+// loops go parallel only from a larger size (32^3 points) on.
+constexpr std::int64_t parallel_point_threshold = 8 * std::int64_t{parallel_threshold};
+
+std::string point_name(Index i, Index j, Index k) {
+  return "(" + std::to_string(i) + ", " + std::to_string(j) + ", " + std::to_string(k) + ")";
+}
+
+void validate_input(const ScalarGrid& field, Real iso) {
+  const GridGeometry& g = field.geometry;
+  if (!std::isfinite(iso)) {
+    std::ostringstream message;
+    message << "marching_cubes: iso is " << iso << " (must be finite)";
+    throw std::invalid_argument(message.str());
+  }
+  if (!(g.spacing > 0) || !std::isfinite(g.spacing)) {
+    std::ostringstream message;
+    message << "marching_cubes: geometry.spacing is " << g.spacing << " (must be > 0)";
+    throw std::invalid_argument(message.str());
+  }
+  for (int axis = 0; axis < 3; ++axis)
+    if (g.points[static_cast<std::size_t>(axis)] < 0)
+      throw std::invalid_argument(
+          "marching_cubes: geometry.points[" + std::to_string(axis) + "] is " +
+          std::to_string(g.points[static_cast<std::size_t>(axis)]) + " (must be >= 0)");
+  const std::int64_t expected = std::int64_t{g.points[0]} * g.points[1] * g.points[2];
+  if (expected > std::numeric_limits<Index>::max())
+    throw std::invalid_argument("marching_cubes: grid of " + std::to_string(expected) +
+                                " points is too large");
+  if (static_cast<std::int64_t>(field.values.size()) != expected)
+    throw std::invalid_argument(
+        "marching_cubes: field.values has " + std::to_string(field.values.size()) +
+        " values but the geometry has " + std::to_string(expected) + " points");
+}
+
+[[noreturn]] void throw_non_finite(const ScalarGrid& field) {
+  const GridGeometry& g = field.geometry;
+  for (Index k = 0; k < g.points[2]; ++k)
+    for (Index j = 0; j < g.points[1]; ++j)
+      for (Index i = 0; i < g.points[0]; ++i) {
+        const Real v = field.values[static_cast<std::size_t>(g.index(i, j, k))];
+        if (!std::isfinite(v)) {
+          std::ostringstream message;
+          message << "marching_cubes: field value at point " << point_name(i, j, k) << " is " << v;
+          throw std::invalid_argument(message.str());
+        }
+      }
+  throw std::logic_error("marching_cubes: non-finite value reported but not found");
+}
+
+// Bit b of word w of a row is point i = 64 w + b. The word of "the point one further in
+// i" for each bit: bit b of the result is bit b + 1 of the row.
+Word next_point_bits(const Word* row, Index w, Index words) {
+  const Word high = w + 1 < words ? row[w + 1] << (word_bits - 1) : 0;
+  return (row[w] >> 1) | high;
+}
+
+// std::popcount without -mpopcnt is a library call; this is a handful of instructions.
+Index count_bits(Word w) {
+  w = w - ((w >> 1) & 0x5555555555555555);
+  w = (w & 0x3333333333333333) + ((w >> 2) & 0x3333333333333333);
+  w = (w + (w >> 4)) & 0x0f0f0f0f0f0f0f0f;
+  return static_cast<Index>((w * 0x0101010101010101) >> 56);
+}
+
+Word low_bits(int count) { return count == 0 ? 0 : (~Word{0} >> (word_bits - count)); }
+
+// Everything the passes share. Rows of points are r = j + ny k; each row holds `words`
+// words of bits. Vertex ids: row r's crossing edges in x, then y, then z order, each
+// numbered from vertex_base_* of its word plus the crossings below it in that word.
+struct Extraction {
+  Extraction(const ScalarGrid& grid, Real iso_value)
+      : field(grid),
+        iso(iso_value),
+        nx(grid.geometry.points[0]),
+        ny(grid.geometry.points[1]),
+        nz(grid.geometry.points[2]),
+        words((nx + word_bits - 1) / word_bits) {}
+
+  const ScalarGrid& field;
+  Real iso;
+  Index nx, ny, nz, words;
+  std::vector<Word> inside;           // (rows * words) bit set: value > iso
+  std::vector<Word> crossing[3];      // (rows * words) bit i: edge from point i along axis
+  std::vector<Index> vertex_base[3];  // (rows * words) id of the word's first crossing
+
+  Index row(Index j, Index k) const { return j + ny * k; }
+
+  Index vertex_id(int axis, Index i, Index j, Index k) const {
+    const std::size_t slot = static_cast<std::size_t>(row(j, k) * words + (i / word_bits));
+    const Word below = crossing[axis][slot] & low_bits(i % word_bits);
+    return vertex_base[axis][slot] + count_bits(below);
+  }
+
+  Real value(Index i, Index j, Index k) const {
+    return field.values[static_cast<std::size_t>(field.geometry.index(i, j, k))];
+  }
+
+  // Central differences inside, one-sided at the border, in grid units (times the
+  // spacing): only its direction is used.
+  Vec3 gradient(Index i, Index j, Index k) const {
+    const Real* f = field.values.data();
+    const Index p = field.geometry.index(i, j, k);
+    const Index coordinate[3] = {i, j, k}, count[3] = {nx, ny, nz};
+    const Index stride[3] = {1, nx, nx * ny};
+    Vec3 g;
+    for (int axis = 0; axis < 3; ++axis) {
+      const bool has_low = coordinate[axis] > 0, has_high = coordinate[axis] + 1 < count[axis];
+      const Index lo = has_low ? p - stride[axis] : p, hi = has_high ? p + stride[axis] : p;
+      g[axis] = (f[hi] - f[lo]) * (has_low && has_high ? 0.5 : 1.0);
+    }
+    return g;
+  }
+};
+
+// Sets bits[w] for the row of n values: bit b of word w is whether value 64 w + b > iso.
+// Returns whether every value is finite. SSE2 (every x86-64) compares two values per
+// instruction; the compiler does not vectorise the portable loop.
+bool classify_row(const Real* line, Index n, Real iso, Word* bits) {
+  Index i = 0;
+  bool finite = true;
+#if defined(__SSE2__)
+  const __m128d threshold = _mm_set1_pd(iso);
+  __m128d not_finite = _mm_setzero_pd();
+  for (; i + word_bits <= n; i += word_bits) {
+    Word word = 0;
+    for (int pair = 0; pair < word_bits / 2; ++pair) {
+      const __m128d v = _mm_loadu_pd(line + i + 2 * pair);
+      word |= Word(unsigned(_mm_movemask_pd(_mm_cmpgt_pd(v, threshold)))) << (2 * pair);
+      const __m128d zero_if_finite = _mm_sub_pd(v, v);  // NaN for inf and NaN
+      not_finite = _mm_or_pd(not_finite, _mm_cmpunord_pd(zero_if_finite, zero_if_finite));
+    }
+    bits[i / word_bits] = word;
+  }
+  finite = _mm_movemask_pd(not_finite) == 0;
+#endif
+  for (; i < n; i += word_bits) {
+    Word word = 0;
+    const Index end = std::min(n, i + word_bits);
+    for (Index p = i; p < end; ++p) {
+      word |= Word(line[p] > iso) << (p - i);
+      finite = finite && std::isfinite(line[p]);
+    }
+    bits[i / word_bits] = word;
+  }
+  return finite;
+}
+
+// Sets the inside bits; returns false when a value is not finite.
+bool classify_points(Extraction& x) {
+  const Index rows = x.ny * x.nz;
+  x.inside.assign(static_cast<std::size_t>(rows * x.words), 0);
+  int finite = 1;
+#pragma omp parallel for schedule(static) \
+    reduction(min                         \
+              : finite) if (std::int64_t{rows} * x.nx >= parallel_point_threshold)
+  for (Index r = 0; r < rows; ++r) {
+    const bool row_finite =
+        classify_row(x.field.values.data() + std::size_t(r) * std::size_t(x.nx), x.nx, x.iso,
+                     x.inside.data() + std::size_t(r) * std::size_t(x.words));
+    if (!row_finite) finite = 0;
+  }
+  return finite != 0;
+}
+
+// Crossing masks per row and axis, then vertex ids by a prefix sum over rows and words.
+// Returns the vertex count.
+Index number_vertices(Extraction& x) {
+  const Index rows = x.ny * x.nz, words = x.words;
+  const std::size_t slots = static_cast<std::size_t>(rows * words);
+  for (int axis = 0; axis < 3; ++axis) {
+    x.crossing[axis].assign(slots, 0);
+    x.vertex_base[axis].assign(slots, 0);
+  }
+  const Word last_x_word_mask = low_bits((x.nx - 1) % word_bits);  // edges i < nx - 1
+  const Index last_x_word = (x.nx - 1) / word_bits;
+#pragma omp parallel for schedule(static) if (std::int64_t{rows} * x.nx >= parallel_point_threshold)
+  for (Index r = 0; r < rows; ++r) {
+    const Index j = r % x.ny, k = r / x.ny;
+    const Word* here = x.inside.data() + std::size_t(r) * std::size_t(words);
+    const Word* up_y = j + 1 < x.ny ? here + words : nullptr;
+    const Word* up_z = k + 1 < x.nz ? here + std::size_t(x.ny) * std::size_t(words) : nullptr;
+    for (Index w = 0; w < words; ++w) {
+      const std::size_t slot = std::size_t(r) * std::size_t(words) + std::size_t(w);
+      Word along_x = here[w] ^ next_point_bits(here, w, words);
+      if (w > last_x_word) along_x = 0;
+      if (w == last_x_word) along_x &= last_x_word_mask;
+      x.crossing[0][slot] = along_x;
+      x.crossing[1][slot] = up_y ? here[w] ^ up_y[w] : 0;
+      x.crossing[2][slot] = up_z ? here[w] ^ up_z[w] : 0;
+    }
+  }
+  // Serial: one add per word, far cheaper than a parallel region's start.
+  Index next = 0;
+  for (Index r = 0; r < rows; ++r)
+    for (int axis = 0; axis < 3; ++axis)
+      for (Index w = 0; w < words; ++w) {
+        const std::size_t slot = std::size_t(r) * std::size_t(words) + std::size_t(w);
+        x.vertex_base[axis][slot] = next;
+        next += count_bits(x.crossing[axis][slot]);
+      }
+  return next;
+}
+
+// Positions and normals of the vertices of row r; a vertex whose interpolated gradient
+// vanishes gets its edge direction (towards the outside end) and a flag for the
+// face-normal pass. Returns whether any vertex was flagged.
+bool place_row_vertices(const Extraction& x, Index r, TriangleMesh& mesh,
+                        std::vector<std::uint8_t>& flagged) {
+  const GridGeometry& g = x.field.geometry;
+  const Index j = r % x.ny, k = r / x.ny;
+  bool any_flagged = false;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (Index w = 0; w < x.words; ++w) {
+      const std::size_t slot = std::size_t(r) * std::size_t(x.words) + std::size_t(w);
+      Word bits = x.crossing[axis][slot];
+      Index id = x.vertex_base[axis][slot];
+      while (bits != 0) {
+        const Index i = w * word_bits + std::countr_zero(bits);
+        bits &= bits - 1;
+        Int3 end{i, j, k};
+        ++end[static_cast<std::size_t>(axis)];
+        const Real a = x.value(i, j, k), b = x.value(end[0], end[1], end[2]);
+        // The ends lie on different sides of iso, so b != a and t is in [0, 1).
+        const Real t = (x.iso - a) / (b - a);
+        Vec3 position = g.point(i, j, k);
+        position[axis] += t * g.spacing;
+        const Vec3 gradient =
+            (1 - t) * x.gradient(i, j, k) + t * x.gradient(end[0], end[1], end[2]);
+        const Real length = gradient.norm();
+        Vec3 normal;
+        if (length > std::numeric_limits<Real>::min() && std::isfinite(length)) {
+          normal = -gradient / length;
+        } else {
+          normal = Vec3::Zero();
+          normal[axis] = a > x.iso ? 1 : -1;  // from the inside end to the outside end
+          flagged[static_cast<std::size_t>(id)] = 1;
+          any_flagged = true;
+        }
+        mesh.vertices[static_cast<std::size_t>(id)] = position;
+        mesh.normals[static_cast<std::size_t>(id)] = normal;
+        ++id;
+      }
+    }
+  }
+  return any_flagged;
+}
+
+// The triangles of the cells of layer k (between point layers k and k + 1), row by row.
+void triangulate_layer(const Extraction& x, Index k, std::vector<std::array<Index, 3>>& out) {
+  const auto& cases = detail::marching_cubes_cases();
+  const Index words = x.words;
+  const Word last_cell_word_mask = low_bits((x.nx - 1) % word_bits);  // cells i < nx - 1
+  const Index last_cell_word = (x.nx - 1) / word_bits;
+  for (Index j = 0; j + 1 < x.ny; ++j) {
+    // The four rows of points that bound this row of cells: (dy, dz) = 00, 10, 01, 11.
+    const Word* rows[4] = {x.inside.data() + std::size_t(x.row(j, k)) * std::size_t(words),
+                           x.inside.data() + std::size_t(x.row(j + 1, k)) * std::size_t(words),
+                           x.inside.data() + std::size_t(x.row(j, k + 1)) * std::size_t(words),
+                           x.inside.data() + std::size_t(x.row(j + 1, k + 1)) * std::size_t(words)};
+    for (Index w = 0; w <= last_cell_word && w < words; ++w) {
+      Word corner[8];  // bit b: corner c of cell i = 64 w + b is inside
+      for (int q = 0; q < 4; ++q) {
+        corner[2 * q] = rows[q][w];
+        corner[2 * q + 1] = next_point_bits(rows[q], w, words);
+      }
+      Word any = 0, all = ~Word{0};
+      for (const Word c : corner) {
+        any |= c;
+        all &= c;
+      }
+      Word cells = any & ~all;  // cells with corners on both sides
+      if (w == last_cell_word) cells &= last_cell_word_mask;
+      while (cells != 0) {
+        const int b = std::countr_zero(cells);
+        cells &= cells - 1;
+        const Index i = w * word_bits + b;
+        // Corner c = dx + 2 dy + 4 dz; corner[] is ordered (dx fastest, then dy, dz).
+        unsigned case_index = 0;
+        for (int c = 0; c < 8; ++c) case_index |= unsigned((corner[c] >> b) & 1) << c;
+        const detail::MarchingCubesCase& entry = cases[case_index];
+        Index edge_vertex[detail::cube_edge_count];
+        unsigned known = 0;
+        auto vertex_of = [&](int e) {
+          if (((known >> e) & 1) == 0) {
+            const detail::CubeEdge edge = detail::cube_edge(e);
+            const Index di = edge.start & 1, dj = (edge.start >> 1) & 1, dk = (edge.start >> 2) & 1;
+            edge_vertex[e] = x.vertex_id(edge.axis, i + di, j + dj, k + dk);
+            known |= 1u << e;
+          }
+          return edge_vertex[e];
+        };
+        for (int t = 0; t < entry.triangle_count; ++t) {
+          const auto& tri = entry.triangles[static_cast<std::size_t>(t)];
+          out.push_back({vertex_of(tri[0]), vertex_of(tri[1]), vertex_of(tri[2])});
+        }
+      }
+    }
+  }
+}
+
+// Area-weighted face normals for the flagged vertices, in triangle order (deterministic).
+void fall_back_to_face_normals(TriangleMesh& mesh, const std::vector<std::uint8_t>& flagged) {
+  std::vector<Vec3> sum(mesh.vertices.size(), Vec3::Zero());
+  for (const auto& tri : mesh.triangles) {
+    const Vec3& a = mesh.vertices[static_cast<std::size_t>(tri[0])];
+    const Vec3 twice_area_normal = (mesh.vertices[static_cast<std::size_t>(tri[1])] - a)
+                                       .cross(mesh.vertices[static_cast<std::size_t>(tri[2])] - a);
+    for (const Index v : tri)
+      if (flagged[static_cast<std::size_t>(v)])
+        sum[static_cast<std::size_t>(v)] += twice_area_normal;
+  }
+  for (std::size_t v = 0; v < flagged.size(); ++v) {
+    const Real length = sum[v].norm();
+    if (flagged[v] && length > std::numeric_limits<Real>::min() && std::isfinite(length))
+      mesh.normals[v] = sum[v] / length;
+  }
+}
+
+}  // namespace
+
+TriangleMesh marching_cubes(const ScalarGrid& field, Real iso) {
+  validate_input(field, iso);
+  const Int3& points = field.geometry.points;
+  TriangleMesh mesh;
+  if (points[0] < 2 || points[1] < 2 || points[2] < 2) {
+    for (const Real v : field.values)
+      if (!std::isfinite(v)) throw_non_finite(field);
+    return mesh;
+  }
+  Extraction x(field, iso);
+  if (!classify_points(x)) throw_non_finite(field);
+
+  const Index vertex_count = number_vertices(x);
+  mesh.vertices.resize(static_cast<std::size_t>(vertex_count));
+  mesh.normals.resize(static_cast<std::size_t>(vertex_count));
+  std::vector<std::uint8_t> flagged(static_cast<std::size_t>(vertex_count), 0);
+
+  // Vertices by row and triangles by layer of cells in one parallel region: the
+  // triangles need only the vertex ids, so no barrier between. One triangle list per
+  // layer, joined in layer order: the same mesh for any number of threads.
+  const Index rows = x.ny * x.nz, layers = x.nz - 1;
+  std::vector<std::vector<std::array<Index, 3>>> layer_triangles(static_cast<std::size_t>(layers));
+  int any_flagged = 0;
+#pragma omp parallel if (std::int64_t{rows} * x.nx >= parallel_point_threshold)
+  {
+#pragma omp for schedule(static) nowait reduction(max : any_flagged)
+    for (Index r = 0; r < rows; ++r)
+      if (place_row_vertices(x, r, mesh, flagged)) any_flagged = 1;
+#pragma omp for schedule(static)
+    for (Index k = 0; k < layers; ++k)
+      triangulate_layer(x, k, layer_triangles[static_cast<std::size_t>(k)]);
+  }
+  std::size_t triangle_count = 0;
+  for (const auto& layer : layer_triangles) triangle_count += layer.size();
+  mesh.triangles.reserve(triangle_count);
+  for (const auto& layer : layer_triangles)
+    mesh.triangles.insert(mesh.triangles.end(), layer.begin(), layer.end());
+
+  if (any_flagged != 0) fall_back_to_face_normals(mesh, flagged);
+  return mesh;
+}
+
+}  // namespace sphcut
