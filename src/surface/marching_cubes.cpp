@@ -50,7 +50,8 @@ void validate_input(const ScalarGrid& field, Real iso) {
           "marching_cubes: geometry.points[" + std::to_string(axis) + "] is " +
           std::to_string(g.points[static_cast<std::size_t>(axis)]) + " (must be >= 0)");
   const std::int64_t expected = std::int64_t{g.points[0]} * g.points[1] * g.points[2];
-  if (expected > std::numeric_limits<Index>::max())
+  // Up to three vertices per point must be numbered by an Index.
+  if (3 * expected > std::numeric_limits<Index>::max())
     throw std::invalid_argument("marching_cubes: grid of " + std::to_string(expected) +
                                 " points is too large");
   if (static_cast<std::int64_t>(field.values.size()) != expected)
@@ -93,7 +94,7 @@ Word low_bits(int count) { return count == 0 ? 0 : (~Word{0} >> (word_bits - cou
 
 // Everything the passes share. Rows of points are r = j + ny k; each row holds `words`
 // words of bits. Vertex ids: row r's crossing edges in x, then y, then z order, each
-// numbered from vertex_base_* of its word plus the crossings below it in that word.
+// numbered from vertex_base of its word plus the crossings below it in that word.
 struct Extraction {
   Extraction(const ScalarGrid& grid, Real iso_value)
       : field(grid),
@@ -176,10 +177,9 @@ bool classify_row(const Real* line, Index n, Real iso, Word* bits) {
 bool classify_points(Extraction& x) {
   const Index rows = x.ny * x.nz;
   x.inside.assign(static_cast<std::size_t>(rows * x.words), 0);
+  const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
   int finite = 1;
-#pragma omp parallel for schedule(static) \
-    reduction(min                         \
-              : finite) if (std::int64_t{rows} * x.nx >= parallel_point_threshold)
+#pragma omp parallel for schedule(static) reduction(min : finite) if (parallel)
   for (Index r = 0; r < rows; ++r) {
     const bool row_finite =
         classify_row(x.field.values.data() + std::size_t(r) * std::size_t(x.nx), x.nx, x.iso,
@@ -200,7 +200,8 @@ Index number_vertices(Extraction& x) {
   }
   const Word last_x_word_mask = low_bits((x.nx - 1) % word_bits);  // edges i < nx - 1
   const Index last_x_word = (x.nx - 1) / word_bits;
-#pragma omp parallel for schedule(static) if (std::int64_t{rows} * x.nx >= parallel_point_threshold)
+  const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
+#pragma omp parallel for schedule(static) if (parallel)
   for (Index r = 0; r < rows; ++r) {
     const Index j = r % x.ny, k = r / x.ny;
     const Word* here = x.inside.data() + std::size_t(r) * std::size_t(words);
@@ -209,7 +210,6 @@ Index number_vertices(Extraction& x) {
     for (Index w = 0; w < words; ++w) {
       const std::size_t slot = std::size_t(r) * std::size_t(words) + std::size_t(w);
       Word along_x = here[w] ^ next_point_bits(here, w, words);
-      if (w > last_x_word) along_x = 0;
       if (w == last_x_word) along_x &= last_x_word_mask;
       x.crossing[0][slot] = along_x;
       x.crossing[1][slot] = up_y ? here[w] ^ up_y[w] : 0;
@@ -284,7 +284,7 @@ void triangulate_layer(const Extraction& x, Index k, std::vector<std::array<Inde
                            x.inside.data() + std::size_t(x.row(j + 1, k)) * std::size_t(words),
                            x.inside.data() + std::size_t(x.row(j, k + 1)) * std::size_t(words),
                            x.inside.data() + std::size_t(x.row(j + 1, k + 1)) * std::size_t(words)};
-    for (Index w = 0; w <= last_cell_word && w < words; ++w) {
+    for (Index w = 0; w < words; ++w) {
       Word corner[8];  // bit b: corner c of cell i = 64 w + b is inside
       for (int q = 0; q < 4; ++q) {
         corner[2 * q] = rows[q][w];
@@ -367,8 +367,9 @@ TriangleMesh marching_cubes(const ScalarGrid& field, Real iso) {
   // layer, joined in layer order: the same mesh for any number of threads.
   const Index rows = x.ny * x.nz, layers = x.nz - 1;
   std::vector<std::vector<std::array<Index, 3>>> layer_triangles(static_cast<std::size_t>(layers));
+  const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
   int any_flagged = 0;
-#pragma omp parallel if (std::int64_t{rows} * x.nx >= parallel_point_threshold)
+#pragma omp parallel if (parallel)
   {
 #pragma omp for schedule(static) nowait reduction(max : any_flagged)
     for (Index r = 0; r < rows; ++r)

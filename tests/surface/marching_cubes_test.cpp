@@ -303,6 +303,22 @@ TEST(MarchingCubes, DegenerateGridsGiveAnEmptyMesh) {
   }
 }
 
+// A surface that reaches the grid's outer layer is cut open there: boundary edges, but
+// still consistently oriented and edge-manifold.
+TEST(MarchingCubes, SurfaceThroughTheGridBorderIsOpenButOriented) {
+  const TriangleMesh mesh =
+      marching_cubes(sample_cube(17, 1.0, [](Vec3 x) { return 0.3 - x.z() + 0.1 * x.x(); }), 0.0);
+  const MeshAnalysis a = analyse_mesh(mesh);
+  EXPECT_GT(a.boundary_edges, 0);
+  EXPECT_EQ(a.non_manifold_edges, 0);
+  EXPECT_EQ(a.non_manifold_vertices, 0);
+  EXPECT_TRUE(a.consistently_oriented);
+  ASSERT_EQ(a.components.size(), 1u);
+  EXPECT_EQ(a.euler_characteristic, 1);  // a disc
+  // The inside (low z) is below the plane: every normal points up, towards lower values.
+  for (const Vec3& n : mesh.normals) EXPECT_GT(n.z(), 0.99);
+}
+
 void expect_invalid(const ScalarGrid& grid, Real iso, const std::vector<std::string>& words) {
   try {
     marching_cubes(grid, iso);
@@ -337,6 +353,8 @@ TEST(MarchingCubes, InvalidInputIsRejectedWithItsName) {
   bad = grid;
   bad.geometry.points = {-3, 4, -5};
   expect_invalid(bad, 0.0, {"points"});
+  bad.geometry.points = {2000, 2000, 2000};  // more vertices than an Index can number
+  expect_invalid(bad, 0.0, {"too large"});
   // A degenerate grid still reports a bad value.
   ScalarGrid single;
   single.geometry.points = {1, 1, 1};
