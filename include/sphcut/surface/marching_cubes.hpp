@@ -12,9 +12,9 @@ namespace sphcut {
 //
 // Output (see triangle_mesh.hpp):
 //   vertices  (V) exactly one per grid edge whose end points lie on different sides, placed
-//             by linear interpolation along the edge; numbered by the edge's start point
-//             (k, then j, then i) and, within one row of points (j, k), x edges before y
-//             edges before z edges.
+//             by linear interpolation along the edge; ordered by the row of points the
+//             edge starts in (k, then j), and within a row the x edges by i, then the y
+//             edges, then the z edges.
 //   normals   (V) unit, outward: minus the field gradient (central differences at grid
 //             points, one-sided on the grid border) interpolated along the edge like the
 //             position; where that gradient vanishes, the area-weighted normal of the
