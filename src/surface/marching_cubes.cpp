@@ -44,6 +44,12 @@ void validate_input(const ScalarGrid& field, Real iso) {
     message << "marching_cubes: geometry.spacing is " << g.spacing << " (must be > 0)";
     throw std::invalid_argument(message.str());
   }
+  if (!g.origin.allFinite()) {
+    std::ostringstream message;
+    message << "marching_cubes: geometry.origin is (" << g.origin.x() << ", " << g.origin.y()
+            << ", " << g.origin.z() << ") (must be finite)";
+    throw std::invalid_argument(message.str());
+  }
   for (int axis = 0; axis < 3; ++axis)
     if (g.points[static_cast<std::size_t>(axis)] < 0)
       throw std::invalid_argument(

@@ -351,6 +351,9 @@ TEST(MarchingCubes, InvalidInputIsRejectedWithItsName) {
   bad.geometry.spacing = -1;
   expect_invalid(bad, 0.0, {"spacing"});
   bad = grid;
+  bad.geometry.origin.y() = std::numeric_limits<Real>::infinity();
+  expect_invalid(bad, 0.0, {"origin"});
+  bad = grid;
   bad.geometry.points = {-3, 4, -5};
   expect_invalid(bad, 0.0, {"points"});
   bad.geometry.points = {2000, 2000, 2000};  // more vertices than an Index can number

@@ -29,7 +29,8 @@ namespace sphcut {
 //
 // A grid with fewer than 2 points on an axis gives an empty mesh. Throws
 // std::invalid_argument when iso or a field value is not finite, when values.size() does
-// not match the geometry, or when the spacing is not positive (or not finite).
+// not match the geometry, when the spacing is not positive (or not finite), or when the
+// origin is not finite.
 TriangleMesh marching_cubes(const ScalarGrid& field, Real iso);
 
 }  // namespace sphcut
