@@ -402,6 +402,10 @@ void DensityField::compute_run(Index line, Index i_begin, Index i_end) {
   const Real inverse_spacing = 1.0 / s;
   const Real inverse_radius = 1.0 / radius;
   const bool cone = kernel_.kind() == DisplayKernelKind::Cone;
+  // Particles outside these x bounds miss every point of the run (short runs of the
+  // incremental modes would otherwise set up many empty chords).
+  const Real run_low = ox + s * Real(i_begin) - radius;
+  const Real run_high = ox + s * Real(i_end - 1) + radius;
   // Cells in linear order (x fastest; a row of cells is one contiguous member range), so
   // each point sums its particles in the same order whatever run it is computed in.
   constexpr Index chunk = 256;
@@ -418,7 +422,7 @@ void DensityField::compute_run(Index line, Index i_begin, Index i_end) {
         for (Index m = m_begin; m < m_end; ++m) {
           const Real dy = y - py[m], dz = z - pz[m];
           reaching[count] = m;
-          count += dy * dy + dz * dz < radius2;
+          count += (dy * dy + dz * dz < radius2) & (px[m] > run_low) & (px[m] < run_high);
         }
         for (Index c = 0; c < count; ++c) {
           const Index m = reaching[c];

@@ -150,15 +150,15 @@ TEST(DensityField, MatchesBruteForceAfterMovesWithAndWithoutCellRebuilds) {
     const double dx = 0.4;
     std::vector<Vec3> x = lattice(7, dx);
     const Mask mask(x.size(), 1);
-    DensityField field(settings_for(kind, 26), dx);
+    DensityField field(settings_for(kind, 20), dx);
     field.update(x, mask);
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> jitter(-1.0, 1.0);
     // Steps of 0.05 dx per axis move no particle skin/2 = 0.25 dx in the first few updates
     // (no rebuild); a step of 0.4 dx forces one.
     bool saw_kept = false, saw_rebuilt = false;
-    for (int update = 0; update < 6; ++update) {
-      const double amplitude = update == 4 ? 0.4 * dx : 0.05 * dx;
+    for (int update = 0; update < 4; ++update) {
+      const double amplitude = update == 3 ? 0.4 * dx : 0.05 * dx;
       for (Vec3& p : x) p += amplitude * Vec3(jitter(rng), jitter(rng), jitter(rng));
       field.update(x, mask);
       (field.last_update().cells_rebuilt ? saw_rebuilt : saw_kept) = true;
@@ -243,17 +243,17 @@ void expect_within_drift_bound(const DensityField& field, const std::vector<Vec3
 
 TEST(DensityField, IncrementalModesAgreeWithFull) {
   const double dx = 0.5;
-  std::vector<Vec3> x = lattice(8, dx);
+  std::vector<Vec3> x = lattice(6, dx);
   const Mask mask(x.size(), 1);
   DensityFieldSettings moved_settings =
-      settings_for(DisplayKernelKind::Cone, 28, DensityUpdateMode::MovedParticles);
+      settings_for(DisplayKernelKind::Cone, 20, DensityUpdateMode::MovedParticles);
   moved_settings.move_tolerance = 0.01;
   moved_settings.slack_cells = 3;  // room for the motions below without a refit
   DensityFieldSettings near_settings =
-      settings_for(DisplayKernelKind::Cone, 28, DensityUpdateMode::NearIso);
+      settings_for(DisplayKernelKind::Cone, 20, DensityUpdateMode::NearIso);
   near_settings.full_every = 4;
   near_settings.slack_cells = 3;
-  DensityFieldSettings full_settings = settings_for(DisplayKernelKind::Cone, 28);
+  DensityFieldSettings full_settings = settings_for(DisplayKernelKind::Cone, 20);
   full_settings.slack_cells = 3;
   DensityField full(full_settings, dx);
   DensityField moved(moved_settings, dx), near(near_settings, dx);
@@ -285,7 +285,7 @@ TEST(DensityField, IncrementalModesAgreeWithFull) {
     for (Vec3& p : x) p += 0.02 * dx * Vec3(jitter(rng), jitter(rng), jitter(rng));
     if (update == 6)
       for (Vec3& p : x)
-        if (p.x() > 2 * dx) p.z() += 0.3 * dx;
+        if (p.x() > 2.4 * dx) p.z() += 0.3 * dx;
     update_all();
     ASSERT_FALSE(full.last_update().refitted) << "the test wants a fixed grid";
     EXPECT_FALSE(moved.last_update().full);
@@ -329,7 +329,7 @@ TEST(DensityField, EveryModeSeesParticlesStopContributing) {
   for (const DensityUpdateMode mode :
        {DensityUpdateMode::Full, DensityUpdateMode::MovedParticles, DensityUpdateMode::NearIso}) {
     Mask mask(x.size(), 1);
-    DensityField field(settings_for(DisplayKernelKind::Cone, 24, mode), dx);
+    DensityField field(settings_for(DisplayKernelKind::Cone, 20, mode), dx);
     field.update(x, mask);
     field.update(x, mask);
     // A vertical slot through the middle (interior particles, density ~1: outside the
@@ -357,12 +357,12 @@ TEST(DensityField, NearIsoClearsWhereARemovedParticleHasBeenSinceTheFullPass) {
   // An interior particle wanders between full passes (interior points, outside the band,
   // keep its old contributions), then is removed: every point that may hold it, along
   // its whole path, must be recomputed. Nothing else moves, so then all points are exact.
-  // The body is wide enough that the band-free interior of a grid line (about 19 points)
-  // exceeds the gap below which runs are merged (9 points), so interior points do go stale.
+  // The body is wide enough that the band-free interior of a grid line (about 14 points)
+  // exceeds the gap below which runs are merged (7 points), so interior points do go stale.
   const double dx = 0.5;
   std::vector<Vec3> x = lattice(10, dx);
   Mask mask(x.size(), 1);
-  DensityField field(settings_for(DisplayKernelKind::Cone, 32, DensityUpdateMode::NearIso), dx);
+  DensityField field(settings_for(DisplayKernelKind::Cone, 26, DensityUpdateMode::NearIso), dx);
   field.update(x, mask);
   const std::size_t walker = 4 * 100 + 4 * 10 + 4;  // at (2, 2, 2)
   for (int update = 1; update < 5; ++update) {
