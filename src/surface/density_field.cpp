@@ -428,11 +428,12 @@ void DensityField::compute_run(Index line, Index i_begin, Index i_end) {
           const Index m = reaching[c];
           const Real dy = y - py[m], dz = z - pz[m];
           const Real across2 = dy * dy + dz * dz;
-          // The chord of the support along this line, one point wider each side against
-          // rounding; the kernel's own support test decides at its ends.
+          // The points on the chord of the support along this line. A point that rounding
+          // moves across a chord end lies within an ulp of the support, where W is below
+          // 1e-15 of its peak; the kernel's own support test guards the ends.
           const Real half_chord = std::sqrt(radius2 - across2);
-          const Real first = std::ceil((px[m] - half_chord - ox) * inverse_spacing) - 1;
-          const Real last = std::floor((px[m] + half_chord - ox) * inverse_spacing) + 1;
+          const Real first = std::ceil((px[m] - half_chord - ox) * inverse_spacing);
+          const Real last = std::floor((px[m] + half_chord - ox) * inverse_spacing);
           const Index i0 = static_cast<Index>(std::clamp<Real>(first, Real(i_begin), Real(i_end)));
           const Index i1 =
               static_cast<Index>(std::clamp<Real>(last, Real(i_begin - 1), Real(i_end - 1)));
