@@ -179,7 +179,7 @@ TEST(MarchingCubes, OneVertexPerCrossingEdgeInTheDocumentedOrder) {
         }
   ASSERT_EQ(mesh.vertices.size(), expected.size());
   for (std::size_t v = 0; v < expected.size(); ++v) {
-    // Two roundings of the same interpolation: 1e-14 relative to coordinates of order 10.
+    // The same interpolation in another order: a few ulp of coordinates up to 18, ~1e-14.
     ASSERT_LT((mesh.vertices[v] - expected[v]).norm(), 1e-13) << "vertex " << v;
   }
 }
@@ -315,8 +315,10 @@ TEST(MarchingCubes, SurfaceThroughTheGridBorderIsOpenButOriented) {
   EXPECT_TRUE(a.consistently_oriented);
   ASSERT_EQ(a.components.size(), 1u);
   EXPECT_EQ(a.euler_characteristic, 1);  // a disc
-  // The inside (low z) is below the plane: every normal points up, towards lower values.
-  for (const Vec3& n : mesh.normals) EXPECT_GT(n.z(), 0.99);
+  // Differences of a linear field are exact, so every normal is minus its gradient
+  // (-0.1, 0, 1) normalised: up, towards lower values (rounding only: 1e-12).
+  const Vec3 expected = Vec3(-0.1, 0, 1).normalized();
+  for (const Vec3& n : mesh.normals) EXPECT_LT((n - expected).norm(), 1e-12);
 }
 
 void expect_invalid(const ScalarGrid& grid, Real iso, const std::vector<std::string>& words) {
