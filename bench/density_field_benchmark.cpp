@@ -8,7 +8,11 @@
 // amplitude 0.2 dx, 0.03 dx per update at most (a cut's neighbourhood moving); 1 = the whole
 // half x > mid-plane does (the other half of a body cut through swinging). Particles beyond
 // the tolerance of MovedParticles every update; the cell list is rebuilt now and then.
-// Kernel (range "kernel"): 0 = cone, support_ratio 1.5 (the default); 1 = M5, support 2.
+// Kernel (range "m5"): 0 = cone, support_ratio 1.5 (the default); 1 = M5, support_ratio 2.
+// Counters: per update on average, grid points recomputed, particles that caused a
+// recompute (MovedParticles), cell-list rebuilds, refits and full passes.
+//
+//   build/bench/sphcut_bench --benchmark_filter=BM_DensityUpdate --benchmark_min_time=0.5
 #include <benchmark/benchmark.h>
 #include <omp.h>
 

@@ -17,14 +17,16 @@
 //   2.00            0.989 / 1.031    0.046     0.991 / 1.009    0.011
 //   2.50            0.991 / 1.008    0.075     0.9998 / 1.0005  0.001
 //
-// Default: the cone at support_ratio 1.5, the smallest support whose interior stays well
-// above iso 0.8 (min 0.938: no interior holes even stretched by 15 %) with face bumps under
-// a tenth of a spacing; it sums about 14 particles per grid point. M5 below 2 has interior
-// holes at iso 0.8 (min 0.735 at 1.5). M5 at 2 gives an almost flat face (bumps 0.011 dx)
-// at about 2.4 times the particles per point and a costlier kernel (density_field_benchmark:
-// ~4x the time of the default); choose it when smoothness matters more than time. Note for
-// mode NearIso: the cone's interior dips to 0.938, so a band reaching above it (thesis:
-// 0.8 + 0.19) recomputes most of the interior.
+// Default: the cone at support_ratio 1.5. Its interior stays well above iso 0.8 (min
+// 0.938: no interior holes even stretched by 15 %), and it is the smallest cone support
+// whose ripple stays within -6 / +4 % and whose face bumps stay under a tenth of a spacing
+// (1 and 1.25 ripple by up to 20 % with bumps of 0.13 to 0.19 dx); it sums about 14
+// particles per grid point. M5 below 2 has interior holes at iso 0.8 (min 0.735 at 1.5).
+// M5 at 2 gives an almost flat face (bumps 0.011 dx) at about 2.4 times the particles per
+// point and a costlier kernel (density_field_benchmark: 2.5 to 4 times the time of the
+// default); choose it when smoothness matters more than time. For mode NearIso: the cone's
+// interior dips to 0.938, so a band reaching above it (the thesis's 0.8 + 0.19) would
+// recompute much of the interior every update.
 #include <cmath>
 #include <cstdint>
 
