@@ -10,9 +10,11 @@
 // particle comes within R + one spacing of its edge or when it has become more than
 // shrink_cells too large on a side.
 //
-// Grid points gather from a cell list on current positions (point_cells.hpp) and sum the
-// particles in cell order, one grid line (fixed j, k) at a time: the result of a point
-// does not depend on which other points are computed with it or on the thread count.
+// Grid points gather from a cell list on current positions (point_cells.hpp; rebuilt when
+// a particle has moved skin/2 since the last build, when the mask changes and on a refit)
+// and sum the particles in cell order, one grid line (fixed j, k) at a time: the result
+// of a point does not depend on which other points are computed with it or on the thread
+// count. A refit may change the spacing (the longest axis always has `resolution` cells).
 #include <cstdint>
 #include <vector>
 
