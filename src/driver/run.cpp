@@ -15,7 +15,10 @@
 #include "sphcut/core/state.hpp"
 #include "sphcut/io/atomic_file.hpp"
 #include "sphcut/io/checkpoint.hpp"
+#include "sphcut/io/mesh_files.hpp"
 #include "sphcut/io/vtk.hpp"
+#include "sphcut/surface/mesh_analysis.hpp"
+#include "sphcut/surface/organ_surface.hpp"
 
 namespace sphcut {
 namespace {
@@ -28,6 +31,19 @@ std::string cut_frame_name(std::int64_t step) {
   char name[48];
   std::snprintf(name, sizeof name, "cut_surfaces_%06lld.vtp", static_cast<long long>(step));
   return name;
+}
+
+std::string surface_frame_name(std::int64_t step, MeshFormat format) {
+  char name[48];
+  std::snprintf(name, sizeof name, "surface_%06lld", static_cast<long long>(step));
+  return name + std::string(extension(format));
+}
+
+// The step of a frame file named by frame_name (checkpoints store the names).
+std::int64_t frame_step(const std::string& name) {
+  long long step = -1;
+  if (std::sscanf(name.c_str(), "particles_%lld.vtu", &step) != 1) return -1;
+  return step;
 }
 
 std::string frame_name(std::int64_t step) {
@@ -128,6 +144,14 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
         {"volume_lost", c.volume_lost},
         {"rows_recompiled", c.rows_recompiled},
         {"seconds", c.seconds}};
+  }
+  if (r.surface) {
+    const SurfaceSummary& m = *r.surface;
+    j["surface"] = {{"updates", m.updates},        {"seconds", m.seconds},
+                    {"vertices", m.vertices},      {"triangles", m.triangles},
+                    {"components", m.components},  {"closed_manifold", m.closed_manifold},
+                    {"volume", m.volume},          {"material_volume", m.material_volume},
+                    {"face_offset", m.face_offset}};
   }
   if (!r.last_good_checkpoint.empty()) j["last_good_checkpoint"] = r.last_good_checkpoint.string();
   nlohmann::json probes = nlohmann::json::array();
@@ -272,6 +296,26 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   std::vector<CheckpointFrame>& frames = start.frames;
   PvdIndex pvd;
   for (const CheckpointFrame& f : frames) pvd.add(f.time, f.file);
+
+  // The organ surface. Its incremental modes carry history (the grid, the last values),
+  // which checkpoints do not store: the run restarts it at every checkpoint, as a
+  // resumed run does, so that both give the same surfaces.
+  std::optional<OrganSurface> organ;
+  const std::int64_t surface_every = scene.surface ? scene.surface->update_every : 0;
+  PvdIndex surface_pvd;
+  auto restart_surface = [&] {
+    if (!scene.surface) return;
+    organ.emplace(*scene.surface, model.lattice.body.spacing);
+    if (surface_every > 0) organ->update(model, state);
+  };
+  auto has_vtp = [&] {
+    const auto& f = scene.surface->formats;
+    return std::find(f.begin(), f.end(), MeshFormat::Vtp) != f.end();
+  };
+  if (scene.surface && has_vtp())
+    for (const CheckpointFrame& f : frames)
+      surface_pvd.add(f.time, surface_frame_name(frame_step(f.file), MeshFormat::Vtp));
+  restart_surface();
   auto write_frame = [&] {
     const std::string name = frame_name(state.step);
     write_particles_vtu(dir / name, model, state);
@@ -283,6 +327,15 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       write_cut_surfaces_vtp(dir / cuts, cutter->surfaces());
       cut_pvd.add(state.time, cuts);
       cut_pvd.write(dir / "cut_surfaces.pvd");
+    }
+    if (organ) {
+      if (surface_every == 0) organ->update(model, state);
+      for (MeshFormat format : scene.surface->formats)
+        write_mesh_file(dir / surface_frame_name(state.step, format), organ->mesh(), format);
+      if (has_vtp()) {
+        surface_pvd.add(state.time, surface_frame_name(state.step, MeshFormat::Vtp));
+        surface_pvd.write(dir / "surface.pvd");
+      }
     }
   };
   auto checkpoint_of = [&](const State& s, std::size_t csv_size, std::size_t frame_count) {
@@ -320,6 +373,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     write_frame();
   }
   keep_good();
+  std::int64_t surface_updates_before = 0;  // by surfaces restarted at checkpoints
+  Real surface_seconds_before = 0;
   const std::int64_t total = start.total;
   const std::int64_t every = start.checkpoint_every;
   // The step of the last edit of the model (a cut), for the blow-up cause.
@@ -339,6 +394,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
         if (cutter->finish(model, state)) last_model_edit_step = n;
       }
     }
+    if (organ && surface_every > 0 && n % surface_every == 0) organ->update(model, state);
     const bool last = n == total;
     const bool frame = last || (scene.output_interval > 0 && n % scene.output_interval == 0);
     const bool checkpoint = every > 0 && (n % every == 0 || last);
@@ -395,6 +451,11 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       write_checkpoint(dir / "checkpoint.bin",
                        checkpoint_of(state, probes.text().size(), frames.size()));
       ++r.checkpoints;
+      if (organ) {
+        surface_updates_before += organ->update_count();
+        surface_seconds_before += organ->total_seconds();
+        restart_surface();
+      }
     }
     if (options.progress) options.progress(state.step, total);
   }
@@ -404,6 +465,23 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   r.frames = static_cast<int>(frames.size());
   r.hybrid_particles = model.count(ParticleKind::Hybrid);
   if (cutter) r.cutting = cutter->statistics();
+  if (organ) {
+    SurfaceSummary m;
+    m.updates = surface_updates_before + organ->update_count();
+    m.seconds = surface_seconds_before + organ->total_seconds();
+    if (organ->has_mesh()) {
+      const MeshAnalysis a = analyse_mesh(organ->mesh());
+      m.vertices = static_cast<Index>(organ->mesh().vertices.size());
+      m.triangles = a.triangles;
+      m.components = static_cast<Index>(a.components.size());
+      m.closed_manifold = a.closed_manifold && a.consistently_oriented;
+      m.volume = a.volume;
+    }
+    const Index own = model.count(ParticleKind::Material) + model.count(ParticleKind::Hybrid);
+    m.material_volume = own * model.particle_volume;
+    m.face_offset = organ->face_offset();
+    r.surface = m;
+  }
   if (r.status == RunStatus::Completed) {
     r.max_displacement = max_displacement(model, state);
     r.kinetic_energy = kinetic_energy(model, state);

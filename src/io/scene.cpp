@@ -280,6 +280,91 @@ void parse_probes(const json& v, std::vector<Probe>& probes) {
   }
 }
 
+// The surface's core checks name DensityFieldSettings fields or SurfaceSettings fields;
+// the scene nests the update schedule under "update".
+[[noreturn]] void fail_surface(std::string core_message) {
+  const std::string prefix = "DensityFieldSettings.";
+  if (core_message.rfind(prefix, 0) == 0) core_message = core_message.substr(prefix.size());
+  for (const char* field : {"mode", "move_tolerance", "iso_band", "full_every"})
+    if (core_message.rfind(std::string(field) + " ", 0) == 0) {
+      core_message = "update." + core_message;
+      break;
+    }
+  if (core_message.rfind("update_every ", 0) == 0)
+    core_message = "update.every" + core_message.substr(12);
+  fail("surface." + core_message);
+}
+
+bool boolean(const json& v, const std::string& path) {
+  if (!v.is_boolean()) fail(path, v, "expected true or false");
+  return v.get<bool>();
+}
+
+SurfaceSettings parse_surface(const json& v) {
+  const Object o(
+      v, "surface",
+      {"formats", "kernel", "support_ratio", "iso", "resolution", "face_offset", "update"});
+  SurfaceSettings s;
+  DensityFieldSettings& d = s.density;
+  if (const json* x = o.find("formats")) {
+    const std::string path = o.path("formats");
+    if (!x->is_array() || x->empty())
+      fail(path, *x, "expected a non-empty array of \"vtp\", \"obj\", \"ply\"");
+    s.formats.clear();
+    for (std::size_t i = 0; i < x->size(); ++i) {
+      const MeshFormat f = choice<MeshFormat>(
+          (*x)[i], indexed(path, i),
+          {{"vtp", MeshFormat::Vtp}, {"obj", MeshFormat::Obj}, {"ply", MeshFormat::Ply}});
+      if (std::find(s.formats.begin(), s.formats.end(), f) != s.formats.end())
+        fail(indexed(path, i), (*x)[i], "listed twice");
+      s.formats.push_back(f);
+    }
+  }
+  if (const json* x = o.find("kernel"))
+    d.kernel = choice<DisplayKernelKind>(
+        *x, o.path("kernel"), {{"cone", DisplayKernelKind::Cone}, {"m5", DisplayKernelKind::M5}});
+  if (const json* x = o.find("support_ratio"))
+    d.support_ratio = number(*x, o.path("support_ratio"));
+  if (const json* x = o.find("iso")) d.iso = number(*x, o.path("iso"));
+  if (const json* x = o.find("resolution")) {
+    const std::int64_t n = integer(*x, o.path("resolution"));
+    // Beyond 4096 cells per axis the grid alone would need more memory than any machine.
+    if (n < 1 || n > 4096) fail(o.path("resolution"), *x, "must be in [1, 4096]");
+    d.resolution = static_cast<Index>(n);
+  }
+  if (const json* x = o.find("face_offset")) s.face_offset = boolean(*x, o.path("face_offset"));
+  if (const json* x = o.find("update")) {
+    const Object u(*x, o.path("update"),
+                   {"every", "mode", "move_tolerance", "iso_band", "full_every"});
+    if (const json* e = u.find("every")) {
+      s.update_every = integer(*e, u.path("every"));
+      if (s.update_every < 0) fail(u.path("every"), *e, "must be >= 0");
+    }
+    if (const json* m = u.find("mode"))
+      d.mode = choice<DensityUpdateMode>(*m, u.path("mode"),
+                                         {{"full", DensityUpdateMode::Full},
+                                          {"moved_particles", DensityUpdateMode::MovedParticles},
+                                          {"near_iso", DensityUpdateMode::NearIso}});
+    if (const json* m = u.find("move_tolerance"))
+      d.move_tolerance = number(*m, u.path("move_tolerance"));
+    if (const json* m = u.find("iso_band")) d.iso_band = number(*m, u.path("iso_band"));
+    if (const json* m = u.find("full_every")) {
+      const std::int64_t n = integer(*m, u.path("full_every"));
+      if (n < 1 || n > std::numeric_limits<Index>::max())
+        fail(u.path("full_every"), *m, "must be >= 1");
+      d.full_every = static_cast<Index>(n);
+    }
+  }
+  try {
+    validate(s);
+    // The face offset needs an iso-value the kernel's density reaches.
+    if (s.face_offset) planar_face_offset(d.kernel, d.support_ratio, 1.0, d.iso);
+  } catch (const std::invalid_argument& e) {
+    fail_surface(e.what());
+  }
+  return s;
+}
+
 // The JSON value at a key path such as "cutting.path[1].edge", or nullptr when the path
 // does not lead anywhere (used to show the value the file gave when the core refuses one).
 const json* value_at(const json& root, std::string_view path) {
@@ -504,7 +589,7 @@ Scene parse_scene(std::string_view json_text) {
   const Object o(
       root, "",
       {"name", "description", "material", "body", "kernel", "operator", "stress_free_rule",
-       "boundaries", "gravity", "initial", "time", "output", "probes", "cutting"});
+       "boundaries", "gravity", "initial", "time", "output", "probes", "cutting", "surface"});
   Scene s;
   ModelSpec& m = s.model;
   if (const json* x = o.find("name")) s.name = string(*x, "name");
@@ -543,6 +628,7 @@ Scene parse_scene(std::string_view json_text) {
   }
   if (const json* x = o.find("probes")) parse_probes(*x, s.probes);
   if (const json* x = o.find("cutting")) s.cutting = parse_cutting(*x);
+  if (const json* x = o.find("surface")) s.surface = parse_surface(*x);
 
   // Physical ranges are the core's to judge; its field names match our key paths except
   // for the kernel ratio, which the scene nests under "kernel", and the particle counts,

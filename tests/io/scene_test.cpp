@@ -725,5 +725,63 @@ TEST(SceneCutting, ErrorsNameTheFile) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(SceneParse, SurfaceSettings) {
+  json j = base_json();
+  j["surface"] = json::parse(R"({"formats": ["ply", "vtp", "obj"], "kernel": "m5",
+      "support_ratio": 2, "iso": 0.7, "resolution": 64, "face_offset": false,
+      "update": {"every": 3, "mode": "near_iso", "move_tolerance": 0.01, "iso_band": 0.1,
+                 "full_every": 5}})");
+  const Scene s = parse_scene(j.dump());
+  ASSERT_TRUE(s.surface);
+  const SurfaceSettings& m = *s.surface;
+  EXPECT_EQ(m.formats,
+            (std::vector<MeshFormat>{MeshFormat::Ply, MeshFormat::Vtp, MeshFormat::Obj}));
+  EXPECT_EQ(m.density.kernel, DisplayKernelKind::M5);
+  EXPECT_EQ(m.density.support_ratio, 2);
+  EXPECT_EQ(m.density.iso, 0.7);
+  EXPECT_EQ(m.density.resolution, 64);
+  EXPECT_FALSE(m.face_offset);
+  EXPECT_EQ(m.update_every, 3);
+  EXPECT_EQ(m.density.mode, DensityUpdateMode::NearIso);
+  EXPECT_EQ(m.density.move_tolerance, 0.01);
+  EXPECT_EQ(m.density.iso_band, 0.1);
+  EXPECT_EQ(m.density.full_every, 5);
+  // An empty object takes every default; no key, no surface.
+  j["surface"] = json::object();
+  const Scene d = parse_scene(j.dump());
+  ASSERT_TRUE(d.surface);
+  EXPECT_EQ(d.surface->formats, std::vector<MeshFormat>{MeshFormat::Vtp});
+  EXPECT_EQ(d.surface->density.resolution, 20);
+  EXPECT_TRUE(d.surface->face_offset);
+  j.erase("surface");
+  EXPECT_FALSE(parse_scene(j.dump()).surface);
+}
+
+TEST(SceneReject, SurfaceSettings) {
+  EXPECT_TRUE(rejected(R"({"surface": {"resolution": 0}})",
+                       {"scene: surface.resolution = 0", "[1, 4096]"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"formats": []}})", {"surface.formats = []"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"formats": ["stl"]}})",
+                       {"surface.formats[0] = \"stl\"", "\"vtp\", \"obj\", \"ply\""}));
+  EXPECT_TRUE(rejected(R"({"surface": {"formats": ["vtp", "vtp"]}})",
+                       {"surface.formats[1] = \"vtp\"", "listed twice"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"kernel": "gauss"}})", {"surface.kernel = \"gauss\""}));
+  EXPECT_TRUE(rejected(R"({"surface": {"support_ratio": -1}})", {"surface.support_ratio = -1"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"iso": 0}})", {"surface.iso = 0"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"iso": 5}})", {"surface", "5"}));
+  EXPECT_TRUE(
+      rejected(R"({"surface": {"face_offset": 1}})", {"surface.face_offset = 1", "true or false"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"update": {"every": -2}}})", {"surface.update.every = -2"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"update": {"mode": "lazy"}}})",
+                       {"surface.update.mode = \"lazy\"", "\"moved_particles\""}));
+  EXPECT_TRUE(rejected(R"({"surface": {"update": {"iso_band": -0.1}}})",
+                       {"surface.update.iso_band = -0.1"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"update": {"move_tolerance": -1}}})",
+                       {"surface.update.move_tolerance = -1"}));
+  EXPECT_TRUE(
+      rejected(R"({"surface": {"update": {"full_every": 0}}})", {"surface.update.full_every = 0"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"colour": "red"}})", {"unknown key \"colour\" in surface"}));
+}
+
 }  // namespace
 }  // namespace sphcut

@@ -37,6 +37,19 @@ struct RunOptions {
 
 enum class RunStatus { Completed, Diverged };
 
+// The organ surface of a run (scenes with "surface"): the last one written.
+struct SurfaceSummary {
+  std::int64_t updates = 0;  // surface updates of this call
+  Real seconds = 0;          // time they took
+  Index vertices = 0;
+  Index triangles = 0;
+  Index components = 0;  // connected pieces (a full cut makes two)
+  bool closed_manifold = false;
+  Real volume = 0;           // enclosed by the surface
+  Real material_volume = 0;  // material and hybrid particles times dx^3, for comparison
+  Real face_offset = 0;      // how far the iso-surface was moved out onto the material face
+};
+
 struct RunSummary {
   RunStatus status = RunStatus::Completed;
   std::string message;     // why it diverged
@@ -50,6 +63,7 @@ struct RunSummary {
   Index hybrid_particles = 0;    // at the end (cut scenes)
   // What the scalpel did (scenes with "cutting"); unset otherwise.
   std::optional<CutStatistics> cutting;
+  std::optional<SurfaceSummary> surface;
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;

@@ -10,6 +10,7 @@
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/cutting/cutting_session.hpp"
+#include "sphcut/surface/organ_surface.hpp"
 
 namespace sphcut {
 
@@ -36,6 +37,8 @@ struct Scene {
   std::int64_t output_interval = 10;  // steps between .vtu frames; 0: first and last only
   std::vector<Probe> probes;
   std::optional<SceneCutting> cutting;  // none: the body is not cut
+  // The organ surface written at every output frame (scene key "surface"); none: no surface.
+  std::optional<SurfaceSettings> surface;
 };
 
 // Thrown for any malformed scene; what() names the key path and the offending value,

@@ -1,0 +1,78 @@
+#pragma once
+// The organ's surface as the viewer and the output show it (thesis 2.1.3, 4.2, 5.2): the
+// density field of the material and hybrid particles on their current positions
+// (density_field.hpp), its iso-surface by marching cubes (marching_cubes.hpp), moved out
+// onto the material face (below), with the update schedule of thesis mode (a).
+//
+// Why the face offset: the body's material fills the cells of its particles, so its
+// surface lies half a spacing outside the outermost particles (DESIGN.md section 1). A
+// symmetric kernel puts density 0.5 of the rest density on that face, so the thesis's
+// iso-value 0.8 lies inside it, by half a spacing for the default kernel: a 9^3 cube then
+// shows 70 % of its volume and a cut's gap looks a spacing wider than it is. Moving every
+// vertex out along its normal by planar_face_offset (the distance for a flat face) puts
+// the surface on the face; for a curved face the error is of order offset^2 * curvature.
+#include <cstdint>
+#include <vector>
+
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/state.hpp"
+#include "sphcut/io/mesh_files.hpp"
+#include "sphcut/surface/density_field.hpp"
+#include "sphcut/surface/mesh_analysis.hpp"
+#include "sphcut/surface/triangle_mesh.hpp"
+
+namespace sphcut {
+
+struct SurfaceSettings {
+  DensityFieldSettings density;  // kernel, support, grid resolution, incremental mode, iso
+  bool face_offset = true;       // move the iso-surface out onto the material face
+  // Thesis mode (a): steps between surface updates; the output shows the latest. 0: the
+  // surface is computed only when it is written (every output frame).
+  std::int64_t update_every = 0;
+  std::vector<MeshFormat> formats{MeshFormat::Vtp};  // files written per output frame
+};
+
+// Throws std::invalid_argument naming the field and its value when it is not usable.
+void validate(const SurfaceSettings& settings);
+
+struct SurfaceUpdateStatistics {
+  DensityUpdateStatistics density;
+  Real density_seconds = 0;
+  Real marching_cubes_seconds = 0;
+  Real seconds = 0;  // the whole update
+};
+
+class OrganSurface {
+ public:
+  // dx: lattice spacing of the body. Throws std::invalid_argument for bad settings.
+  OrganSurface(const SurfaceSettings& settings, Real dx);
+
+  // The surface of particles at positions (particles) of which those with a non-zero
+  // contributes (particles) count. Same errors as DensityField::update.
+  const TriangleMesh& update(const std::vector<Vec3>& positions,
+                             const std::vector<std::uint8_t>& contributes);
+  // The surface of a simulation: material and hybrid particles at xi + d; ghosts never.
+  const TriangleMesh& update(const Model& model, const State& state);
+
+  const TriangleMesh& mesh() const { return mesh_; }
+  bool has_mesh() const { return updates_ > 0; }
+  const DensityField& field() const { return field_; }
+  const SurfaceSettings& settings() const { return settings_; }
+  Real face_offset() const { return offset_; }  // 0 when settings.face_offset is off
+  const SurfaceUpdateStatistics& last_update() const { return last_; }
+  std::int64_t update_count() const { return updates_; }
+  Real total_seconds() const { return total_seconds_; }
+
+ private:
+  SurfaceSettings settings_;
+  DensityField field_;
+  Real offset_;
+  TriangleMesh mesh_;
+  SurfaceUpdateStatistics last_;
+  std::int64_t updates_ = 0;
+  Real total_seconds_ = 0;
+  std::vector<Vec3> positions_;            // scratch (particles)
+  std::vector<std::uint8_t> contributes_;  // scratch (particles)
+};
+
+}  // namespace sphcut

@@ -1,0 +1,76 @@
+#include "sphcut/surface/organ_surface.hpp"
+
+#include <chrono>
+#include <sstream>
+#include <stdexcept>
+
+#include "sphcut/surface/marching_cubes.hpp"
+
+namespace sphcut {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+Real seconds_since(Clock::time_point start) {
+  return std::chrono::duration<Real>(Clock::now() - start).count();
+}
+
+const SurfaceSettings& validated(const SurfaceSettings& settings) {
+  validate(settings);
+  return settings;
+}
+
+}  // namespace
+
+void validate(const SurfaceSettings& settings) {
+  validate(settings.density);
+  if (settings.update_every < 0) {
+    std::ostringstream m;
+    m << "update_every = " << settings.update_every << ": must be >= 0";
+    throw std::invalid_argument(m.str());
+  }
+  if (settings.formats.empty())
+    throw std::invalid_argument("formats = []: name at least one of \"vtp\", \"obj\", \"ply\"");
+}
+
+OrganSurface::OrganSurface(const SurfaceSettings& settings, Real dx)
+    : settings_(validated(settings)),
+      field_(settings.density, dx),
+      offset_(settings.face_offset
+                  ? planar_face_offset(settings.density.kernel, settings.density.support_ratio, dx,
+                                       settings.density.iso)
+                  : 0.0) {}
+
+const TriangleMesh& OrganSurface::update(const std::vector<Vec3>& positions,
+                                         const std::vector<std::uint8_t>& contributes) {
+  const auto start = Clock::now();
+  const ScalarGrid& grid = field_.update(positions, contributes);
+  last_.density = field_.last_update();
+  last_.density_seconds = seconds_since(start);
+  const auto mc_start = Clock::now();
+  mesh_ = marching_cubes(grid, field_.iso_value());
+  if (offset_ != 0)
+    for (std::size_t v = 0; v < mesh_.vertices.size(); ++v)
+      mesh_.vertices[v] += offset_ * mesh_.normals[v];
+  last_.marching_cubes_seconds = seconds_since(mc_start);
+  last_.seconds = seconds_since(start);
+  total_seconds_ += last_.seconds;
+  ++updates_;
+  return mesh_;
+}
+
+const TriangleMesh& OrganSurface::update(const Model& model, const State& state) {
+  const Index n = model.particle_count();
+  positions_.resize(static_cast<std::size_t>(n));
+  contributes_.resize(static_cast<std::size_t>(n));
+  for (Index p = 0; p < n; ++p) {
+    const bool own = has_state(model.kind[p]);
+    contributes_[p] = own ? 1 : 0;
+    // Ghosts do not contribute: their position is never read, so it need not be shown.
+    positions_[p] = own ? Vec3(model.reference_position[p] + state.displacement[p])
+                        : model.reference_position[p];
+  }
+  return update(positions_, contributes_);
+}
+
+}  // namespace sphcut
