@@ -19,6 +19,11 @@ template <class T>
   throw std::invalid_argument(message.str());
 }
 
+// A grid point costs about 50 ns, so below 16 * parallel_threshold points (~3 ms) a parallel
+// region is not worth its fork and join: on a loaded machine (2 cores, load 3.5) the
+// thesis-scale update (9261 points) took 7.6 ms on 2 threads against 0.45 ms on 1.
+constexpr Index parallel_points = 16 * parallel_threshold;
+
 bool positive_finite(Real value) { return value > 0 && std::isfinite(value); }
 bool non_negative_finite(Real value) { return value >= 0 && std::isfinite(value); }
 
@@ -52,10 +57,6 @@ void validate(const DensityFieldSettings& settings) {
   }
   if (settings.resolution < 1) {
     bad_setting("resolution", settings.resolution, "must be at least 1");
-  }
-  if (settings.resolution <= 2 * settings.slack_cells) {
-    bad_setting("resolution", settings.resolution,
-                "must exceed 2 * slack_cells (the slack on both sides of the grid)");
   }
   if (!non_negative_finite(settings.skin_ratio)) {
     bad_setting("skin_ratio", settings.skin_ratio, "must be non-negative and finite");
@@ -235,16 +236,28 @@ void DensityField::fit_grid(const Vec3& lo, const Vec3& hi) {
   for (int a = 1; a < 3; ++a) {
     if (extent[a] > extent[longest]) longest = a;
   }
-  // The longest axis gets exactly `resolution` cells: 2 * slack around the R-padded box.
-  const Index inner = settings_.resolution - 2 * settings_.slack_cells;
-  const Real spacing = (extent[longest] + 2 * radius) / Real(inner);
+  // `resolution` cells across the longest side of the body: its particles' box widened by
+  // one spacing dx (each particle fills a cell of the lattice). The support R and the slack
+  // come on top, so that padding never costs the surface resolution (a 9^3 thesis cube at
+  // resolution 20 gets cells of 0.45 dx; cells across the whole padded box would be 0.7 dx
+  // and lose a further 6 % of its volume to the coarser corners).
+  const Real spacing = (extent[longest] + dx_) / Real(settings_.resolution);
   GridGeometry& g = grid_.geometry;
   g.spacing = spacing;
+  // Refused before anything is allocated: 2^28 points are 2 GiB of values, and an Index
+  // must number them.
+  double points = 1;
+  for (int a = 0; a < 3; ++a)
+    points *= std::ceil((extent[a] + 2 * radius) / spacing) + 2.0 * settings_.slack_cells + 1;
+  if (points > double(1 << 28)) {
+    std::ostringstream message;
+    message << "DensityFieldSettings.resolution = " << settings_.resolution
+            << ": the grid would have " << points << " points (over 2^28) for a body "
+            << extent.maxCoeff() + dx_ << " across; lower the resolution";
+    throw std::invalid_argument(message.str());
+  }
   for (int a = 0; a < 3; ++a) {
-    const Index cells =
-        a == longest
-            ? inner
-            : std::min(inner, static_cast<Index>(std::ceil((extent[a] + 2 * radius) / spacing)));
+    const Index cells = static_cast<Index>(std::ceil((extent[a] + 2 * radius) / spacing));
     const Index total = cells + 2 * settings_.slack_cells;
     g.points[a] = total + 1;
     g.origin[a] = 0.5 * (lo[a] + hi[a]) - 0.5 * spacing * Real(total);
@@ -260,7 +273,7 @@ void DensityField::recompute_all() {
   const Index nx = grid_.geometry.points[0];
   const Index lines = grid_.geometry.points[1] * grid_.geometry.points[2];
   const bool track_band = settings_.mode == DensityUpdateMode::NearIso;
-#pragma omp parallel for schedule(static) if (lines * nx >= parallel_threshold)
+#pragma omp parallel for schedule(static) if (lines * nx >= parallel_points)
   for (Index line = 0; line < lines; ++line) {
     compute_run(line, 0, nx);
     if (track_band) line_in_band_[line] = line_has_band_point(line);
@@ -308,7 +321,7 @@ void DensityField::mark_balls() {
     }
   }
   // Each z-plane is marked by one thread, so the marks need no synchronisation.
-#pragma omp parallel for schedule(static) if (plane_start_[nz] * nx >= parallel_threshold)
+#pragma omp parallel for schedule(static) if (plane_start_[nz] * nx >= parallel_points)
   for (Index k = 0; k < nz; ++k) {
     const Real z = g.origin[2] + s * Real(k);
     for (Index entry = plane_start_[k]; entry < plane_start_[k + 1]; ++entry) {
@@ -346,7 +359,7 @@ void DensityField::recompute_marked_and_band(bool use_band) {
       std::max<Index>(1, static_cast<Index>(std::ceil(2 * reach / grid_.geometry.spacing)));
   Index recomputed = 0;
 #pragma omp parallel for schedule(static) reduction(+ : recomputed) \
-    if (visits * nx >= parallel_threshold)
+    if (visits * nx >= parallel_points)
   for (Index v = 0; v < visits; ++v) {
     const Index line = lines_[v];
     Real* row = grid_.values.data() + std::size_t(line) * nx;

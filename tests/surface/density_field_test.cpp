@@ -91,7 +91,6 @@ TEST(DensityField, ValidateNamesTheFieldAndValue) {
     return std::string("no throw");
   };
   EXPECT_NE(message([](auto& s) { s.resolution = 0; }).find("resolution = 0"), std::string::npos);
-  EXPECT_NE(message([](auto& s) { s.resolution = 4; }).find("slack_cells"), std::string::npos);
   EXPECT_NE(message([](auto& s) { s.support_ratio = -1; }).find("support_ratio = -1"),
             std::string::npos);
   EXPECT_NE(message([](auto& s) { s.support_ratio = std::nan(""); }).find("support_ratio"),
@@ -116,15 +115,16 @@ TEST(DensityField, MatchesBruteForceOnALattice) {
     const double dx = 0.5;
     const std::vector<Vec3> x = lattice(6, dx, Vec3(0.1, -0.2, 0.3));
     const Mask mask(x.size(), 1);
-    DensityField field(settings_for(kind, 24), dx);
+    DensityField field(settings_for(kind, 16), dx);
     field.update(x, mask);
     EXPECT_TRUE(field.last_update().full);
     EXPECT_TRUE(field.last_update().refitted);
-    EXPECT_EQ(field.grid().geometry.points[0], 25);
+    // 16 cells across the body (2.5 + dx), then ceil((2.5 + 2 R) / spacing) + 2 * 2 slack.
+    EXPECT_EQ(field.grid().geometry.points[0], 27);
     EXPECT_LT(max_error_vs_brute_force(field, x, mask), 1e-12) << to_string(kind);
     expect_outer_points_zero(field.grid());
     if (kind == DisplayKernelKind::Cone) {  // M5 at support_ratio 1.5 has holes
-      const double centre = field.grid().values[field.grid().geometry.index(12, 12, 12)];
+      const double centre = field.grid().values[field.grid().geometry.index(13, 13, 13)];
       EXPECT_GT(centre, 0.9) << "the interior of the lattice is near the rest density";
     }
   }
@@ -140,7 +140,7 @@ TEST(DensityField, MatchesBruteForceOnRandomPositionsAndMask) {
     mask[p] = rng() % 4 != 0;
   }
   for (const DisplayKernelKind kind : {DisplayKernelKind::Cone, DisplayKernelKind::M5}) {
-    DensityField field(settings_for(kind, 30), 0.3);
+    DensityField field(settings_for(kind, 20), 0.3);
     field.update(x, mask);
     EXPECT_LT(max_error_vs_brute_force(field, x, mask), 1e-12) << to_string(kind);
     expect_outer_points_zero(field.grid());
@@ -152,7 +152,7 @@ TEST(DensityField, MatchesBruteForceAfterMovesWithAndWithoutCellRebuilds) {
     const double dx = 0.4;
     std::vector<Vec3> x = lattice(7, dx);
     const Mask mask(x.size(), 1);
-    DensityField field(settings_for(kind, 20), dx);
+    DensityField field(settings_for(kind, 13), dx);
     field.update(x, mask);
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> jitter(-1.0, 1.0);
@@ -182,12 +182,13 @@ TEST(DensityField, GridFitsTheContributingParticles) {
   mask.push_back(0);
   field.update(x, mask);
   const GridGeometry& g = field.grid().geometry;
-  // Longest axis: 8 dx of particles + 2 R = 11 dx over 20 - 2 * 2 cells.
-  EXPECT_DOUBLE_EQ(g.spacing, 11.0 / 16);
-  EXPECT_EQ(g.points[0], 21);
-  EXPECT_EQ(g.points[1], 21);
-  EXPECT_EQ(g.points[2], 21);
-  EXPECT_NEAR(g.origin[0], -1.5 - 2 * g.spacing, 1e-12);
+  // 20 cells across the body (8 dx between the outer particles + dx), then the particles'
+  // box padded by R each side (11 dx: 25 cells, rounded up) and 2 slack cells each side.
+  EXPECT_DOUBLE_EQ(g.spacing, 9.0 / 20);
+  EXPECT_EQ(g.points[0], 30);
+  EXPECT_EQ(g.points[1], 30);
+  EXPECT_EQ(g.points[2], 30);
+  EXPECT_NEAR(g.origin[0], 4.0 - 0.5 * 29 * g.spacing, 1e-12) << "centred on the body";
 }
 
 TEST(DensityField, RefitsWhenTheBodyMovesOutOrShrinks) {
@@ -197,7 +198,7 @@ TEST(DensityField, RefitsWhenTheBodyMovesOutOrShrinks) {
   Mask mask(x.size(), 1);
   field.update(x, mask);
   EXPECT_EQ(field.refit_count(), 1);
-  const double spacing = field.grid().geometry.spacing;  // 7/16 dx
+  const double spacing = field.grid().geometry.spacing;  // 5/20 dx; margins R + 2 spacings
   // Half a spacing keeps every particle farther than R + spacing from the edge.
   for (Vec3& p : x) p.x() += 0.5 * spacing;
   field.update(x, mask);
@@ -216,7 +217,7 @@ TEST(DensityField, RefitsWhenTheBodyMovesOutOrShrinks) {
   field.update(x, mask);
   EXPECT_TRUE(field.last_update().refitted);
   EXPECT_EQ(field.last_update().mask_changes, 120);
-  EXPECT_EQ(field.grid().geometry.points[2], 21) << "the column is now the longest axis";
+  EXPECT_EQ(field.grid().geometry.points, (Int3{17, 17, 33})) << "fitted to the column";
   EXPECT_LT(max_error_vs_brute_force(field, x, mask), 1e-12);
   expect_outer_points_zero(field.grid());
 }
@@ -248,14 +249,14 @@ TEST(DensityField, IncrementalModesAgreeWithFull) {
   std::vector<Vec3> x = lattice(6, dx);
   const Mask mask(x.size(), 1);
   DensityFieldSettings moved_settings =
-      settings_for(DisplayKernelKind::Cone, 20, DensityUpdateMode::MovedParticles);
+      settings_for(DisplayKernelKind::Cone, 12, DensityUpdateMode::MovedParticles);
   moved_settings.move_tolerance = 0.01;
   moved_settings.slack_cells = 3;  // room for the motions below without a refit
   DensityFieldSettings near_settings =
-      settings_for(DisplayKernelKind::Cone, 20, DensityUpdateMode::NearIso);
+      settings_for(DisplayKernelKind::Cone, 12, DensityUpdateMode::NearIso);
   near_settings.full_every = 4;
   near_settings.slack_cells = 3;
-  DensityFieldSettings full_settings = settings_for(DisplayKernelKind::Cone, 20);
+  DensityFieldSettings full_settings = settings_for(DisplayKernelKind::Cone, 12);
   full_settings.slack_cells = 3;
   DensityField full(full_settings, dx);
   DensityField moved(moved_settings, dx), near(near_settings, dx);
@@ -331,7 +332,7 @@ TEST(DensityField, EveryModeSeesParticlesStopContributing) {
   for (const DensityUpdateMode mode :
        {DensityUpdateMode::Full, DensityUpdateMode::MovedParticles, DensityUpdateMode::NearIso}) {
     Mask mask(x.size(), 1);
-    DensityField field(settings_for(DisplayKernelKind::Cone, 20, mode), dx);
+    DensityField field(settings_for(DisplayKernelKind::Cone, 14, mode), dx);
     field.update(x, mask);
     field.update(x, mask);
     // A vertical slot through the middle (interior particles, density ~1: outside the
@@ -364,7 +365,7 @@ TEST(DensityField, NearIsoClearsWhereARemovedParticleHasBeenSinceTheFullPass) {
   const double dx = 0.5;
   std::vector<Vec3> x = lattice(10, dx);
   Mask mask(x.size(), 1);
-  DensityField field(settings_for(DisplayKernelKind::Cone, 26, DensityUpdateMode::NearIso), dx);
+  DensityField field(settings_for(DisplayKernelKind::Cone, 18, DensityUpdateMode::NearIso), dx);
   field.update(x, mask);
   const std::size_t walker = 4 * 100 + 4 * 10 + 4;  // at (2, 2, 2)
   for (int update = 1; update < 5; ++update) {
@@ -389,7 +390,7 @@ TEST(DensityField, OneAndTwoThreadsAreBitIdentical) {
       omp_set_num_threads(threads);
       std::vector<Vec3> x = start;
       Mask mask(x.size(), 1);
-      DensityField field(settings_for(DisplayKernelKind::M5, 40, mode), dx);
+      DensityField field(settings_for(DisplayKernelKind::Cone, 34, mode), dx);
       std::mt19937 rng(9);
       std::uniform_real_distribution<double> jitter(-1.0, 1.0);
       for (int update = 0; update < 5; ++update) {
@@ -398,7 +399,8 @@ TEST(DensityField, OneAndTwoThreadsAreBitIdentical) {
         if (update == 3) mask[x.size() / 2] = 0;
         field.update(x, mask);
       }
-      ASSERT_GE(field.grid().geometry.point_count(), 40 * 40 * 40) << "large enough to fork";
+      // Parallel regions need 65536 points to compute (density_field.cpp).
+      ASSERT_GE(field.grid().geometry.point_count(), 90000) << "large enough to fork";
       result.push_back(field.grid().values);
     }
     omp_set_num_threads(2);
@@ -438,12 +440,12 @@ TEST(DensityField, DegenerateInputs) {
   EXPECT_EQ(field.update(x, none).geometry.point_count(), 0);
   EXPECT_TRUE(field.last_update().refitted);
 
-  // All particles at one point: a small grid of 2 R + slack, peak n m W(0).
+  // All particles at one point: a grid of 2 R + slack at spacing dx / 20, peak n m W(0).
   const std::vector<Vec3> same(7, Vec3(1, 2, 3));
   DensityField coincident(DensityFieldSettings{}, 1.0);
   const ScalarGrid& g = coincident.update(same, Mask(same.size(), 1));
-  EXPECT_EQ(g.geometry.points, (Int3{21, 21, 21}));
-  EXPECT_DOUBLE_EQ(g.geometry.spacing, 3.0 / 16);
+  EXPECT_EQ(g.geometry.points, (Int3{65, 65, 65}));
+  EXPECT_DOUBLE_EQ(g.geometry.spacing, 1.0 / 20);
   EXPECT_LT(max_error_vs_brute_force(coincident, same, Mask(same.size(), 1)), 1e-12);
   const double peak = *std::max_element(g.values.begin(), g.values.end());
   EXPECT_NEAR(peak, 7 * coincident.kernel().value(0.0), 1e-12) << "the centre is a grid point";

@@ -14,7 +14,7 @@
 // a particle has moved skin/2 since the last build, when the mask changes and on a refit)
 // and sum the particles in cell order, one grid line (fixed j, k) at a time: the result
 // of a point does not depend on which other points are computed with it or on the thread
-// count. A refit may change the spacing (the longest axis always has `resolution` cells).
+// count. A refit may change the spacing (the body's longest side always spans `resolution` cells).
 #include <cstdint>
 #include <vector>
 
@@ -44,7 +44,8 @@ const char* to_string(DensityUpdateMode mode);
 struct DensityFieldSettings {
   DisplayKernelKind kernel = DisplayKernelKind::Cone;  // see display_kernel.hpp for why
   Real support_ratio = 1.5;                            // R / dx
-  Index resolution = 20;   // cells along the longest axis of the grid (thesis 5.1: 20)
+  Index resolution = 20;   // cells across the body's longest side (thesis 5.1: 20); the
+                           // padding (R and the slack) comes on top
   Index slack_cells = 2;   // cells beyond R on each side; >= 2 so that a body can move
                            // by at least one cell before the grid is refitted
   Index shrink_cells = 3;  // refit when a side has this many cells more slack than needed
