@@ -94,7 +94,7 @@ TEST(RunSurface, ResumedRunWritesTheSameSurfacesInEveryUpdateMode) {
   nlohmann::json j = nlohmann::json::parse(default_scene_json());
   j.erase("cutting");
   j["time"]["steps"] = 60;
-  j["output"]["interval"] = 10;
+  j["output"]["interval"] = 5;  // the partial run's last step, 25, is a frame of both
   for (const char* mode : {"near_iso", "moved_particles"}) {
     j["surface"] = {{"update", {{"mode", mode}, {"every", 3}, {"full_every", 4}}}};
     const std::string text = j.dump();
@@ -114,7 +114,7 @@ TEST(RunSurface, ResumedRunWritesTheSameSurfacesInEveryUpdateMode) {
     ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
     EXPECT_EQ(read(whole.output_directory / "surface.pvd"),
               read(part.output_directory / "surface.pvd"));
-    for (int step = 0; step <= 60; step += 10) {
+    for (int step = 0; step <= 60; step += 5) {
       char name[32];
       std::snprintf(name, sizeof name, "surface_%06d.vtp", step);
       ASSERT_TRUE(fs::exists(whole.output_directory / name)) << name;
