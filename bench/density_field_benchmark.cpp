@@ -1,7 +1,7 @@
 // Density field updates (issue 4, thesis 2.1.3, 4.2, 5.2): the time of one
 // DensityField::update at the thesis scale (a 13^3 lattice = 2197 particles of which the
-// 9^3 material interior contributes, 20^3 grid cells) and at ~100k particles (46^3, all
-// contributing, 128^3 cells), spacing 1, for the three modes and 1 and 2 threads.
+// 9^3 material interior contributes) and at ~100k particles (46^3, all contributing),
+// spacing 1, for the three modes and 1 and 2 threads, at two resolutions each (below).
 //
 // Motion per update (range "motion"): 0 = a slab of the lattice layers within 1 dx of the
 // mid-plane x = const (11 % of the particles at 9^3, 4 % at 46^3) oscillates along z with
@@ -51,10 +51,11 @@ void BM_DensityUpdate(benchmark::State& bench) {
   const int threads = static_cast<int>(bench.range(2));
   const int motion = static_cast<int>(bench.range(3));
   const bool m5 = bench.range(4) != 0;
+  const auto resolution = static_cast<sphcut::Index>(bench.range(5));
   omp_set_num_threads(threads);
   const Body body = large ? make_body(46, 0, motion) : make_body(13, 2, motion);
   sphcut::DensityFieldSettings settings;
-  settings.resolution = large ? 128 : 20;
+  settings.resolution = resolution;
   settings.mode = mode;
   if (m5) {
     settings.kernel = sphcut::DisplayKernelKind::M5;
@@ -89,10 +90,15 @@ void BM_DensityUpdate(benchmark::State& bench) {
   bench.counters["fulls"] = fulls / n;
 }
 
+// Resolution (cells across the body; R and the slack come on top): 20 (thesis 5.1: a 30^3
+// grid with the padding) and 13 (a 20^3 grid in all) for the thesis cube; 128 (139^3) and
+// 118 (128^3 in all) for the large one.
 BENCHMARK(BM_DensityUpdate)
-    ->ArgNames({"large", "mode", "threads", "motion", "m5"})
-    ->ArgsProduct({{0, 1}, {0, 1, 2}, {1, 2}, {0}, {0, 1}})
-    ->ArgsProduct({{0, 1}, {1}, {1, 2}, {1}, {0}})
+    ->ArgNames({"large", "mode", "threads", "motion", "m5", "res"})
+    ->ArgsProduct({{0}, {0, 1, 2}, {1, 2}, {0}, {0, 1}, {13, 20}})
+    ->ArgsProduct({{1}, {0, 1, 2}, {1, 2}, {0}, {0, 1}, {118, 128}})
+    ->ArgsProduct({{0}, {1}, {1, 2}, {1}, {0}, {20}})
+    ->ArgsProduct({{1}, {1}, {1, 2}, {1}, {0}, {128}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
