@@ -242,10 +242,8 @@ void DensityField::fit_grid(const Vec3& lo, const Vec3& hi) {
   // resolution 20 gets cells of 0.45 dx; cells across the whole padded box would be 0.7 dx
   // and lose a further 6 % of its volume to the coarser corners).
   const Real spacing = (extent[longest] + dx_) / Real(settings_.resolution);
-  GridGeometry& g = grid_.geometry;
-  g.spacing = spacing;
-  // Refused before anything is allocated: 2^28 points are 2 GiB of values, and an Index
-  // must number them.
+  // Refused before anything is allocated or changed (the field stays as it was): 2^28
+  // points are 2 GiB of values, and an Index must number them.
   double points = 1;
   for (int a = 0; a < 3; ++a)
     points *= std::ceil((extent[a] + 2 * radius) / spacing) + 2.0 * settings_.slack_cells + 1;
@@ -256,6 +254,8 @@ void DensityField::fit_grid(const Vec3& lo, const Vec3& hi) {
             << extent.maxCoeff() + dx_ << " across; lower the resolution";
     throw std::invalid_argument(message.str());
   }
+  GridGeometry& g = grid_.geometry;
+  g.spacing = spacing;
   for (int a = 0; a < 3; ++a) {
     const Index cells = static_cast<Index>(std::ceil((extent[a] + 2 * radius) / spacing));
     const Index total = cells + 2 * settings_.slack_cells;

@@ -422,6 +422,13 @@ TEST(DensityField, RejectsBadInput) {
   x[13].y() = std::numeric_limits<double>::infinity();
   EXPECT_THROW(field.update(x, Mask(x.size(), 1)), std::invalid_argument);
   EXPECT_EQ(field.update_count(), 0) << "a rejected update changes nothing";
+  // A resolution that would need over 2^28 grid points is refused, not allocated.
+  DensityFieldSettings huge;
+  huge.resolution = 1000;
+  DensityField too_fine(huge, 1.0);
+  x[13].y() = 1.0;
+  EXPECT_THROW(too_fine.update(x, Mask(x.size(), 1)), std::invalid_argument);
+  EXPECT_EQ(too_fine.grid().geometry.point_count(), 0);
 }
 
 TEST(DensityField, DegenerateInputs) {

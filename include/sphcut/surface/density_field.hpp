@@ -14,7 +14,8 @@
 // a particle has moved skin/2 since the last build, when the mask changes and on a refit)
 // and sum the particles in cell order, one grid line (fixed j, k) at a time: the result
 // of a point does not depend on which other points are computed with it or on the thread
-// count. A refit may change the spacing (the body's longest side always spans `resolution` cells).
+// count. A refit may change the spacing (the body's longest side always spans
+// `resolution` cells).
 #include <cstdint>
 #include <vector>
 
@@ -54,8 +55,9 @@ struct DensityFieldSettings {
   DensityUpdateMode mode = DensityUpdateMode::Full;
   Real move_tolerance = 0.001;  // mode MovedParticles: in units of dx (thesis 5.2: 0.001)
   // Mode NearIso, in units of the rest density. The thesis (5.2) used 0.19, but the default
-  // kernel's interior dips to 0.938 (display_kernel.hpp), so 0.8 + 0.19 would recompute
-  // about half the interior every update; 0.12 keeps the band off the interior.
+  // kernel's interior dips to 0.938 (display_kernel.hpp), so 0.8 + 0.19 takes in much of
+  // the interior: a resting 46^3 lattice on 2.1M points had 482k points in that band
+  // (844k recomputed with the runs merged), 81k in 0.8 +- 0.12.
   Real iso_band = 0.12;
   Index full_every = 10;  // mode NearIso: a full pass every this many updates (5.2)
 };
@@ -82,7 +84,8 @@ class DensityField {
   // contributes (particles; non-zero: material and hybrid, has_state(kind); ghosts never).
   // The first update, and any with a different particle count, is full. No contributing
   // particle gives an empty grid (0 points). Throws std::invalid_argument for a size
-  // mismatch or a non-finite position (naming the particle).
+  // mismatch, a non-finite position (naming the particle) or a grid that would exceed
+  // 2^28 points; the field is then left as it was.
   const ScalarGrid& update(const std::vector<Vec3>& positions,
                            const std::vector<std::uint8_t>& contributes);
 
