@@ -115,6 +115,14 @@ std::optional<OddImage> odd_image(const Model& model, Index ghost) {
   return OddImage{lat.index_of(g), sign, constant};
 }
 
+// Whether a cut lies between c and m (their pair is severed). An odd image is never
+// farther from c than its ghost, so it is among c's pairs when it is not c itself.
+bool severed_from(const Model& model, Index c, Index m) {
+  for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e)
+    if (model.pairs.neighbor[e] == m) return model.pairs.severed[e] != 0;
+  return false;
+}
+
 }  // namespace
 
 Index variational_reach(const Model& model) {
@@ -198,7 +206,13 @@ void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
   for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e) {
     if (model.pairs.severed[e]) continue;
     const Index b = model.pairs.neighbor[e];
-    if (!has_state(model.kind[b]) && !odd_image(model, b)) continue;
+    if (!has_state(model.kind[b])) {
+      // A fixed ghost whose odd image lies across a cut from c would pass the other
+      // piece's motion on: towards c it is stress-free (DESIGN.md section 3), like a
+      // ghost across the cut itself.
+      const std::optional<OddImage> image = odd_image(model, b);
+      if (!image || severed_from(model, c, image->particle)) continue;
+    }
     const Vec3 r = model.reference_position[b] - xc;
     const Vec3 k = ctx.volume * ctx.kernel.gradient(-r);
     moment += r * k.transpose();

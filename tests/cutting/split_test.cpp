@@ -78,6 +78,37 @@ TEST(Split, FullPlanarCutDecouplesTheCompiledOperator) {
   }
 }
 
+TEST(Split, ObliqueCutMeetingAClampedFaceDecouplesThroughTheFixedGhosts) {
+  // The plane x + y / 2 = 0.6 cuts a corner wedge off the cube; it meets the clamped -x face
+  // at y = 1.2, obliquely, so some fixed ghosts on one side have their odd images (which
+  // set their value) on the other. A fixed ghost then acts as stress-free towards the
+  // particles across from its image: no operator entry may couple the two pieces.
+  // (No particle lies on the plane: 4 (x + y / 2) is a multiple of 1/2 plus 3/4.)
+  const Vec3 normal = Vec3(1, 0.5, 0).normalized();
+  auto side = [&](const Model& m, Index p) {
+    return m.reference_position[p].dot(Vec3(1, 0.5, 0)) > 0.6;
+  };
+  for (OperatorKind op : {OperatorKind::Variational, OperatorKind::Corrected}) {
+    ModelSpec spec = prestretched_cube(op);
+    spec.boundaries.stress_free_rule = StressFreeRule::Copy;  // strong form: thesis rule
+    Model m = build_model(spec);
+    CutSurface plane;
+    plane.edge = Vec3::UnitZ();
+    plane.sweep = normal.cross(plane.edge).normalized();
+    plane.origin = Vec3(0.6, 0, -5) - 10 * plane.sweep;
+    plane.edge_length = 20;
+    plane.sweep_length = 20;
+    ASSERT_NEAR(plane.origin.dot(Vec3(1, 0.5, 0)), 0.6, 1e-12);
+    const SplitResult r = split_along(m, plane, m.reference_position);
+    EXPECT_GT(r.edit.pairs_severed, 0);
+    Index coupling = 0;
+    for (Index row = 0; row < m.op.row_count(); ++row)
+      for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
+        coupling += side(m, m.op.rows[row]) != side(m, m.op.columns[e]);
+    EXPECT_EQ(coupling, 0) << "operator entries coupling the two pieces, operator " << int(op);
+  }
+}
+
 TEST(Split, StrongFormWithTractionFreeGhostsIsRefused) {
   Model m = build_model(prestretched_cube(OperatorKind::Corrected));
   EXPECT_THROW(split_along(m, plane_x(1.0), m.reference_position), std::invalid_argument);
