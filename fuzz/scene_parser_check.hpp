@@ -25,6 +25,8 @@
 #include "sphcut/cutting/cutting_session.hpp"
 #include "sphcut/cutting/scalpel.hpp"
 #include "sphcut/io/scene.hpp"
+#include "sphcut/surface/mesh_analysis.hpp"
+#include "sphcut/surface/organ_surface.hpp"
 
 namespace sphcut::fuzz {
 
@@ -125,6 +127,22 @@ inline void check_cutting(const SceneCutting& cutting) {
   }
 }
 
+// An accepted surface section builds its OrganSurface; on a small built model the surface
+// of the body at rest is a closed, oriented mesh.
+inline void check_surface(const SurfaceSettings& settings, Real dx, const Model* model) {
+  try {
+    validate(settings);
+    OrganSurface surface(settings, dx);
+    // Coarse grids only: a fine one would spend the fuzzing time in one update.
+    if (!model || settings.density.resolution > 48) return;
+    const MeshAnalysis a = analyse_mesh(surface.update(*model, make_state(*model)));
+    require(a.closed_manifold && a.consistently_oriented, "rest surface not closed and oriented");
+  } catch (const std::invalid_argument& e) {
+    throw InvariantViolation(std::string("parse_scene accepted a surface section that fails: ") +
+                             e.what());
+  }
+}
+
 }  // namespace detail
 
 inline SceneOutcome check_scene_input(std::string_view text) {
@@ -145,6 +163,7 @@ inline SceneOutcome check_scene_input(std::string_view text) {
   require(scene.steps >= 0, "steps < 0");
   require(scene.output_interval >= 0, "output interval < 0");
   if (scene.cutting) detail::check_cutting(*scene.cutting);
+  if (scene.surface) detail::check_surface(*scene.surface, scene.model.body.spacing, nullptr);
 
   const ModelSpec& spec = scene.model;
   const Index layers = ghost_layers_for(spec.smoothing_ratio);
@@ -159,6 +178,7 @@ inline SceneOutcome check_scene_input(std::string_view text) {
     return SceneOutcome::ParsedTooLargeToBuild;
   const Model model = build_model(spec);
   detail::check_model(spec, model);
+  if (scene.surface) detail::check_surface(*scene.surface, spec.body.spacing, &model);
   return SceneOutcome::Parsed;
 }
 

@@ -394,7 +394,6 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
         if (cutter->finish(model, state)) last_model_edit_step = n;
       }
     }
-    if (organ && surface_every > 0 && n % surface_every == 0) organ->update(model, state);
     const bool last = n == total;
     const bool frame = last || (scene.output_interval > 0 && n % scene.output_interval == 0);
     const bool checkpoint = every > 0 && (n % every == 0 || last);
@@ -445,6 +444,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       break;
     }
     probes.record(state);
+    // After the checks: a surface of non-finite positions would be refused.
+    if (organ && surface_every > 0 && n % surface_every == 0) organ->update(model, state);
     if (frame) write_frame();
     if (check_energy || frame || checkpoint) keep_good();
     if (checkpoint) {

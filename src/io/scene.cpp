@@ -328,8 +328,9 @@ SurfaceSettings parse_surface(const json& v) {
   if (const json* x = o.find("iso")) d.iso = number(*x, o.path("iso"));
   if (const json* x = o.find("resolution")) {
     const std::int64_t n = integer(*x, o.path("resolution"));
-    // Beyond 4096 cells per axis the grid alone would need more memory than any machine.
-    if (n < 1 || n > 4096) fail(o.path("resolution"), *x, "must be in [1, 4096]");
+    // 512 cells across a cube make a grid of about 2^27 points (1 GiB of values): beyond
+    // that an update takes seconds, and the grid would soon pass the 2^28-point limit.
+    if (n < 1 || n > 512) fail(o.path("resolution"), *x, "must be in [1, 512]");
     d.resolution = static_cast<Index>(n);
   }
   if (const json* x = o.find("face_offset")) s.face_offset = boolean(*x, o.path("face_offset"));

@@ -758,8 +758,8 @@ TEST(SceneParse, SurfaceSettings) {
 }
 
 TEST(SceneReject, SurfaceSettings) {
-  EXPECT_TRUE(rejected(R"({"surface": {"resolution": 0}})",
-                       {"scene: surface.resolution = 0", "[1, 4096]"}));
+  EXPECT_TRUE(
+      rejected(R"({"surface": {"resolution": 0}})", {"scene: surface.resolution = 0", "[1, 512]"}));
   EXPECT_TRUE(rejected(R"({"surface": {"formats": []}})", {"surface.formats = []"}));
   EXPECT_TRUE(rejected(R"({"surface": {"formats": ["stl"]}})",
                        {"surface.formats[0] = \"stl\"", "\"vtp\", \"obj\", \"ply\""}));
