@@ -121,6 +121,13 @@ std::optional<CutSurface> CutSurfaceGenerator::update(const BladePose& pose, boo
   return std::nullopt;
 }
 
+void CutSurfaceGenerator::restore(const Progress& progress) {
+  cutting_ = progress.cutting;
+  last_issue_ = progress.last_issue;
+  last_pose_ = progress.last_pose;
+  start_ = progress.start;
+}
+
 std::optional<CutSurface> CutSurfaceGenerator::finish() {
   if (!cutting_) return std::nullopt;
   cutting_ = false;

@@ -26,6 +26,20 @@ class Stopwatch {
   std::chrono::steady_clock::time_point start_;
 };
 
+// A converted particle keeps its last d and u (probes on it show them), but its entries
+// of the acceleration arrays and the scratch arrays are cleared, as every ghost's are:
+// the integrator swaps those arrays whole, so stale values would cycle through the
+// accelerations a checkpoint stores, which a resumed run (zero scratch) would not have.
+void clear_ghost_accelerations(const Model& model, State& state) {
+  for (Index p = 0; p < model.particle_count(); ++p) {
+    if (has_state(model.kind[p])) continue;
+    for (std::vector<Vec3>* field : {&state.acceleration, &state.previous_acceleration,
+                                     &state.work, &state.scratch_displacement,
+                                     &state.scratch_velocity})
+      (*field)[p].setZero();
+  }
+}
+
 }  // namespace
 
 void validate(const CuttingSettings& settings) {
@@ -84,11 +98,18 @@ bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose) 
     statistics_.volume_lost += r.volume_lost;
     statistics_.rows_recompiled += r.edit.rows_recompiled;
     if (r.converted == 0) return false;
+    clear_ghost_accelerations(model, state);
     mark_topology_change(state);
     return true;
   }
   const std::optional<CutSurface> surface = generator_.update(pose, inside);
   return surface && apply(model, state, *surface);
+}
+
+void CuttingSession::restore(const CuttingProgress& progress) {
+  generator_.restore(progress.generator);
+  surfaces_ = progress.surfaces;
+  statistics_ = progress.statistics;
 }
 
 bool CuttingSession::finish(Model& model, State& state) {

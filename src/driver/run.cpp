@@ -47,12 +47,11 @@ std::string describe_particle(const Model& model, Index p) {
 // whole so that a checkpoint can store it and a resumed run continue it.
 class ProbeRecorder {
  public:
-  ProbeRecorder(const Model& model, const std::vector<Probe>& probes) {
+  // `particles`: the particle each probe snapped to.
+  ProbeRecorder(const std::vector<Probe>& probes, std::vector<Index> particles)
+      : particles_(std::move(particles)) {
     csv_ = "step,time";
-    for (const Probe& p : probes) {
-      particles_.push_back(nearest_material_particle(model, p.position));
-      csv_ += ',' + p.name + "_dx," + p.name + "_dy," + p.name + "_dz";
-    }
+    for (const Probe& p : probes) csv_ += ',' + p.name + "_dx," + p.name + "_dy," + p.name + "_dz";
     csv_ += '\n';
   }
   // %.17g: the text an ostream with precision 17 writes, enough to round-trip.
@@ -208,32 +207,69 @@ void copy_dynamic(const State& from, State& to) {
   to.history = from.history;
 }
 
+// What a run takes from the model as built from its scene, before any cut: a resumed run
+// of a cut scene takes it from the rebuilt model before the cuts are restored, so that it
+// has the same probe particles, bounds and counts as the run it continues.
+struct Baseline {
+  Index material_particles = 0;
+  Index ghost_particles = 0;
+  std::vector<Index> probe_particles;  // (probes)
+  Real runaway_bound = 0;
+  Real energy_reference = 0;
+  Index built_rules = 0;  // source rules; the cuts' rules are appended after them
+};
+
+Baseline baseline_of(const Scene& scene, const Model& model) {
+  Baseline b;
+  b.material_particles = model.count(ParticleKind::Material);
+  b.ghost_particles = model.count(ParticleKind::Ghost);
+  for (const Probe& p : scene.probes)
+    b.probe_particles.push_back(nearest_material_particle(model, p.position));
+  // Both bounds from the scene's initial state, so that a resumed run has the same ones.
+  const State initial = initial_state(model, scene);
+  b.runaway_bound = runaway_displacement(scene, model, initial);
+  b.energy_reference = reference_energy(scene, model, initial);
+  b.built_rules = model.rules.size();
+  return b;
+}
+
 // Everything a run needs besides its options: a new one starts at the scene's initial
 // state, a resumed one at the checkpoint's.
 struct RunStart {
-  RunStart(const Scene& s, std::string_view text, Model& m, const StabilityEstimate& e)
-      : scene(s), scene_text(text), model(m), stability(e) {}
+  RunStart(const Scene& s, std::string_view text, Model& m, const StabilityEstimate& e,
+           Baseline b)
+      : scene(s), scene_text(text), model(m), stability(e), baseline(std::move(b)) {}
   const Scene& scene;
   std::string_view scene_text;  // empty: no checkpoints can be written
   Model& model;                 // edited by the scalpel of a scene with cutting
   StabilityEstimate stability;
+  Baseline baseline;
   std::int64_t total = 0;
   std::int64_t checkpoint_every = 0;
   State state;
   std::optional<std::string> probes_csv;  // set when resumed
   std::vector<CheckpointFrame> frames;
+  // Set when a cut scene is resumed; `model` already has its edits.
+  std::optional<CheckpointCutting> cutting;
   std::optional<std::int64_t> resumed_from;
 };
 
-void check_checkpoint_interval(std::int64_t every, bool have_scene_text, bool cutting) {
+void check_checkpoint_interval(std::int64_t every, bool have_scene_text) {
   if (every < 0) throw RunError("checkpoint interval " + std::to_string(every) + " is negative");
   if (every > 0 && !have_scene_text)
     throw RunError("checkpoints need the scene's JSON text (run_scene with scene_text)");
-  if (every > 0 && cutting)
-    throw RunError(
-        "checkpoints of scenes with \"cutting\" are not supported yet: a checkpoint does not "
-        "store the cuts made so far, so a resumed run would continue an uncut body");
 }
+
+// A state and how far the outputs had got with it: what checkpoint.bin and
+// last_good_checkpoint.bin are written from.
+struct Snapshot {
+  State state;
+  std::size_t csv_size = 0;
+  std::size_t frame_count = 0;
+  std::size_t cut_frame_count = 0;
+  std::optional<CheckpointCutting> cutting;  // scenes with "cutting"
+  std::int64_t edits_taken = -1;  // the model edit count when cutting->model was taken
+};
 
 int apply_threads(const RunOptions& options) {
   if (options.threads > 0) omp_set_num_threads(options.threads);
@@ -243,20 +279,36 @@ int apply_threads(const RunOptions& options) {
 RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   const Scene& scene = start.scene;
   Model& model = start.model;
+  const Baseline& baseline = start.baseline;
   RunSummary r;
-  r.material_particles = model.count(ParticleKind::Material);
-  r.ghost_particles = model.count(ParticleKind::Ghost);
+  r.material_particles = baseline.material_particles;
+  r.ghost_particles = baseline.ghost_particles;
   r.stability = start.stability;
   r.resumed_from = start.resumed_from;
-  // A checkpoint does not store cuts yet: a cut scene keeps none, not even the last good
-  // state of a blow-up.
-  const bool can_checkpoint = !start.scene_text.empty() && !scene.cutting;
-  check_checkpoint_interval(start.checkpoint_every, !start.scene_text.empty(),
-                            scene.cutting.has_value());
+  const bool can_checkpoint = !start.scene_text.empty();
+  check_checkpoint_interval(start.checkpoint_every, can_checkpoint);
   std::optional<CuttingSession> cutter;
   if (scene.cutting) cutter.emplace(model, scene.cutting->settings);
   bool cut_finished = false;
+  // The step of the last edit of the model (a cut), for the blow-up cause, and how many
+  // edits changed the model (a snapshot of its edits is taken again when this grows).
+  std::optional<std::int64_t> last_model_edit_step;
+  std::int64_t model_edits_made = 0;
+  std::vector<CheckpointFrame> cut_frames;
   PvdIndex cut_pvd;
+  Snapshot good;  // the state most recently checked good
+  if (start.cutting) {
+    // The model already has the stored edits (resume_run); the scalpel continues.
+    CheckpointCutting& stored = *start.cutting;
+    cutter->restore(stored.session);
+    cut_finished = stored.path_finished;
+    last_model_edit_step = stored.last_model_edit_step;
+    cut_frames = std::move(stored.frames);
+    for (const CheckpointFrame& f : cut_frames) cut_pvd.add(f.time, f.file);
+    good.cutting.emplace();
+    good.cutting->model = std::move(stored.model);  // the model's edits as they are now
+    good.edits_taken = 0;
+  }
 
   const std::filesystem::path& dir = options.output_directory;
   std::error_code ec;
@@ -265,7 +317,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     throw RunError("cannot create output directory '" + dir.string() + "': " + ec.message());
 
   State& state = start.state;
-  ProbeRecorder probes(model, scene.probes);
+  ProbeRecorder probes(scene.probes, baseline.probe_particles);
   if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
     throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +
                           std::to_string(state.step));
@@ -282,36 +334,48 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       const std::string cuts = cut_frame_name(state.step);
       write_cut_surfaces_vtp(dir / cuts, cutter->surfaces());
       cut_pvd.add(state.time, cuts);
+      cut_frames.push_back({state.time, cuts});
       cut_pvd.write(dir / "cut_surfaces.pvd");
     }
   };
-  auto checkpoint_of = [&](const State& s, std::size_t csv_size, std::size_t frame_count) {
+  auto checkpoint_of = [&](const Snapshot& shot) {
     Checkpoint c;
     c.scene_text = start.scene_text;
     c.total_steps = start.total;
     c.checkpoint_every = start.checkpoint_every;
     c.stability = start.stability;
-    copy_dynamic(s, c.state);
-    c.probes_csv = probes.text().substr(0, csv_size);
-    c.frames.assign(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(frame_count));
+    copy_dynamic(shot.state, c.state);
+    c.probes_csv = probes.text().substr(0, shot.csv_size);
+    c.frames.assign(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(shot.frame_count));
+    if (shot.cutting) {
+      c.cutting = shot.cutting;
+      c.cutting->frames.assign(
+          cut_frames.begin(), cut_frames.begin() + static_cast<std::ptrdiff_t>(shot.cut_frame_count));
+    }
     return c;
   };
 
-  // Both bounds from the scene's initial state, so that a resumed run has the same ones.
-  const State initial = initial_state(model, scene);
-  const Real runaway_bound = runaway_displacement(scene, model, initial);
+  const Real runaway_bound = baseline.runaway_bound;
   const std::int64_t energy_interval = std::max<std::int64_t>(options.energy_check_interval, 0);
-  const Real energy_reference = energy_interval > 0 ? reference_energy(scene, model, initial) : 0;
+  const Real energy_reference = energy_interval > 0 ? baseline.energy_reference : 0;
   r.energy_bound = energy_growth_factor * energy_reference;
 
-  // The state most recently checked good, with how far its outputs had got, for
-  // last_good_checkpoint.bin: copied at energy checks, frames and checkpoints.
-  State good;
-  std::size_t good_csv = 0, good_frames = 0;
+  // Copied at energy checks, frames and checkpoints. The model's edits are copied (and its
+  // operator hashed) only when a cut changed the model since the last copy.
   auto keep_good = [&] {
-    copy_dynamic(state, good);
-    good_csv = probes.text().size();
-    good_frames = frames.size();
+    copy_dynamic(state, good.state);
+    good.csv_size = probes.text().size();
+    good.frame_count = frames.size();
+    good.cut_frame_count = cut_frames.size();
+    if (!cutter) return;
+    if (!good.cutting) good.cutting.emplace();
+    good.cutting->session = cutter->progress();
+    good.cutting->path_finished = cut_finished;
+    good.cutting->last_model_edit_step = last_model_edit_step;
+    if (good.edits_taken != model_edits_made) {
+      good.cutting->model = model_edits_of(model, baseline.built_rules);
+      good.edits_taken = model_edits_made;
+    }
   };
 
   const auto clock_start = std::chrono::steady_clock::now();
@@ -322,8 +386,6 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   keep_good();
   const std::int64_t total = start.total;
   const std::int64_t every = start.checkpoint_every;
-  // The step of the last edit of the model (a cut), for the blow-up cause.
-  std::optional<std::int64_t> last_model_edit_step;
   while (state.step < total) {
     step(model, state, scene.dt, scene.integrator);
     const std::int64_t n = state.step;
@@ -333,10 +395,14 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       // path's last keyframe the blade rests and is no longer tested (the contact test
       // scans every particle).
       const ScalpelPath& path = scene.cutting->path;
-      if (cutter->move_to(model, state, pose_at(path, state.time))) last_model_edit_step = n;
+      bool edited = cutter->move_to(model, state, pose_at(path, state.time));
       if (!cut_finished && state.time >= path.keyframes.back().time) {
         cut_finished = true;
-        if (cutter->finish(model, state)) last_model_edit_step = n;
+        edited = cutter->finish(model, state) || edited;
+      }
+      if (edited) {
+        last_model_edit_step = n;
+        ++model_edits_made;
       }
     }
     const bool last = n == total;
@@ -377,13 +443,11 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       what += "; likely cause: " + likely_blow_up_cause(scene, r.stability, last_model_edit_step);
       if (can_checkpoint) {
         r.last_good_checkpoint = dir / "last_good_checkpoint.bin";
-        write_checkpoint(r.last_good_checkpoint, checkpoint_of(good, good_csv, good_frames));
-        what += "; the last good state (step " + std::to_string(good.step) + ") is kept in " +
-                r.last_good_checkpoint.string();
+        write_checkpoint(r.last_good_checkpoint, checkpoint_of(good));
+        what += "; the last good state (step " + std::to_string(good.state.step) +
+                ") is kept in " + r.last_good_checkpoint.string();
       } else {
-        what += scene.cutting ? "; no last good state kept (checkpoints do not store cuts yet)"
-                              : "; no last good state kept (the run has no scene text to "
-                                "checkpoint)";
+        what += "; no last good state kept (the run has no scene text to checkpoint)";
       }
       r.message = std::move(what);
       break;
@@ -392,8 +456,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     if (frame) write_frame();
     if (check_energy || frame || checkpoint) keep_good();
     if (checkpoint) {
-      write_checkpoint(dir / "checkpoint.bin",
-                       checkpoint_of(state, probes.text().size(), frames.size()));
+      write_checkpoint(dir / "checkpoint.bin", checkpoint_of(good));  // kept good just now
       ++r.checkpoints;
     }
     if (options.progress) options.progress(state.step, total);
@@ -482,8 +545,7 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options) {
 }
 
 RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options) {
-  check_checkpoint_interval(options.checkpoint_every.value_or(0), !scene_text.empty(),
-                            scene.cutting.has_value());
+  check_checkpoint_interval(options.checkpoint_every.value_or(0), !scene_text.empty());
   const int threads = apply_threads(options);
   Model model = build_model(scene.model);
   const StabilityEstimate stability = estimate_stability(model);
@@ -509,7 +571,7 @@ RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunO
          "Poisson ratio) or \"stress_free_rule\": \"copy\", or pass --force to run anyway";
     throw RunError(m.str());
   }
-  RunStart start(scene, scene_text, model, stability);
+  RunStart start(scene, scene_text, model, stability, baseline_of(scene, model));
   start.total = options.steps.value_or(scene.steps);
   start.checkpoint_every = options.checkpoint_every.value_or(0);
   start.state = initial_state(model, scene);
@@ -526,13 +588,17 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   } catch (const SceneError& e) {
     throw CheckpointError("checkpoint " + name + ": its scene does not parse: " + e.what());
   }
-  if (scene.cutting)
+  if (scene.cutting.has_value() != c.cutting.has_value())
     throw CheckpointError("checkpoint " + name +
-                          ": its scene has \"cutting\", whose cuts checkpoints do not store yet");
+                          (scene.cutting ? ": its scene has \"cutting\" but it stores no cuts"
+                                         : ": it stores cuts but its scene has no \"cutting\""));
   Model model = build_model(scene.model);
   check_against_model(c, model, name);
+  Baseline baseline = baseline_of(scene, model);
+  // The model as the cuts left it: edits applied, whole operator compiled and checked.
+  if (c.cutting) apply_model_edits(model, c.cutting->model, name);
 
-  RunStart start(scene, c.scene_text, model, c.stability);
+  RunStart start(scene, c.scene_text, model, c.stability, std::move(baseline));
   start.total = options.steps.value_or(c.total_steps);
   if (start.total < c.state.step)
     throw RunError("cannot resume " + name + " to step " + std::to_string(start.total) +
@@ -550,6 +616,7 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   start.state.history = c.state.history;
   start.probes_csv = std::move(c.probes_csv);
   start.frames = std::move(c.frames);
+  start.cutting = std::move(c.cutting);
   start.resumed_from = c.state.step;
   try {
     return execute(std::move(start), options, threads);

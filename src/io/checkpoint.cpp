@@ -1,5 +1,6 @@
 #include "sphcut/io/checkpoint.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cerrno>
 #include <cstring>
@@ -7,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "sphcut/core/compile.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/io/atomic_file.hpp"
 
@@ -31,6 +33,7 @@ constexpr std::string_view tag_state = "STAT";
 constexpr std::string_view tag_probes = "PROB";
 constexpr std::string_view tag_frames = "PVD ";
 constexpr std::string_view tag_edits = "EDIT";
+constexpr std::string_view tag_cutting = "CUTS";
 
 std::uint64_t fnv1a_64(std::string_view bytes) {
   std::uint64_t h = 14695981039346656037ull;
@@ -58,6 +61,16 @@ class Writer {
   void vectors(const std::vector<Vec3>& v) {
     for (const Vec3& x : v)
       for (int k = 0; k < 3; ++k) value(x[k]);
+  }
+  void vector(const Vec3& x) {
+    for (int k = 0; k < 3; ++k) value(x[k]);
+  }
+  // An array of integers (no padding bytes, so the file is a function of the content).
+  template <class T>
+  void array(const std::vector<T>& v) {
+    static_assert(std::is_integral_v<T> || std::is_enum_v<T>);
+    value(static_cast<std::uint64_t>(v.size()));
+    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   std::string& bytes() { return out_; }
 
@@ -101,6 +114,29 @@ class Reader {
       for (int k = 0; k < 3; ++k) x[k] = value<double>(what);
     return v;
   }
+  Vec3 vector(const char* what) {
+    Vec3 x;
+    for (int k = 0; k < 3; ++k) x[k] = value<double>(what);
+    return x;
+  }
+  template <class T>
+  std::vector<T> array(const char* what) {
+    static_assert(std::is_integral_v<T> || std::is_enum_v<T>);
+    const auto count = value<std::uint64_t>(what);
+    // Before allocating: the count comes from the file.
+    if (count > (bytes_.size() - at_) / sizeof(T))
+      fail(std::string("the payload ends inside ") + what);
+    std::vector<T> v(count);
+    std::memcpy(v.data(), bytes_.data() + at_, count * sizeof(T));
+    at_ += count * sizeof(T);
+    return v;
+  }
+  // A count of items taking at least `bytes_each` bytes: bounded by the bytes left.
+  std::uint64_t count(std::size_t bytes_each, const char* what) {
+    const auto n = value<std::uint64_t>(what);
+    if (n > (bytes_.size() - at_) / bytes_each) fail(std::string("the payload ends inside ") + what);
+    return n;
+  }
   void finish() const {
     if (at_ != bytes_.size())
       fail(std::to_string(bytes_.size() - at_) + " bytes after the last section");
@@ -117,6 +153,59 @@ class Reader {
   const std::string& name_;
   std::size_t at_ = 0;
 };
+
+void write_edits(Writer& w, const ModelEdits& e) {
+  w.array(e.kind);
+  w.array(e.nearest_material);
+  w.array(e.display_rule);
+  w.array(e.pair_rule);
+  w.array(e.pair_severed);
+  w.value(e.built_rules);
+  w.array(e.rule_offsets);
+  w.value(static_cast<std::uint64_t>(e.rule_terms.size()));
+  for (const SourceTerm& t : e.rule_terms) {  // field by field: SourceTerm has padding
+    w.value(t.particle);
+    for (Index k = 0; k < 9; ++k) w.value(t.coefficient(k));
+  }
+  w.vectors(e.rule_constants);
+  w.value(e.operator_checksum);
+}
+
+void write_pose(Writer& w, const BladePose& pose) {
+  w.vector(pose.tip);
+  w.vector(pose.edge);
+}
+
+void write_cutting(Writer& w, const CheckpointCutting& c) {
+  const CutSurfaceGenerator::Progress& g = c.session.generator;
+  w.value(static_cast<std::uint8_t>(g.cutting ? 1 : 0));
+  write_pose(w, g.last_issue);
+  write_pose(w, g.last_pose);
+  write_pose(w, g.start);
+  w.value(static_cast<std::uint64_t>(c.session.surfaces.size()));
+  for (const CutSurface& s : c.session.surfaces) {
+    w.vector(s.origin);
+    w.vector(s.edge);
+    w.vector(s.sweep);
+    w.value(s.edge_length);
+    w.value(s.sweep_length);
+  }
+  const CutStatistics& st = c.session.statistics;
+  for (const Index n : {st.surfaces, st.pairs_severed, st.edge_links, st.rows_recompiled,
+                        st.converted})
+    w.value(n);
+  w.value(st.volume_lost);
+  // Not `seconds`: a wall time, which would make the file differ from run to run (a
+  // resumed run counts its own, as it does its wall_time_s).
+  w.value(static_cast<std::uint8_t>(c.path_finished ? 1 : 0));
+  w.value(static_cast<std::uint8_t>(c.last_model_edit_step ? 1 : 0));
+  w.value(c.last_model_edit_step.value_or(0));
+  w.value(static_cast<std::uint64_t>(c.frames.size()));
+  for (const CheckpointFrame& f : c.frames) {
+    w.value(f.time);
+    w.text(f.file);
+  }
+}
 
 std::string payload_of(const Checkpoint& c) {
   Writer w;
@@ -156,10 +245,100 @@ std::string payload_of(const Checkpoint& c) {
     w.text(f.file);
   }
 
-  // Cuts and other edits of the model will be listed here, replayed on resume.
   w.tag(tag_edits);
-  w.value(static_cast<std::uint64_t>(0));
+  w.value(static_cast<std::uint8_t>(c.cutting ? 1 : 0));
+  if (c.cutting) write_edits(w, c.cutting->model);
+
+  w.tag(tag_cutting);
+  w.value(static_cast<std::uint8_t>(c.cutting ? 1 : 0));
+  if (c.cutting) write_cutting(w, *c.cutting);
   return std::move(w.bytes());
+}
+
+bool flag(Reader& r, const char* what) {
+  const auto v = r.value<std::uint8_t>(what);
+  if (v > 1) r.fail(std::string(what) + ": flag = " + std::to_string(v));
+  return v == 1;
+}
+
+ModelEdits read_edits(Reader& r) {
+  ModelEdits e;
+  e.kind = r.array<ParticleKind>("the particle kinds");
+  for (const ParticleKind k : e.kind)
+    if (static_cast<std::uint8_t>(k) > static_cast<std::uint8_t>(ParticleKind::Hybrid))
+      r.fail("particle kind " + std::to_string(static_cast<int>(k)));
+  e.nearest_material = r.array<Index>("the nearest material particles");
+  e.display_rule = r.array<Index>("the display rules");
+  e.pair_rule = r.array<Index>("the pair rules");
+  e.pair_severed = r.array<std::uint8_t>("the severed pairs");
+  for (const std::uint8_t v : e.pair_severed)
+    if (v > 1) r.fail("severed = " + std::to_string(v));
+  e.built_rules = r.value<Index>("the model edits");
+  e.rule_offsets = r.array<Index>("the added rules");
+  constexpr std::size_t term_bytes = sizeof(Index) + 9 * sizeof(double);
+  e.rule_terms.resize(r.count(term_bytes, "the added rules' terms"));
+  for (SourceTerm& t : e.rule_terms) {
+    t.particle = r.value<Index>("the added rules' terms");
+    for (Index k = 0; k < 9; ++k) t.coefficient(k) = r.value<double>("the added rules' terms");
+  }
+  const std::size_t rules = e.rule_offsets.empty() ? 0 : e.rule_offsets.size() - 1;
+  e.rule_constants = r.vectors(rules, "the added rules' constants");
+  e.operator_checksum = r.value<std::uint64_t>("the model edits");
+  if (e.built_rules < 0) r.fail("built rules = " + std::to_string(e.built_rules));
+  if (e.nearest_material.size() != e.kind.size() || e.display_rule.size() != e.kind.size())
+    r.fail("particle arrays of different sizes");
+  if (e.pair_severed.size() != e.pair_rule.size()) r.fail("pair arrays of different sizes");
+  if (e.rule_offsets.empty() || e.rule_offsets.front() != 0 ||
+      !std::is_sorted(e.rule_offsets.begin(), e.rule_offsets.end()) ||
+      static_cast<std::size_t>(e.rule_offsets.back()) != e.rule_terms.size())
+    r.fail("the added rules' offsets do not run from 0 to their " +
+           std::to_string(e.rule_terms.size()) + " terms");
+  return e;
+}
+
+BladePose read_pose(Reader& r) {
+  BladePose pose;
+  pose.tip = r.vector("the blade poses");
+  pose.edge = r.vector("the blade poses");
+  if (!pose.tip.allFinite() || !pose.edge.allFinite()) r.fail("a blade pose is not finite");
+  return pose;
+}
+
+CheckpointCutting read_cutting(Reader& r, std::int64_t step) {
+  CheckpointCutting c;
+  CutSurfaceGenerator::Progress& g = c.session.generator;
+  g.cutting = flag(r, "the cutting section");
+  g.last_issue = read_pose(r);
+  g.last_pose = read_pose(r);
+  g.start = read_pose(r);
+  c.session.surfaces.resize(r.count(11 * sizeof(double), "the cut surfaces"));
+  for (CutSurface& s : c.session.surfaces) {
+    s.origin = r.vector("the cut surfaces");
+    s.edge = r.vector("the cut surfaces");
+    s.sweep = r.vector("the cut surfaces");
+    s.edge_length = r.value<double>("the cut surfaces");
+    s.sweep_length = r.value<double>("the cut surfaces");
+  }
+  CutStatistics& st = c.session.statistics;
+  for (Index* n : {&st.surfaces, &st.pairs_severed, &st.edge_links, &st.rows_recompiled,
+                   &st.converted}) {
+    *n = r.value<Index>("the cutting statistics");
+    if (*n < 0) r.fail("a negative cutting statistic " + std::to_string(*n));
+  }
+  st.volume_lost = r.value<double>("the cutting statistics");
+  c.path_finished = flag(r, "the cutting section");
+  const bool edited = flag(r, "the cutting section");
+  const auto edit_step = r.value<std::int64_t>("the cutting section");
+  if (edited && (edit_step < 0 || edit_step > step))
+    r.fail("last model edit at step " + std::to_string(edit_step) + ", not in 0.." +
+           std::to_string(step));
+  if (edited) c.last_model_edit_step = edit_step;
+  c.frames.resize(r.count(16, "the cut-surface frame list"));
+  for (CheckpointFrame& f : c.frames) {
+    f.time = r.value<double>("the cut-surface frame list");
+    f.file = r.text("the cut-surface frame list");
+  }
+  return c;
 }
 
 Checkpoint parse_payload(std::string_view payload, const std::string& name) {
@@ -209,10 +388,17 @@ Checkpoint parse_payload(std::string_view payload, const std::string& name) {
   }
 
   r.tag(tag_edits);
-  const auto edits = r.value<std::uint64_t>("the model edits");
-  if (edits != 0)
-    throw CheckpointError("checkpoint " + name + " holds " + std::to_string(edits) +
-                          " model edits, which this version of sphcut cannot replay");
+  const bool has_edits = flag(r, "the model edits");
+  ModelEdits edits;
+  if (has_edits) edits = read_edits(r);
+
+  r.tag(tag_cutting);
+  if (flag(r, "the cutting section") != has_edits)
+    r.fail("model edits and cutting section must come together");
+  if (has_edits) {
+    c.cutting = read_cutting(r, s.step);
+    c.cutting->model = std::move(edits);
+  }
   r.finish();
   return c;
 }
@@ -255,6 +441,11 @@ Checkpoint decode_checkpoint(std::string_view bytes, const std::string& name) {
                           ", newer than version " + std::to_string(checkpoint_format_version) +
                           ", the newest this sphcut reads; resume it with a newer sphcut");
   if (version == 0) throw CheckpointError(prefix + " has format version 0, which does not exist");
+  if (version < checkpoint_format_version)
+    throw CheckpointError(prefix + " has format version " + std::to_string(version) +
+                          ", older than version " + std::to_string(checkpoint_format_version) +
+                          ", the only one this sphcut reads; resume it with the sphcut that "
+                          "wrote it, or start the scene again");
 
   const auto length = read_at<std::uint64_t>(bytes, magic.size() + 4);
   if (length > std::numeric_limits<std::uint64_t>::max() - header_size - checksum_size)
@@ -304,6 +495,129 @@ void check_against_model(const Checkpoint& checkpoint, const Model& model,
       throw CheckpointError(
           "checkpoint " + name + " holds a state of " + std::to_string(field->size()) +
           " particles, but the model built from its scene has " + std::to_string(n));
+}
+
+namespace {
+
+// FNV-1a over 64-bit words in four interleaved lanes, each word's product rotated so that
+// high bits reach the low ones: the operator of a 100k-particle model is close to a
+// gigabyte, which byte-wise FNV would take seconds over.
+class WordHash {
+ public:
+  template <class T>
+  void add(const std::vector<T>& v) {
+    const std::uint64_t size = v.size();
+    add_bytes(&size, sizeof size);
+    add_bytes(v.data(), v.size() * sizeof(T));
+  }
+  std::uint64_t value() const {
+    std::uint64_t h = offset_basis;
+    for (const std::uint64_t lane : lanes_) h = std::rotl((h ^ lane) * prime, 29);
+    return h;
+  }
+
+ private:
+  static constexpr std::uint64_t offset_basis = 14695981039346656037ull;
+  static constexpr std::uint64_t prime = 1099511628211ull;
+  void add_bytes(const void* data, std::size_t bytes) {
+    const char* p = static_cast<const char*>(data);
+    std::uint64_t words[4];
+    for (; bytes >= sizeof words; p += sizeof words, bytes -= sizeof words) {
+      std::memcpy(words, p, sizeof words);
+      for (int l = 0; l < 4; ++l) lanes_[l] = std::rotl((lanes_[l] ^ words[l]) * prime, 29);
+    }
+    for (; bytes > 0; ++p, --bytes)
+      lanes_[0] = std::rotl((lanes_[0] ^ static_cast<unsigned char>(*p)) * prime, 29);
+  }
+  std::uint64_t lanes_[4] = {offset_basis, offset_basis + 1, offset_basis + 2, offset_basis + 3};
+};
+
+[[noreturn]] void refuse_edits(const std::string& name, const std::string& what) {
+  throw CheckpointError("checkpoint " + name + " does not fit the model built from its scene: " +
+                        what + "; it was written for another scene or by another version of sphcut");
+}
+
+void check_indices(const std::vector<Index>& v, Index lowest, Index end, const char* what,
+                   const std::string& name) {
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (v[i] < lowest || v[i] >= end)
+      refuse_edits(name, std::string(what) + " " + std::to_string(i) + " is " +
+                             std::to_string(v[i]) + ", not in " + std::to_string(lowest) + ".." +
+                             std::to_string(end - 1));
+}
+
+}  // namespace
+
+std::uint64_t operator_checksum(const CompiledOperator& op) {
+  static_assert(sizeof(Mat3) == 9 * sizeof(double), "Mat3 blocks are hashed as their bytes");
+  WordHash h;
+  h.add(op.rows);
+  h.add(op.offsets);
+  h.add(op.columns);
+  h.add(op.blocks);
+  h.add(op.constant);
+  return h.value();
+}
+
+ModelEdits model_edits_of(const Model& model, Index built_rules) {
+  ModelEdits e;
+  e.kind = model.kind;
+  e.nearest_material = model.nearest_material;
+  e.display_rule = model.display_rule;
+  e.pair_rule = model.pairs.rule;
+  e.pair_severed = model.pairs.severed;
+  e.built_rules = built_rules;
+  // The edits only append rules (model_edit.cpp), so the rules past the built ones are theirs.
+  for (Index rule = built_rules; rule < model.rules.size(); ++rule) {
+    for (Index t = model.rules.begin(rule); t < model.rules.end(rule); ++t)
+      e.rule_terms.push_back(model.rules.term(t));
+    e.rule_offsets.push_back(static_cast<Index>(e.rule_terms.size()));
+    e.rule_constants.push_back(model.rules.constant(rule));
+  }
+  e.operator_checksum = operator_checksum(model.op);
+  return e;
+}
+
+void apply_model_edits(Model& model, const ModelEdits& edits, const std::string& name) {
+  const Index n = model.particle_count();
+  const auto pairs = model.pairs.neighbor.size();
+  if (edits.kind.size() != static_cast<std::size_t>(n))
+    refuse_edits(name, "its model edits are of " + std::to_string(edits.kind.size()) +
+                           " particles, the model has " + std::to_string(n));
+  if (edits.pair_rule.size() != pairs)
+    refuse_edits(name, "its model edits are of " + std::to_string(edits.pair_rule.size()) +
+                           " neighbour pairs, the model has " + std::to_string(pairs));
+  if (edits.built_rules != model.rules.size())
+    refuse_edits(name, "its model edits follow " + std::to_string(edits.built_rules) +
+                           " source rules, the model has " + std::to_string(model.rules.size()));
+  const Index added = static_cast<Index>(edits.rule_constants.size());
+  const Index rules = model.rules.size() + added;
+  check_indices(edits.nearest_material, 0, n, "nearest_material of particle", name);
+  check_indices(edits.display_rule, -1, rules, "display_rule of particle", name);
+  check_indices(edits.pair_rule, -1, rules, "the rule of pair", name);
+  for (const SourceTerm& t : edits.rule_terms)
+    if (t.particle < 0 || t.particle >= n)
+      refuse_edits(name, "an added rule reads particle " + std::to_string(t.particle));
+
+  model.kind = edits.kind;
+  model.nearest_material = edits.nearest_material;
+  model.display_rule = edits.display_rule;
+  model.pairs.rule = edits.pair_rule;
+  model.pairs.severed = edits.pair_severed;
+  std::vector<SourceTerm> terms;
+  for (Index rule = 0; rule < added; ++rule) {
+    terms.assign(edits.rule_terms.begin() + edits.rule_offsets[rule],
+                 edits.rule_terms.begin() + edits.rule_offsets[rule + 1]);
+    model.rules.add(terms, edits.rule_constants[rule]);
+  }
+  model.op = compile_operator(model);
+  const std::uint64_t checksum = operator_checksum(model.op);
+  if (checksum != edits.operator_checksum) {
+    std::ostringstream m;
+    m << std::hex << "the operator compiled from its scene and edits has checksum " << checksum
+      << ", the checkpoint's " << edits.operator_checksum;
+    refuse_edits(name, m.str());
+  }
 }
 
 }  // namespace sphcut

@@ -129,6 +129,17 @@ class CutSurfaceGenerator {
   bool cutting() const { return cutting_; }                // whether the blade is inside the body
   Real issue_distance() const { return issue_distance_; }  // dx sqrt 3
 
+  // Everything update() and finish() continue from: a generator restored from another's
+  // progress issues the same surfaces from then on (checkpoints).
+  struct Progress {
+    bool cutting = false;
+    BladePose last_issue;  // pose at the entry or at the last issued surface
+    BladePose last_pose;   // latest pose reported inside the body
+    BladePose start;       // pose where the next surface begins
+  };
+  Progress progress() const { return {cutting_, last_issue_, last_pose_, start_}; }
+  void restore(const Progress& progress);
+
  private:
   std::optional<CutSurface> issue(const BladePose& pose);
 

@@ -45,6 +45,14 @@ struct CutStatistics {
   Real seconds = 0;           // wall time spent in cutting (contact tests included)
 };
 
+// What a session has done so far and continues from (checkpoints): its surface
+// generator, the surfaces issued and the statistics.
+struct CuttingProgress {
+  CutSurfaceGenerator::Progress generator;
+  std::vector<CutSurface> surfaces;
+  CutStatistics statistics;
+};
+
 class CuttingSession {
  public:
   CuttingSession(const Model& model, const CuttingSettings& settings);
@@ -59,6 +67,11 @@ class CuttingSession {
   const CutStatistics& statistics() const { return statistics_; }
   const CuttingSettings& settings() const { return settings_; }
   bool blade_in_body() const { return generator_.cutting(); }
+
+  CuttingProgress progress() const { return {generator_.progress(), surfaces_, statistics_}; }
+  // Continues a session of the same settings on the model its progress was taken from
+  // (restored with it): the next move_to cuts as the original session's would.
+  void restore(const CuttingProgress& progress);
 
  private:
   bool apply(Model& model, State& state, const CutSurface& surface);

@@ -5,32 +5,68 @@
 //   "SPHCUTCK"   8 bytes magic
 //   version      u32 (checkpoint_format_version)
 //   length       u64, bytes of the payload
-//   payload      tagged sections: scene text, run, state, probes, frames, model edits
+//   payload      tagged sections: scene text, run, state, probes, frames, model edits,
+//                cutting
 //   checksum     u64, FNV-1a-64 of the payload
 //
 // Integers and doubles are stored little-endian, doubles bit for bit (memcpy), so a
-// restored state is the identical state.
+// restored state is the identical state. A scene with "cutting" also stores what the cuts
+// changed in the model and where the scalpel is, so that its run resumes bit-identically
+// too.
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "sphcut/core/source_rule.hpp"
 #include "sphcut/core/stability.hpp"
 #include "sphcut/core/state.hpp"
+#include "sphcut/cutting/cutting_session.hpp"
 
 namespace sphcut {
 
 struct Model;
+struct CompiledOperator;
 
-constexpr std::uint32_t checkpoint_format_version = 1;
+// 2: model edits and cutting stored (version 1 had neither and refused cut scenes).
+constexpr std::uint32_t checkpoint_format_version = 2;
 
 // A frame of the .pvd index: its time and file name (relative to the output directory).
 struct CheckpointFrame {
   double time = 0;
   std::string file;
   bool operator==(const CheckpointFrame&) const = default;
+};
+
+// What the edits of model_edit.hpp (cuts) changed in a Model built from its scene: the
+// arrays they rewrite, as they are now, and the source rules they appended. A resumed run
+// rebuilds the model from the scene, overwrites these arrays, appends the rules and
+// compiles the whole operator (equal to the edits' row recompiles to the bit), whose
+// checksum must then be `operator_checksum`: a checkpoint that does not fit its scene,
+// or this sphcut, is refused instead of continuing another model.
+struct ModelEdits {
+  std::vector<ParticleKind> kind;          // (particles) Model::kind
+  std::vector<Index> nearest_material;     // (particles) Model::nearest_material
+  std::vector<Index> display_rule;         // (particles) Model::display_rule
+  std::vector<Index> pair_rule;            // (pairs) PairTable::rule
+  std::vector<std::uint8_t> pair_severed;  // (pairs) PairTable::severed
+  Index built_rules = 0;                   // rules of the model as built; the added ones follow
+  std::vector<Index> rule_offsets{0};      // (added rules + 1) into rule_terms
+  std::vector<SourceTerm> rule_terms;      // (terms of the added rules)
+  std::vector<Vec3> rule_constants;        // (added rules)
+  std::uint64_t operator_checksum = 0;     // of Model::op
+};
+
+// The cutting of a scene with "cutting", as far as the run has got.
+struct CheckpointCutting {
+  CuttingProgress session;     // the scalpel's cut-surface generator, surfaces, statistics
+  bool path_finished = false;  // the scalpel path has ended and the session was finished
+  std::optional<std::int64_t> last_model_edit_step;  // for the cause of a blow-up
+  std::vector<CheckpointFrame> frames;               // cut_surfaces.pvd as far as it is written
+  ModelEdits model;
 };
 
 struct Checkpoint {
@@ -46,7 +82,8 @@ struct Checkpoint {
   State state;
   std::string probes_csv;               // probes.csv as far as it is written
   std::vector<CheckpointFrame> frames;  // particles.pvd as far as it is written
-  // Model edits (cuts) have a section of their own; this version writes and reads none.
+  // Set exactly when the scene has "cutting".
+  std::optional<CheckpointCutting> cutting;
 };
 
 // Thrown for a checkpoint that cannot be used: unreadable, truncated, corrupt, of a newer
@@ -67,5 +104,16 @@ Checkpoint read_checkpoint(const std::filesystem::path& file);
 // Refuses a checkpoint whose state arrays do not have one entry per particle of `model`
 // (the model built from the checkpoint's own scene).
 void check_against_model(const Checkpoint& checkpoint, const Model& model, const std::string& name);
+
+// A checksum of every array of the compiled operator, bit for bit.
+std::uint64_t operator_checksum(const CompiledOperator& op);
+
+// The edits of `model` since it was built with `built_rules` source rules.
+ModelEdits model_edits_of(const Model& model, Index built_rules);
+
+// Applies `edits` to a model just built from the checkpoint's scene and compiles its whole
+// operator. Throws CheckpointError naming the checkpoint `name` when the edits do not fit
+// the model (sizes, indices, number of rules) or the operator's checksum differs.
+void apply_model_edits(Model& model, const ModelEdits& edits, const std::string& name);
 
 }  // namespace sphcut
