@@ -97,17 +97,5 @@ TEST(RunCutting, ConvertingReportsTheLostVolume) {
   EXPECT_EQ(r.cutting->surfaces, 0);
 }
 
-TEST(RunCutting, CheckpointsOfCutScenesAreRefusedClearly) {
-  RunOptions options;
-  options.output_directory = fs::temp_directory_path() / "sphcut_run_cutting_checkpoint";
-  options.checkpoint_every = 10;
-  try {
-    run_scene(vertical_cut_scene(), "{}", options);
-    FAIL() << "no refusal";
-  } catch (const RunError& e) {
-    EXPECT_NE(std::string(e.what()).find("cutting"), std::string::npos) << e.what();
-  }
-}
-
 }  // namespace
 }  // namespace sphcut

@@ -49,19 +49,25 @@ std::string scene_text(const std::function<void(nlohmann::json&)>& edit) {
   // without the dense spectrum (fast set-up) and the corrected operator steps fast.
   j["operator"] = "corrected";
   j["stress_free_rule"] = "copy";
-  j.erase("cutting");  // checkpoints do not store cuts yet (run_cutting_test.cpp)
+  j.erase("cutting");  // an uncut body; cut_scene_text keeps the scalpel
   edit(j);
   return j.dump(2) + "\n";
 }
 
-// Every output of two runs that must be the same run: probes.csv, particles.pvd, every
-// frame it lists, checkpoint.bin, and the final state as summary.json reports it.
-void expect_same_outputs(const fs::path& a, const fs::path& b) {
-  for (const char* f : {"probes.csv", "particles.pvd", "checkpoint.bin"}) {
-    ASSERT_TRUE(fs::exists(a / f)) << a / f;
-    EXPECT_TRUE(read(a / f) == read(b / f)) << f << " differs";
-  }
-  const std::string pvd = read(a / "particles.pvd");
+// The default scene (the thesis vertical cut, variational operator) at 6^3 particles of
+// spacing 0.375, the same 2.25 cube with a quarter of the particles, its scalpel kept:
+// the blade meets the body at step 15, leaves it at step 116, and the path ends at 130.
+std::string cut_scene_text(const std::function<void(nlohmann::json&)>& edit) {
+  nlohmann::json j = nlohmann::json::parse(default_scene_json());
+  j["body"]["particles"] = {6, 6, 6};
+  j["body"]["spacing"] = 0.375;
+  edit(j);
+  return j.dump(2) + "\n";
+}
+
+// Every file a .pvd index lists must be the same in both directories; returns how many.
+int expect_same_frames(const fs::path& a, const fs::path& b, const char* index) {
+  const std::string pvd = read(a / index);
   int frames = 0;
   for (std::size_t at = pvd.find("file=\""); at != std::string::npos;
        at = pvd.find("file=\"", at + 1)) {
@@ -70,12 +76,35 @@ void expect_same_outputs(const fs::path& a, const fs::path& b) {
     EXPECT_TRUE(read(a / file) == read(b / file)) << file << " differs";
     ++frames;
   }
-  EXPECT_GT(frames, 1);
+  return frames;
+}
+
+// Every output of two runs that must be the same run: probes.csv, particles.pvd, every
+// frame it lists, checkpoint.bin, and the final state as summary.json reports it; for a
+// cut scene also cut_surfaces.pvd, every cut_surfaces_*.vtp and the cutting figures.
+void expect_same_outputs(const fs::path& a, const fs::path& b) {
+  const bool cut = fs::exists(a / "cut_surfaces.pvd");
+  for (const char* f : {"probes.csv", "particles.pvd", "checkpoint.bin", "cut_surfaces.pvd"}) {
+    if (!cut && std::string(f) == "cut_surfaces.pvd") continue;
+    ASSERT_TRUE(fs::exists(a / f)) << a / f;
+    EXPECT_TRUE(read(a / f) == read(b / f)) << f << " differs";
+  }
+  EXPECT_GT(expect_same_frames(a, b, "particles.pvd"), 1);
+  if (cut) {
+    EXPECT_GT(expect_same_frames(a, b, "cut_surfaces.pvd"), 1);
+  }
   const nlohmann::json sa = nlohmann::json::parse(read(a / "summary.json"));
   const nlohmann::json sb = nlohmann::json::parse(read(b / "summary.json"));
   for (const char* key : {"status", "steps", "simulated_time", "max_displacement", "kinetic_energy",
-                          "elastic_energy", "frames", "stability"})
+                          "elastic_energy", "frames", "stability", "particles"})
     EXPECT_EQ(sa[key], sb[key]) << key;  // doubles round-trip in JSON: equal means identical
+  EXPECT_EQ(sa.contains("cutting"), cut);
+  if (cut) {
+    nlohmann::json ca = sa["cutting"], cb = sb["cutting"];
+    ca.erase("seconds");  // wall time, of each call
+    cb.erase("seconds");
+    EXPECT_EQ(ca, cb);
+  }
 }
 
 TEST(Run, DefaultSceneWritesEveryOutput) {
@@ -211,6 +240,127 @@ TEST(Run, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
   }
 }
 
+// A cut scene stopped before the blade reaches the body (step 50), while it is in the
+// body and cutting (150), and after the cut (250), then resumed, is the run left alone,
+// bit for bit: the cuts, the scalpel's progress and the cut-surface output included.
+// Converting is stopped mid-cut only (the sanitized suite runs this ten times slower).
+TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
+  for (const std::string method : {"split", "convert"}) {
+    SCOPED_TRACE(method);
+    const std::string text = cut_scene_text([&](nlohmann::json& j) {
+      j["cutting"]["method"] = method;
+      // The blade starts further out: it meets the body at step 75, issues cut surfaces at
+      // steps 101, 127, ... and leaves the body at step 175; the path ends at 190.
+      j["cutting"]["path"][0]["tip"][1] = -2.0;
+      j["cutting"]["path"][1]["time"] = 1.9;
+      j["time"]["steps"] = 300;
+      j["output"]["interval"] = 50;  // a stopped run writes a frame at its last step
+    });
+    const Scene scene = parse_scene(text);
+    RunOptions whole;
+    whole.output_directory = fresh_directory("cut_whole_" + method);
+    whole.checkpoint_every = 50;
+    const RunSummary a = run_scene(scene, text, whole);
+    ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
+    ASSERT_TRUE(a.cutting);
+    if (method == "split") {
+      EXPECT_EQ(a.hybrid_particles, 72);  // both sides of the mid-plane, 36 each
+    } else {
+      EXPECT_GT(a.cutting->converted, 0);
+    }
+
+    const std::vector<std::int64_t> stops =
+        method == "split" ? std::vector<std::int64_t>{50, 150, 250} : std::vector<std::int64_t>{150};
+    for (const std::int64_t stop : stops) {
+      SCOPED_TRACE(stop);
+      RunOptions part = whole;
+      part.output_directory = fresh_directory("cut_part_" + method + std::to_string(stop));
+      part.steps = stop;
+      ASSERT_EQ(run_scene(scene, text, part).steps, stop);
+      const Checkpoint c = read_checkpoint(part.output_directory / "checkpoint.bin");
+      ASSERT_TRUE(c.cutting);
+      const CutStatistics& cut = c.cutting->session.statistics;
+      EXPECT_EQ(cut.pairs_severed + cut.converted > 0, stop > 50);  // nothing cut before
+      EXPECT_EQ(c.cutting->path_finished, stop == 250);
+      if (method == "split") {
+        EXPECT_EQ(c.cutting->session.generator.cutting, stop == 150);
+      }
+      if (stop == 150) {  // mid-cut: a part of what the whole run cuts
+        EXPECT_LT(cut.pairs_severed + cut.converted,
+                  a.cutting->pairs_severed + a.cutting->converted);
+      }
+
+      RunOptions rest;
+      rest.output_directory = part.output_directory;
+      rest.steps = 300;
+      const RunSummary b = resume_run(part.output_directory / "checkpoint.bin", rest);
+      ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
+      EXPECT_EQ(b.hybrid_particles, a.hybrid_particles);
+      expect_same_outputs(whole.output_directory, part.output_directory);
+    }
+  }
+}
+
+// A checkpoint of a cut scene whose scene was exchanged (or whose model a different
+// sphcut would build otherwise) is refused, naming what does not fit; so are a truncated
+// and a corrupted one. Nothing is written then.
+TEST(Run, CutCheckpointThatDoesNotFitItsSceneIsRefused) {
+  const std::string text = cut_scene_text([](nlohmann::json& j) { j["time"]["steps"] = 60; });
+  RunOptions options;
+  options.output_directory = fresh_directory("cut_mismatch");
+  options.checkpoint_every = 60;
+  ASSERT_EQ(run_scene(parse_scene(text), text, options).status, RunStatus::Completed);
+  const fs::path& dir = options.output_directory;
+  const Checkpoint c = read_checkpoint(dir / "checkpoint.bin");
+  ASSERT_TRUE(c.cutting);
+  ASSERT_GT(c.cutting->session.statistics.pairs_severed, 0);
+
+  RunOptions rest;
+  rest.output_directory = dir / "resumed";
+  rest.steps = 80;
+  auto refusal = [&](const fs::path& file) -> std::string {
+    try {
+      resume_run(file, rest);
+    } catch (const CheckpointError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  auto with_scene = [&](const std::function<void(nlohmann::json&)>& edit) {
+    Checkpoint forged = c;
+    nlohmann::json j = nlohmann::json::parse(c.scene_text);
+    edit(j);
+    forged.scene_text = j.dump(2);
+    write_checkpoint(dir / "forged.bin", forged);
+    return refusal(dir / "forged.bin");
+  };
+  std::string m = with_scene([](nlohmann::json& j) { j["material"]["youngs_modulus"] = 0.8; });
+  EXPECT_NE(m.find("forged.bin does not fit the model built from its scene: the operator "
+                   "compiled from its scene and edits has checksum "),
+            std::string::npos)
+      << m;
+  EXPECT_NE(m.find("written for another scene or by another version of sphcut"),
+            std::string::npos)
+      << m;
+  m = with_scene([](nlohmann::json& j) { j["kernel"]["smoothing_ratio"] = 0.8; });
+  EXPECT_NE(m.find("neighbour pairs, the model has"), std::string::npos) << m;
+  m = with_scene([](nlohmann::json& j) { j.erase("cutting"); });
+  EXPECT_NE(m.find("it stores cuts but its scene has no \"cutting\""), std::string::npos) << m;
+
+  const std::string bytes = read(dir / "checkpoint.bin");
+  std::ofstream(dir / "short.bin", std::ios::binary) << bytes.substr(0, bytes.size() - 1000);
+  m = refusal(dir / "short.bin");
+  EXPECT_NE(m.find("short.bin is truncated: expected " + std::to_string(bytes.size())),
+            std::string::npos)
+      << m;
+  std::string flipped = bytes;
+  flipped[bytes.find("CUTS") + 30] ^= 0x01;  // a blade pose
+  std::ofstream(dir / "flipped.bin", std::ios::binary) << flipped;
+  m = refusal(dir / "flipped.bin");
+  EXPECT_NE(m.find("checksum mismatch: the file is corrupt"), std::string::npos) << m;
+  EXPECT_FALSE(fs::exists(rest.output_directory));
+}
+
 TEST(Run, CheckpointsNeedTheSceneText) {
   RunOptions options;
   options.output_directory = fresh_directory("no_text");
@@ -264,6 +414,42 @@ TEST(Run, UnstableSceneStopsWithThePromisedMessageAndKeepsTheLastGoodState) {
   const RunSummary r2 = resume_run(kept, again);
   EXPECT_EQ(r2.steps, r.steps);
   EXPECT_EQ(r2.message, r.message);
+}
+
+// The same for a cut scene: the kept state holds the cuts, and the replay from it stops
+// where the run did, naming the cut as the likely cause.
+TEST(Run, UnstableCutSceneKeepsTheLastGoodStateWithItsCuts) {
+  const std::string text = cut_scene_text([](nlohmann::json& j) {
+    j["operator"] = "corrected";  // as above; the copy rule lets it be cut
+    j["stress_free_rule"] = "copy";
+    j["time"]["dt"] = 0.1;  // the scalpel crosses the body in steps 2 to 12
+    j["time"]["steps"] = 5000;
+    j["output"]["interval"] = 100;
+  });
+  RunOptions options;
+  options.output_directory = fresh_directory("unstable_cut");
+  options.force = true;
+  const RunSummary r = run_scene(parse_scene(text), text, options);
+  ASSERT_EQ(r.status, RunStatus::Diverged);
+  EXPECT_NE(r.message.find("likely cause: too little damping after a cut (the model was edited "
+                           "at step "),
+            std::string::npos)
+      << r.message;
+  const fs::path kept = options.output_directory / "last_good_checkpoint.bin";
+  EXPECT_EQ(r.last_good_checkpoint, kept);
+  EXPECT_NE(r.message.find(kept.string()), std::string::npos) << r.message;
+  const Checkpoint c = read_checkpoint(kept);
+  ASSERT_TRUE(c.cutting);
+  EXPECT_TRUE(c.cutting->path_finished);
+  EXPECT_EQ(c.cutting->session.statistics.pairs_severed, r.cutting->pairs_severed);
+  EXPECT_TRUE(c.cutting->last_model_edit_step);
+
+  RunOptions again;
+  again.output_directory = options.output_directory;
+  const RunSummary r2 = resume_run(kept, again);
+  EXPECT_EQ(r2.steps, r.steps);
+  EXPECT_EQ(r2.message, r.message);
+  EXPECT_EQ(r2.hybrid_particles, r.hybrid_particles);
 }
 
 TEST(Run, LikelyCauseNamesTheDtLimitAGrowingModeOrACut) {
@@ -357,29 +543,28 @@ int wait_status(pid_t pid) {
   return status;
 }
 
-// The issue's test: a CLI run killed with SIGKILL after a checkpoint appeared, resumed
-// with --resume, gives the outputs of the same run left alone, bit for bit. The
-// uninterrupted run goes alongside (one thread each).
-TEST(Cli, KilledRunResumedFromItsCheckpointIsBitIdentical) {
-  const fs::path dir = fresh_directory("kill");
+// A CLI run of `scene_text` killed with SIGKILL after a checkpoint appeared, resumed with
+// --resume, gives the outputs of the same run left alone, bit for bit. The uninterrupted
+// run goes alongside (one thread each). Returns the checkpoint the resumed run started from.
+Checkpoint expect_killed_run_resumes_bit_identically(const std::string& name,
+                                                     const std::string& scene_text,
+                                                     std::int64_t total, std::int64_t every) {
+  const fs::path dir = fresh_directory(name);
   fs::create_directories(dir);
-  // About a second and a half of stepping: the kill lands well before the end.
-  std::ofstream(dir / "scene.json") << scene_text([](nlohmann::json& j) {
-    j["time"]["steps"] = 8000;
-    j["output"]["interval"] = 1000;
-  });
+  std::ofstream(dir / "scene.json") << scene_text;
   const std::string cli = SPHCUT_CLI;
   auto run_args = [&](const std::string& out) {
-    return std::vector<std::string>{cli,     "run",       (dir / "scene.json").string(),
-                                    "--out", out,         "--checkpoint-every",
-                                    "1000",  "--threads", "1"};
+    return std::vector<std::string>{cli,   "run", (dir / "scene.json").string(), "--out", out,
+                                    "--checkpoint-every", std::to_string(every), "--threads",
+                                    "1"};
   };
   const pid_t whole =
       spawn(run_args((dir / "whole").string()), dir / "whole.out", dir / "whole.err");
   const pid_t killed =
       spawn(run_args((dir / "killed").string()), dir / "killed.out", dir / "killed.err");
-  ASSERT_GT(whole, 0);
-  ASSERT_GT(killed, 0);
+  EXPECT_GT(whole, 0);
+  EXPECT_GT(killed, 0);
+  if (whole <= 0 || killed <= 0) return {};
 
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (!fs::exists(dir / "killed" / "checkpoint.bin") &&
@@ -388,27 +573,55 @@ TEST(Cli, KilledRunResumedFromItsCheckpointIsBitIdentical) {
   std::this_thread::sleep_for(std::chrono::milliseconds(50));  // into the next interval
   kill(killed, SIGKILL);
   const int killed_status = wait_status(killed);
-  ASSERT_TRUE(WIFSIGNALED(killed_status) && WTERMSIG(killed_status) == SIGKILL)
+  EXPECT_TRUE(WIFSIGNALED(killed_status) && WTERMSIG(killed_status) == SIGKILL)
       << "the run finished before it was killed: make the scene longer";
-  const std::int64_t at = read_checkpoint(dir / "killed" / "checkpoint.bin").state.step;
-  EXPECT_GT(at, 0);
-  EXPECT_LT(at, 8000);
+  const Checkpoint at = read_checkpoint(dir / "killed" / "checkpoint.bin");
+  EXPECT_GT(at.state.step, 0);
+  EXPECT_LT(at.state.step, total);
   EXPECT_FALSE(fs::exists(dir / "killed" / "summary.json"));  // it never got to the end
 
   // --out defaults to the checkpoint's directory: the outputs are appended to.
   const pid_t resumed =
       spawn({cli, "run", "--resume", (dir / "killed" / "checkpoint.bin").string()},
             dir / "resumed.out", dir / "resumed.err");
-  ASSERT_GT(resumed, 0);
-  const int resumed_status = wait_status(resumed);
+  EXPECT_GT(resumed, 0);
+  const int resumed_status = resumed > 0 ? wait_status(resumed) : -1;
   const int whole_status = wait_status(whole);
-  ASSERT_TRUE(WIFEXITED(resumed_status) && WEXITSTATUS(resumed_status) == 0)
+  EXPECT_TRUE(WIFEXITED(resumed_status) && WEXITSTATUS(resumed_status) == 0)
       << read(dir / "resumed.err");
-  ASSERT_TRUE(WIFEXITED(whole_status) && WEXITSTATUS(whole_status) == 0) << read(dir / "whole.err");
-  EXPECT_NE(read(dir / "resumed.out").find("resumed at step " + std::to_string(at)),
+  EXPECT_TRUE(WIFEXITED(whole_status) && WEXITSTATUS(whole_status) == 0) << read(dir / "whole.err");
+  EXPECT_NE(read(dir / "resumed.out").find("resumed at step " + std::to_string(at.state.step)),
             std::string::npos)
       << read(dir / "resumed.out");
   expect_same_outputs(dir / "whole", dir / "killed");
+  return at;
+}
+
+// The issue's test, for an uncut scene: about a second and a half of stepping, so the
+// kill lands well before the end.
+TEST(Cli, KilledRunResumedFromItsCheckpointIsBitIdentical) {
+  expect_killed_run_resumes_bit_identically("kill", scene_text([](nlohmann::json& j) {
+                                              j["time"]["steps"] = 8000;
+                                              j["output"]["interval"] = 1000;
+                                            }),
+                                            8000, 1000);
+}
+
+// And for a cut scene killed while the blade is in the body: the scalpel crosses it
+// slowly (from step 280 to about 2200, a cut surface at step 780 and every 470 steps
+// after), so the checkpoint the run resumes from (step 900, or a later one on a fast
+// machine) holds part of the cut and the scalpel in the body.
+TEST(Cli, KilledCutRunResumedMidCutIsBitIdentical) {
+  const Checkpoint at = expect_killed_run_resumes_bit_identically(
+      "kill_cut", cut_scene_text([](nlohmann::json& j) {
+        j["time"]["steps"] = 3000;
+        j["output"]["interval"] = 500;
+        j["cutting"]["path"][1]["time"] = 25.0;
+      }),
+      3000, 900);
+  ASSERT_TRUE(at.cutting);
+  EXPECT_TRUE(at.cutting->session.generator.cutting) << "resumed at step " << at.state.step;
+  EXPECT_GT(at.cutting->session.statistics.pairs_severed, 0);
 }
 
 // Exit codes and messages of checkpointing: SCENE with --resume, a corrupt checkpoint, a

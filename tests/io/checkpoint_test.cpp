@@ -9,7 +9,10 @@
 #include <limits>
 #include <sstream>
 
+#include "sphcut/core/compile.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/cutting/convert.hpp"
+#include "sphcut/cutting/split.hpp"
 
 namespace sphcut {
 namespace {
@@ -94,6 +97,41 @@ Checkpoint sample(std::size_t particles) {
   return c;
 }
 
+// A sample with the sections of a cut scene: model edits and cutting progress.
+Checkpoint sample_cut(std::size_t particles) {
+  Checkpoint c = sample(particles);
+  CheckpointCutting cut;
+  cut.session.generator.cutting = true;
+  cut.session.generator.last_issue = {Vec3(1.0, 0.5, -0.75), Vec3::UnitZ()};
+  cut.session.generator.last_pose = {Vec3(1.0, 0.75, -0.75), Vec3::UnitZ()};
+  cut.session.generator.start = {Vec3(1.0, 1.0 / 3.0, -0.75), Vec3(0, -0.0, 1)};
+  CutSurface surface;
+  surface.origin = Vec3(1.0, -0.1, -0.75);
+  surface.edge_length = 3.75;
+  surface.sweep_length = 0.1 + 0.2;
+  cut.session.surfaces = {surface, surface};
+  cut.session.statistics = {2, 81, 3, 180, 0, 0.0, 0.0};
+  cut.path_finished = false;
+  cut.last_model_edit_step = 340;
+  cut.frames = {{0.0, "cut_surfaces_000000.vtp"}};
+  ModelEdits& e = cut.model;
+  e.kind.assign(particles, ParticleKind::Material);
+  e.kind[1] = ParticleKind::Hybrid;
+  e.kind[2] = ParticleKind::Ghost;
+  e.nearest_material.assign(particles, 0);
+  e.display_rule.assign(particles, -1);
+  e.display_rule[2] = 4;
+  e.pair_rule = {-1, 3, 4};
+  e.pair_severed = {0, 1, 1};
+  e.built_rules = 3;
+  e.rule_offsets = {0, 1, 3};
+  e.rule_terms = {{0, Mat3::Identity()}, {1, 0.5 * Mat3::Identity()}, {3, -0.0 * Mat3::Ones()}};
+  e.rule_constants = {Vec3::Zero(), Vec3(0.1, 0.2, 0.3)};
+  e.operator_checksum = 0x0123456789abcdefull;
+  c.cutting = cut;
+  return c;
+}
+
 void expect_bit_equal(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t p = 0; p < a.size(); ++p)
@@ -134,10 +172,57 @@ TEST(Checkpoint, RoundTripIsBitExact) {
   EXPECT_EQ(r.frames, c.frames);
   // Encoding is a function of the content: the re-encoded file is the same file.
   EXPECT_EQ(encode_checkpoint(r), read_bytes(dir / "c.bin"));
-  // Header: magic, version 1 (u32 little-endian), payload length.
+  // Header: magic, version 2 (u32 little-endian), payload length.
   const std::string bytes = read_bytes(dir / "c.bin");
   EXPECT_EQ(bytes.substr(0, 8), "SPHCUTCK");
-  EXPECT_EQ(bytes.substr(8, 4), std::string("\x01\0\0\0", 4));
+  EXPECT_EQ(bytes.substr(8, 4), std::string("\x02\0\0\0", 4));
+  EXPECT_FALSE(r.cutting);
+}
+
+TEST(Checkpoint, CutSectionsRoundTripBitExact) {
+  const fs::path dir = fresh_directory("roundtrip_cut");
+  const Checkpoint c = sample_cut(5);
+  write_checkpoint(dir / "c.bin", c);
+  const Checkpoint r = read_checkpoint(dir / "c.bin");
+  ASSERT_TRUE(r.cutting);
+  const CheckpointCutting &a = *r.cutting, &b = *c.cutting;
+  EXPECT_TRUE(a.session.generator.cutting);
+  for (auto pose : {&CutSurfaceGenerator::Progress::last_issue,
+                    &CutSurfaceGenerator::Progress::last_pose, &CutSurfaceGenerator::Progress::start}) {
+    expect_bit_equal({(a.session.generator.*pose).tip, (a.session.generator.*pose).edge},
+                     {(b.session.generator.*pose).tip, (b.session.generator.*pose).edge});
+  }
+  ASSERT_EQ(a.session.surfaces.size(), 2u);
+  EXPECT_EQ(bits(a.session.surfaces[1].sweep_length), bits(0.1 + 0.2));
+  EXPECT_EQ(a.session.statistics.pairs_severed, 81);
+  EXPECT_EQ(a.session.statistics.rows_recompiled, 180);
+  EXPECT_FALSE(a.path_finished);
+  EXPECT_EQ(a.last_model_edit_step, 340);
+  EXPECT_EQ(a.frames, b.frames);
+  EXPECT_EQ(a.model.kind, b.model.kind);
+  EXPECT_EQ(a.model.nearest_material, b.model.nearest_material);
+  EXPECT_EQ(a.model.display_rule, b.model.display_rule);
+  EXPECT_EQ(a.model.pair_rule, b.model.pair_rule);
+  EXPECT_EQ(a.model.pair_severed, b.model.pair_severed);
+  EXPECT_EQ(a.model.built_rules, 3);
+  EXPECT_EQ(a.model.rule_offsets, b.model.rule_offsets);
+  ASSERT_EQ(a.model.rule_terms.size(), 3u);
+  EXPECT_EQ(a.model.rule_terms[2].particle, 3);
+  EXPECT_EQ(bits(a.model.rule_terms[2].coefficient(4)), bits(-0.0));
+  expect_bit_equal(a.model.rule_constants, b.model.rule_constants);
+  EXPECT_EQ(a.model.operator_checksum, 0x0123456789abcdefull);
+  EXPECT_EQ(encode_checkpoint(r), read_bytes(dir / "c.bin"));
+
+  // A cut checkpoint cut short or with a byte flipped in its model edits is refused too.
+  const std::string whole = read_bytes(dir / "c.bin");
+  write_bytes(dir / "short.bin", whole.substr(0, whole.size() - 40));
+  EXPECT_NE(message_of(dir / "short.bin").find("is truncated: expected " +
+                                               std::to_string(whole.size())),
+            std::string::npos);
+  std::string flipped = whole;
+  flipped[whole.find("EDIT") + 12] ^= 0x04;
+  write_bytes(dir / "flipped.bin", flipped);
+  EXPECT_NE(message_of(dir / "flipped.bin").find("checksum mismatch"), std::string::npos);
 }
 
 TEST(Checkpoint, TruncatedFileIsRefusedWithBothSizes) {
@@ -190,24 +275,48 @@ TEST(Checkpoint, WrongMagicIsRefused) {
   EXPECT_NE(message_of(dir / "scene.json").find("is not a sphcut checkpoint"), std::string::npos);
 }
 
-TEST(Checkpoint, NewerVersionIsRefusedNamingBothVersions) {
+TEST(Checkpoint, OtherVersionsAreRefusedNamingBothVersions) {
   const fs::path dir = fresh_directory("version");
   std::string bytes = encode_checkpoint(sample(2));
-  const std::uint32_t newer = 2;
+  const std::uint32_t newer = 3;
   std::memcpy(bytes.data() + 8, &newer, 4);
   write_bytes(dir / "c.bin", bytes);
-  const std::string m = message_of(dir / "c.bin");
-  EXPECT_NE(m.find("format version 2, newer than version 1"), std::string::npos) << m;
+  std::string m = message_of(dir / "c.bin");
+  EXPECT_NE(m.find("format version 3, newer than version 2"), std::string::npos) << m;
+  // Version 1 stored no cuts; its files are not read (the first sphcut of version 2 refuses
+  // them rather than guess).
+  const std::uint32_t older = 1;
+  std::memcpy(bytes.data() + 8, &older, 4);
+  write_bytes(dir / "c.bin", bytes);
+  m = message_of(dir / "c.bin");
+  EXPECT_NE(m.find("format version 1, older than version 2, the only one this sphcut reads"),
+            std::string::npos)
+      << m;
 }
 
 TEST(Checkpoint, ConsistentChecksumButInconsistentContentIsRefused) {
   const fs::path dir = fresh_directory("forged");
-  // A model-edit count of 1 (the last 8 payload bytes): not replayable by this version.
+  // The cutting flag (the last payload byte) set without model edits, then set to 2.
   std::string bytes = encode_checkpoint(sample(2));
-  bytes[bytes.size() - 16] = 1;
+  bytes[bytes.size() - 9] = 1;
   reseal(bytes);
   write_bytes(dir / "c.bin", bytes);
-  EXPECT_NE(message_of(dir / "c.bin").find("holds 1 model edits"), std::string::npos);
+  EXPECT_NE(message_of(dir / "c.bin").find("model edits and cutting section must come together"),
+            std::string::npos)
+      << message_of(dir / "c.bin");
+  bytes[bytes.size() - 9] = 2;
+  reseal(bytes);
+  write_bytes(dir / "c.bin", bytes);
+  EXPECT_NE(message_of(dir / "c.bin").find("the cutting section: flag = 2"), std::string::npos)
+      << message_of(dir / "c.bin");
+
+  // A particle kind that does not exist, in a cut checkpoint.
+  bytes = encode_checkpoint(sample_cut(2));
+  bytes[bytes.find("EDIT") + 4 + 1 + 8 + 1] = 7;  // tag, flag, count, the second kind
+  reseal(bytes);
+  write_bytes(dir / "c.bin", bytes);
+  EXPECT_NE(message_of(dir / "c.bin").find("is malformed: particle kind 7"), std::string::npos)
+      << message_of(dir / "c.bin");
 
   // A particle count far beyond the payload: refused before anything is allocated.
   bytes = encode_checkpoint(sample(2));
@@ -236,6 +345,120 @@ TEST(Checkpoint, StateMustMatchTheModelOfItsScene) {
                                          std::to_string(model.particle_count() - 1) +
                                          " particles, but the model built from its scene has " +
                                          std::to_string(model.particle_count())),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+ModelSpec prestretched_cube(OperatorKind op) {
+  ModelSpec spec;
+  spec.material = {0.7, 0.3, 0.2, 1.0};
+  spec.body.counts = {7, 7, 7};
+  spec.body.spacing = 0.25;
+  spec.operator_kind = op;
+  spec.boundaries.stress_free_rule = StressFreeRule::Copy;
+  for (Face f : {Face::MinusX, Face::PlusX}) {
+    FaceCondition& c = spec.boundaries.faces[static_cast<int>(f)];
+    c.type = FaceType::Fixed;
+    c.displacement.gradient = Mat3::Zero();
+    c.displacement.gradient(0, 0) = 0.1;
+  }
+  return spec;
+}
+
+// The design resumes rest on: a model rebuilt from its spec with the edits applied and its
+// operator compiled whole is the model the cuts' row recompiles left, to the bit, for both
+// cut methods and both operator families.
+TEST(Checkpoint, ModelEditsRebuildTheCutModelToTheBit) {
+  for (const OperatorKind op : {OperatorKind::Variational, OperatorKind::Corrected}) {
+    for (const bool convert : {false, true}) {
+      SCOPED_TRACE(std::to_string(static_cast<int>(op)) + (convert ? " convert" : " split"));
+      const ModelSpec spec = prestretched_cube(op);
+      Model cut = build_model(spec);
+      const Index built_rules = cut.rules.size();
+      if (convert) {
+        for (Real z = 2.2; z > 0.6; z -= 0.0625)
+          convert_under_blade(cut, {Vec3(0.875, 0.875, z), -Vec3::UnitZ()}, Blade{0.5},
+                              cut.reference_position);
+      } else {
+        CutSurface diagonal;  // a partial cut, then a plane: hybrids and edge links
+        diagonal.origin = Vec3(0.3, -1, -1);
+        diagonal.edge = Vec3::UnitZ();
+        diagonal.sweep = Vec3(1, 1, 0).normalized();
+        diagonal.edge_length = 2.0;
+        diagonal.sweep_length = 5;
+        split_along(cut, diagonal, cut.reference_position);
+        CutSurface plane;
+        plane.origin = Vec3(0.8, -5, -5);
+        plane.edge = Vec3::UnitZ();
+        plane.sweep = Vec3::UnitY();
+        plane.edge_length = plane.sweep_length = 20;
+        split_along(cut, plane, cut.reference_position);
+      }
+      ASSERT_GT(cut.rules.size(), built_rules);
+      const ModelEdits edits = model_edits_of(cut, built_rules);
+      EXPECT_EQ(edits.operator_checksum, operator_checksum(compile_operator(cut)));
+
+      Model rebuilt = build_model(spec);
+      ASSERT_NO_THROW(apply_model_edits(rebuilt, edits, "c.bin"));
+      EXPECT_EQ(rebuilt.kind, cut.kind);
+      EXPECT_EQ(rebuilt.display_rule, cut.display_rule);
+      EXPECT_EQ(rebuilt.pairs.rule, cut.pairs.rule);
+      EXPECT_EQ(rebuilt.rules.size(), cut.rules.size());
+      ASSERT_EQ(rebuilt.op.rows, cut.op.rows);
+      ASSERT_EQ(rebuilt.op.offsets, cut.op.offsets);
+      ASSERT_EQ(rebuilt.op.columns, cut.op.columns);
+      for (std::size_t e = 0; e < cut.op.blocks.size(); ++e)
+        ASSERT_EQ(rebuilt.op.blocks[e], cut.op.blocks[e]);
+      for (std::size_t r = 0; r < cut.op.constant.size(); ++r)
+        ASSERT_EQ(rebuilt.op.constant[r], cut.op.constant[r]);
+
+      // The same edits on the model of another material: the operator differs.
+      ModelSpec other = spec;
+      other.material.youngs_modulus = 0.8;
+      Model wrong = build_model(other);
+      try {
+        apply_model_edits(wrong, edits, "c.bin");
+        FAIL() << "expected a CheckpointError";
+      } catch (const CheckpointError& e) {
+        const std::string m = e.what();
+        EXPECT_EQ(m.rfind("checkpoint c.bin does not fit the model built from its scene: the "
+                          "operator compiled from its scene and edits has checksum ",
+                          0),
+                  0u)
+            << m;
+        EXPECT_NE(m.find("written for another scene or by another version of sphcut"),
+                  std::string::npos)
+            << m;
+      }
+    }
+  }
+}
+
+TEST(Checkpoint, ModelEditsOfAnotherShapeAreRefused) {
+  Model small = build_model(prestretched_cube(OperatorKind::Variational));
+  ModelEdits edits = model_edits_of(small, small.rules.size());
+  edits.pair_rule.pop_back();
+  edits.pair_severed.pop_back();
+  try {
+    apply_model_edits(small, edits, "c.bin");
+    FAIL() << "expected a CheckpointError";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("its model edits are of " +
+                                         std::to_string(small.pairs.neighbor.size() - 1) +
+                                         " neighbour pairs, the model has " +
+                                         std::to_string(small.pairs.neighbor.size())),
+              std::string::npos)
+        << e.what();
+  }
+  edits = model_edits_of(small, small.rules.size());
+  edits.display_rule[0] = small.rules.size();  // a rule the edits do not add
+  try {
+    apply_model_edits(small, edits, "c.bin");
+    FAIL() << "expected a CheckpointError";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("display_rule of particle 0 is " +
+                                         std::to_string(small.rules.size())),
               std::string::npos)
         << e.what();
   }
