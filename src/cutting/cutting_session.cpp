@@ -33,9 +33,8 @@ class Stopwatch {
 void clear_ghost_accelerations(const Model& model, State& state) {
   for (Index p = 0; p < model.particle_count(); ++p) {
     if (has_state(model.kind[p])) continue;
-    for (std::vector<Vec3>* field : {&state.acceleration, &state.previous_acceleration,
-                                     &state.work, &state.scratch_displacement,
-                                     &state.scratch_velocity})
+    for (std::vector<Vec3>* field : {&state.acceleration, &state.previous_acceleration, &state.work,
+                                     &state.scratch_displacement, &state.scratch_velocity})
       (*field)[p].setZero();
   }
 }

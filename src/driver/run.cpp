@@ -236,8 +236,7 @@ Baseline baseline_of(const Scene& scene, const Model& model) {
 // Everything a run needs besides its options: a new one starts at the scene's initial
 // state, a resumed one at the checkpoint's.
 struct RunStart {
-  RunStart(const Scene& s, std::string_view text, Model& m, const StabilityEstimate& e,
-           Baseline b)
+  RunStart(const Scene& s, std::string_view text, Model& m, const StabilityEstimate& e, Baseline b)
       : scene(s), scene_text(text), model(m), stability(e), baseline(std::move(b)) {}
   const Scene& scene;
   std::string_view scene_text;  // empty: no checkpoints can be written
@@ -268,7 +267,7 @@ struct Snapshot {
   std::size_t frame_count = 0;
   std::size_t cut_frame_count = 0;
   std::optional<CheckpointCutting> cutting;  // scenes with "cutting"
-  std::int64_t edits_taken = -1;  // the model edit count when cutting->model was taken
+  std::int64_t edits_taken = -1;             // the model edit count when cutting->model was taken
 };
 
 int apply_threads(const RunOptions& options) {
@@ -349,8 +348,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     c.frames.assign(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(shot.frame_count));
     if (shot.cutting) {
       c.cutting = shot.cutting;
-      c.cutting->frames.assign(
-          cut_frames.begin(), cut_frames.begin() + static_cast<std::ptrdiff_t>(shot.cut_frame_count));
+      c.cutting->frames.assign(cut_frames.begin(), cut_frames.begin() + static_cast<std::ptrdiff_t>(
+                                                                            shot.cut_frame_count));
     }
     return c;
   };
@@ -444,8 +443,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       if (can_checkpoint) {
         r.last_good_checkpoint = dir / "last_good_checkpoint.bin";
         write_checkpoint(r.last_good_checkpoint, checkpoint_of(good));
-        what += "; the last good state (step " + std::to_string(good.state.step) +
-                ") is kept in " + r.last_good_checkpoint.string();
+        what += "; the last good state (step " + std::to_string(good.state.step) + ") is kept in " +
+                r.last_good_checkpoint.string();
       } else {
         what += "; no last good state kept (the run has no scene text to checkpoint)";
       }

@@ -134,7 +134,8 @@ class Reader {
   // A count of items taking at least `bytes_each` bytes: bounded by the bytes left.
   std::uint64_t count(std::size_t bytes_each, const char* what) {
     const auto n = value<std::uint64_t>(what);
-    if (n > (bytes_.size() - at_) / bytes_each) fail(std::string("the payload ends inside ") + what);
+    if (n > (bytes_.size() - at_) / bytes_each)
+      fail(std::string("the payload ends inside ") + what);
     return n;
   }
   void finish() const {
@@ -191,8 +192,8 @@ void write_cutting(Writer& w, const CheckpointCutting& c) {
     w.value(s.sweep_length);
   }
   const CutStatistics& st = c.session.statistics;
-  for (const Index n : {st.surfaces, st.pairs_severed, st.edge_links, st.rows_recompiled,
-                        st.converted})
+  for (const Index n :
+       {st.surfaces, st.pairs_severed, st.edge_links, st.rows_recompiled, st.converted})
     w.value(n);
   w.value(st.volume_lost);
   // Not `seconds`: a wall time, which would make the file differ from run to run (a
@@ -320,8 +321,8 @@ CheckpointCutting read_cutting(Reader& r, std::int64_t step) {
     s.sweep_length = r.value<double>("the cut surfaces");
   }
   CutStatistics& st = c.session.statistics;
-  for (Index* n : {&st.surfaces, &st.pairs_severed, &st.edge_links, &st.rows_recompiled,
-                   &st.converted}) {
+  for (Index* n :
+       {&st.surfaces, &st.pairs_severed, &st.edge_links, &st.rows_recompiled, &st.converted}) {
     *n = r.value<Index>("the cutting statistics");
     if (*n < 0) r.fail("a negative cutting statistic " + std::to_string(*n));
   }
@@ -533,8 +534,9 @@ class WordHash {
 };
 
 [[noreturn]] void refuse_edits(const std::string& name, const std::string& what) {
-  throw CheckpointError("checkpoint " + name + " does not fit the model built from its scene: " +
-                        what + "; it was written for another scene or by another version of sphcut");
+  throw CheckpointError("checkpoint " + name +
+                        " does not fit the model built from its scene: " + what +
+                        "; it was written for another scene or by another version of sphcut");
 }
 
 void check_indices(const std::vector<Index>& v, Index lowest, Index end, const char* what,

@@ -269,8 +269,9 @@ TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
       EXPECT_GT(a.cutting->converted, 0);
     }
 
-    const std::vector<std::int64_t> stops =
-        method == "split" ? std::vector<std::int64_t>{50, 150, 250} : std::vector<std::int64_t>{150};
+    const std::vector<std::int64_t> stops = method == "split"
+                                                ? std::vector<std::int64_t>{50, 150, 250}
+                                                : std::vector<std::int64_t>{150};
     for (const std::int64_t stop : stops) {
       SCOPED_TRACE(stop);
       RunOptions part = whole;
@@ -339,8 +340,7 @@ TEST(Run, CutCheckpointThatDoesNotFitItsSceneIsRefused) {
                    "compiled from its scene and edits has checksum "),
             std::string::npos)
       << m;
-  EXPECT_NE(m.find("written for another scene or by another version of sphcut"),
-            std::string::npos)
+  EXPECT_NE(m.find("written for another scene or by another version of sphcut"), std::string::npos)
       << m;
   m = with_scene([](nlohmann::json& j) { j["kernel"]["smoothing_ratio"] = 0.8; });
   EXPECT_NE(m.find("neighbour pairs, the model has"), std::string::npos) << m;
@@ -553,10 +553,10 @@ Checkpoint expect_killed_run_resumes_bit_identically(const std::string& name,
   fs::create_directories(dir);
   std::ofstream(dir / "scene.json") << scene_text;
   const std::string cli = SPHCUT_CLI;
+  const std::string scene = (dir / "scene.json").string(), interval = std::to_string(every);
   auto run_args = [&](const std::string& out) {
-    return std::vector<std::string>{cli,   "run", (dir / "scene.json").string(), "--out", out,
-                                    "--checkpoint-every", std::to_string(every), "--threads",
-                                    "1"};
+    return std::vector<std::string>{
+        cli, "run", scene, "--out", out, "--checkpoint-every", interval, "--threads", "1"};
   };
   const pid_t whole =
       spawn(run_args((dir / "whole").string()), dir / "whole.out", dir / "whole.err");
@@ -612,13 +612,13 @@ TEST(Cli, KilledRunResumedFromItsCheckpointIsBitIdentical) {
 // after), so the checkpoint the run resumes from (step 900, or a later one on a fast
 // machine) holds part of the cut and the scalpel in the body.
 TEST(Cli, KilledCutRunResumedMidCutIsBitIdentical) {
-  const Checkpoint at = expect_killed_run_resumes_bit_identically(
-      "kill_cut", cut_scene_text([](nlohmann::json& j) {
-        j["time"]["steps"] = 3000;
-        j["output"]["interval"] = 500;
-        j["cutting"]["path"][1]["time"] = 25.0;
-      }),
-      3000, 900);
+  const Checkpoint at =
+      expect_killed_run_resumes_bit_identically("kill_cut", cut_scene_text([](nlohmann::json& j) {
+                                                  j["time"]["steps"] = 3000;
+                                                  j["output"]["interval"] = 500;
+                                                  j["cutting"]["path"][1]["time"] = 25.0;
+                                                }),
+                                                3000, 900);
   ASSERT_TRUE(at.cutting);
   EXPECT_TRUE(at.cutting->session.generator.cutting) << "resumed at step " << at.state.step;
   EXPECT_GT(at.cutting->session.statistics.pairs_severed, 0);

@@ -187,8 +187,9 @@ TEST(Checkpoint, CutSectionsRoundTripBitExact) {
   ASSERT_TRUE(r.cutting);
   const CheckpointCutting &a = *r.cutting, &b = *c.cutting;
   EXPECT_TRUE(a.session.generator.cutting);
-  for (auto pose : {&CutSurfaceGenerator::Progress::last_issue,
-                    &CutSurfaceGenerator::Progress::last_pose, &CutSurfaceGenerator::Progress::start}) {
+  for (auto pose :
+       {&CutSurfaceGenerator::Progress::last_issue, &CutSurfaceGenerator::Progress::last_pose,
+        &CutSurfaceGenerator::Progress::start}) {
     expect_bit_equal({(a.session.generator.*pose).tip, (a.session.generator.*pose).edge},
                      {(b.session.generator.*pose).tip, (b.session.generator.*pose).edge});
   }
@@ -216,9 +217,9 @@ TEST(Checkpoint, CutSectionsRoundTripBitExact) {
   // A cut checkpoint cut short or with a byte flipped in its model edits is refused too.
   const std::string whole = read_bytes(dir / "c.bin");
   write_bytes(dir / "short.bin", whole.substr(0, whole.size() - 40));
-  EXPECT_NE(message_of(dir / "short.bin").find("is truncated: expected " +
-                                               std::to_string(whole.size())),
-            std::string::npos);
+  EXPECT_NE(
+      message_of(dir / "short.bin").find("is truncated: expected " + std::to_string(whole.size())),
+      std::string::npos);
   std::string flipped = whole;
   flipped[whole.find("EDIT") + 12] ^= 0x04;
   write_bytes(dir / "flipped.bin", flipped);
@@ -444,10 +445,9 @@ TEST(Checkpoint, ModelEditsOfAnotherShapeAreRefused) {
     apply_model_edits(small, edits, "c.bin");
     FAIL() << "expected a CheckpointError";
   } catch (const CheckpointError& e) {
-    EXPECT_NE(std::string(e.what()).find("its model edits are of " +
-                                         std::to_string(small.pairs.neighbor.size() - 1) +
-                                         " neighbour pairs, the model has " +
-                                         std::to_string(small.pairs.neighbor.size())),
+    EXPECT_NE(std::string(e.what()).find(
+                  "its model edits are of " + std::to_string(small.pairs.neighbor.size() - 1) +
+                  " neighbour pairs, the model has " + std::to_string(small.pairs.neighbor.size())),
               std::string::npos)
         << e.what();
   }

@@ -95,7 +95,8 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options);
 // `scene` must be parse_scene(scene_text).
 RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options);
 
-// Continues the run stored in a checkpoint, with the scene stored in it, up to
+// Continues the run stored in a checkpoint (the cuts made so far and the scalpel's
+// progress included), with the scene stored in it, up to
 // options.steps as the new total (default: the stored total), appending to the outputs
 // in options.output_directory. The result is bit-identical to that of a run never
 // interrupted. The stability refusal is not repeated: the stored run passed it (or was
