@@ -58,9 +58,10 @@ class Writer {
     value(static_cast<std::uint64_t>(s.size()));
     out_.append(s);
   }
+  // In one piece (3 doubles each, no padding: static_assert above); element by element the
+  // 100k-particle state took most of a checkpoint's encoding time.
   void vectors(const std::vector<Vec3>& v) {
-    for (const Vec3& x : v)
-      for (int k = 0; k < 3; ++k) value(x[k]);
+    if (!v.empty()) out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(Vec3));
   }
   void vector(const Vec3& x) {
     for (int k = 0; k < 3; ++k) value(x[k]);
@@ -70,7 +71,7 @@ class Writer {
   void array(const std::vector<T>& v) {
     static_assert(std::is_integral_v<T> || std::is_enum_v<T>);
     value(static_cast<std::uint64_t>(v.size()));
-    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    if (!v.empty()) out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   std::string& bytes() { return out_; }
 
@@ -110,8 +111,10 @@ class Reader {
     if (count > (bytes_.size() - at_) / sizeof(Vec3))
       fail(std::string("the payload ends inside ") + what);
     std::vector<Vec3> v(count);
-    for (Vec3& x : v)
-      for (int k = 0; k < 3; ++k) x[k] = value<double>(what);
+    for (Vec3& x : v) {
+      std::memcpy(x.data(), bytes_.data() + at_, sizeof(Vec3));
+      at_ += sizeof(Vec3);
+    }
     return v;
   }
   Vec3 vector(const char* what) {
@@ -127,7 +130,7 @@ class Reader {
     if (count > (bytes_.size() - at_) / sizeof(T))
       fail(std::string("the payload ends inside ") + what);
     std::vector<T> v(count);
-    std::memcpy(v.data(), bytes_.data() + at_, count * sizeof(T));
+    if (count > 0) std::memcpy(v.data(), bytes_.data() + at_, count * sizeof(T));
     at_ += count * sizeof(T);
     return v;
   }
