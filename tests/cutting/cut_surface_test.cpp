@@ -8,6 +8,7 @@
 #include <numbers>
 #include <optional>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace sphcut {
@@ -292,6 +293,32 @@ TEST(CutSurfaceGenerator, FinishCoversTheMovementSinceTheLastIssue) {
   const auto t = g.update(BladePose{Vec3(7, 0, 0), Vec3::UnitZ()}, true);
   ASSERT_TRUE(t);
   EXPECT_LT((t->origin - Vec3(5, 0, 0)).norm(), kRoundOff);
+}
+
+// A generator restored from another's progress (a checkpoint) issues the same surfaces,
+// bit for bit, as the one it was taken from.
+TEST(CutSurfaceGenerator, RestoredProgressIssuesTheSameSurfaces) {
+  CutSurfaceGenerator original(1.0, Blade{2});
+  auto pose = [](int k) {  // a turning, curving path through the body
+    const Real t = 0.3 * k;
+    return BladePose{Vec3(t, 0.1 * t * t, 0), Vec3(std::sin(0.1 * t), 0, std::cos(0.1 * t))};
+  };
+  for (int k = 0; k < 7; ++k) original.update(pose(k), true);
+  CutSurfaceGenerator restored(1.0, Blade{2});
+  restored.restore(original.progress());
+  EXPECT_TRUE(restored.cutting());
+  int issued = 0;
+  for (int k = 7; k < 30; ++k) {
+    const auto a = original.update(pose(k), k < 25), b = restored.update(pose(k), k < 25);
+    ASSERT_EQ(a.has_value(), b.has_value()) << k;
+    if (!a) continue;
+    ++issued;
+    for (const auto& [x, y] :
+         {std::pair{a->origin, b->origin}, {a->edge, b->edge}, {a->sweep, b->sweep}})
+      EXPECT_EQ(x, y) << k;
+    EXPECT_EQ(a->sweep_length, b->sweep_length) << k;
+  }
+  EXPECT_GT(issued, 2);
 }
 
 TEST(CutSurfaceGenerator, RotationAboutTheTipSweepsTheFan) {

@@ -240,8 +240,8 @@ TEST(Run, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
   }
 }
 
-// A cut scene stopped before the blade reaches the body (step 50), while it is in the
-// body and cutting (150), and after the cut (250), then resumed, is the run left alone,
+// A cut scene stopped before the blade reaches the body (step 30), while it is in the
+// body and cutting (60), and after the cut (120), then resumed, is the run left alone,
 // bit for bit: the cuts, the scalpel's progress and the cut-surface output included.
 // Converting is stopped mid-cut only (the sanitized suite runs this ten times slower).
 TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
@@ -249,17 +249,18 @@ TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
     SCOPED_TRACE(method);
     const std::string text = cut_scene_text([&](nlohmann::json& j) {
       j["cutting"]["method"] = method;
-      // The blade starts further out: it meets the body at step 75, issues cut surfaces at
-      // steps 101, 127, ... and leaves the body at step 175; the path ends at 190.
+      // The blade starts further out and moves twice as fast: it meets the body at step
+      // 38, issues cut surfaces at steps 51, 64, ... and leaves the body at step 88; the
+      // path ends at 95.
       j["cutting"]["path"][0]["tip"][1] = -2.0;
-      j["cutting"]["path"][1]["time"] = 1.9;
-      j["time"]["steps"] = 300;
-      j["output"]["interval"] = 50;  // a stopped run writes a frame at its last step
+      j["cutting"]["path"][1]["time"] = 0.95;
+      j["time"]["steps"] = 150;
+      j["output"]["interval"] = 30;  // a stopped run writes a frame at its last step
     });
     const Scene scene = parse_scene(text);
     RunOptions whole;
     whole.output_directory = fresh_directory("cut_whole_" + method);
-    whole.checkpoint_every = 50;
+    whole.checkpoint_every = 30;
     const RunSummary a = run_scene(scene, text, whole);
     ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
     ASSERT_TRUE(a.cutting);
@@ -269,9 +270,8 @@ TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
       EXPECT_GT(a.cutting->converted, 0);
     }
 
-    const std::vector<std::int64_t> stops = method == "split"
-                                                ? std::vector<std::int64_t>{50, 150, 250}
-                                                : std::vector<std::int64_t>{150};
+    const std::vector<std::int64_t> stops =
+        method == "split" ? std::vector<std::int64_t>{30, 60, 120} : std::vector<std::int64_t>{60};
     for (const std::int64_t stop : stops) {
       SCOPED_TRACE(stop);
       RunOptions part = whole;
@@ -281,19 +281,19 @@ TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
       const Checkpoint c = read_checkpoint(part.output_directory / "checkpoint.bin");
       ASSERT_TRUE(c.cutting);
       const CutStatistics& cut = c.cutting->session.statistics;
-      EXPECT_EQ(cut.pairs_severed + cut.converted > 0, stop > 50);  // nothing cut before
-      EXPECT_EQ(c.cutting->path_finished, stop == 250);
+      EXPECT_EQ(cut.pairs_severed + cut.converted > 0, stop > 30);  // nothing cut before
+      EXPECT_EQ(c.cutting->path_finished, stop == 120);
       if (method == "split") {
-        EXPECT_EQ(c.cutting->session.generator.cutting, stop == 150);
+        EXPECT_EQ(c.cutting->session.generator.cutting, stop == 60);
       }
-      if (stop == 150) {  // mid-cut: a part of what the whole run cuts
+      if (stop == 60) {  // mid-cut: a part of what the whole run cuts
         EXPECT_LT(cut.pairs_severed + cut.converted,
                   a.cutting->pairs_severed + a.cutting->converted);
       }
 
       RunOptions rest;
       rest.output_directory = part.output_directory;
-      rest.steps = 300;
+      rest.steps = 150;
       const RunSummary b = resume_run(part.output_directory / "checkpoint.bin", rest);
       ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
       EXPECT_EQ(b.hybrid_particles, a.hybrid_particles);

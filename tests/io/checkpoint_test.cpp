@@ -312,7 +312,7 @@ TEST(Checkpoint, ConsistentChecksumButInconsistentContentIsRefused) {
       << message_of(dir / "c.bin");
 
   // A particle kind that does not exist, in a cut checkpoint.
-  bytes = encode_checkpoint(sample_cut(2));
+  bytes = encode_checkpoint(sample_cut(3));
   bytes[bytes.find("EDIT") + 4 + 1 + 8 + 1] = 7;  // tag, flag, count, the second kind
   reseal(bytes);
   write_bytes(dir / "c.bin", bytes);

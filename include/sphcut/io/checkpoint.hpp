@@ -86,7 +86,7 @@ struct Checkpoint {
   std::optional<CheckpointCutting> cutting;
 };
 
-// Thrown for a checkpoint that cannot be used: unreadable, truncated, corrupt, of a newer
+// Thrown for a checkpoint that cannot be used: unreadable, truncated, corrupt, of another
 // format, or not matching the model of its own scene. what() names the file.
 class CheckpointError : public std::runtime_error {
  public:
