@@ -7,10 +7,10 @@
 // mid-plane x = const (11 % of the particles at 9^3, 4 % at 46^3) oscillates along z with
 // amplitude 0.2 dx, 0.03 dx per update at most (a cut's neighbourhood moving); 1 = the whole
 // half x > mid-plane does (the other half of a body cut through swinging). Particles beyond
-// the tolerance of MovedParticles every update; the cell list is rebuilt now and then.
+// the tolerance of MovedParticles every update.
 // Kernel (range "m5"): 0 = cone, support_ratio 1.5 (the default); 1 = M5, support_ratio 2.
 // Counters: per update on average, grid points recomputed, particles that caused a
-// recompute (MovedParticles), cell-list rebuilds, refits and full passes.
+// recompute (MovedParticles), refits and full passes.
 //
 //   build/bench/sphcut_bench --benchmark_filter=BM_DensityUpdate --benchmark_min_time=0.5
 #include <benchmark/benchmark.h>
@@ -64,7 +64,7 @@ void BM_DensityUpdate(benchmark::State& bench) {
   sphcut::DensityField field(settings, 1.0);
   std::vector<sphcut::Vec3> x = body.rest;
   field.update(x, body.contributes);
-  double recomputed = 0, moved = 0, rebuilds = 0, refits = 0, fulls = 0;
+  double recomputed = 0, moved = 0, refits = 0, fulls = 0;
   long step = 0;
   for (auto _ : bench) {
     ++step;
@@ -76,7 +76,6 @@ void BM_DensityUpdate(benchmark::State& bench) {
     const sphcut::DensityUpdateStatistics& s = field.last_update();
     recomputed += s.points_recomputed;
     moved += s.particles_moved;
-    rebuilds += s.cells_rebuilt;
     refits += s.refitted;
     fulls += s.full;
   }
@@ -85,7 +84,6 @@ void BM_DensityUpdate(benchmark::State& bench) {
   bench.counters["grid_points"] = static_cast<double>(field.grid().geometry.point_count());
   bench.counters["recomputed"] = recomputed / n;
   bench.counters["moved"] = moved / n;
-  bench.counters["rebuilds"] = rebuilds / n;
   bench.counters["refits"] = refits / n;
   bench.counters["fulls"] = fulls / n;
 }

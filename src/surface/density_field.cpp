@@ -9,6 +9,11 @@
 
 #include "sphcut/core/parallel.hpp"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+#include <omp.h>
+
 namespace sphcut {
 namespace {
 
@@ -19,13 +24,59 @@ template <class T>
   throw std::invalid_argument(message.str());
 }
 
-// A grid point costs about 50 ns, so below 16 * parallel_threshold points (~3 ms) a parallel
-// region is not worth its fork and join: on a loaded machine (2 cores, load 3.5) the
-// thesis-scale update (9261 points) took 7.6 ms on 2 threads against 0.45 ms on 1.
+// Below 16 * parallel_threshold grid points (or recomputed points) a parallel region is not
+// worth its fork and join: on a loaded machine (2 cores, load 3.5) the thesis-scale update
+// (9261 points) took 7.6 ms on 2 threads against 0.45 ms on 1.
 constexpr Index parallel_points = 16 * parallel_threshold;
+// Marked points are summarised in blocks of block_size^3 points, so that a particle whose
+// footprint (about 9^3 points at 128 cells across) meets no mark is skipped after a few
+// look-ups.
+constexpr Index block_size = 8;
+constexpr Index chunk = 64;  // terms computed at a time along a grid line
+
+// The points of one axis within `half` of coordinate c: [first, last] clamped to
+// [lo, hi], empty when last < first. Rounding may drop a point within an ulp of the
+// support, where W is below 1e-15 of its peak.
+std::pair<Index, Index> axis_range(Real c, Real half, Real origin, Real inverse_spacing, Index lo,
+                                   Index hi) {
+  const Real first = std::ceil((c - half - origin) * inverse_spacing);
+  const Real last = std::floor((c + half - origin) * inverse_spacing);
+  return {static_cast<Index>(std::clamp<Real>(first, Real(lo), Real(hi) + 1)),
+          static_cast<Index>(std::clamp<Real>(last, Real(lo) - 1, Real(hi)))};
+}
+
+// The cone's terms factor * max(0, 1 - |g - p| / R) at the points gx[q], q < count, of a
+// grid line at squared distance across2 from the particle. Eq. 2.9 without its constant
+// (in factor); max() is its support test. Two at a time with SSE2 (sqrtpd is correctly
+// rounded like std::sqrt, so both paths give the same bits, and std::sqrt would not
+// vectorise without -fno-math-errno).
+void cone_terms(const Real* gx, Index count, Real px, Real across2, Real factor,
+                Real inverse_radius, Real* term) {
+  Index q = 0;
+#if defined(__SSE2__)
+  const __m128d p = _mm_set1_pd(px), a = _mm_set1_pd(across2), f = _mm_set1_pd(factor);
+  const __m128d inverse = _mm_set1_pd(inverse_radius), one = _mm_set1_pd(1.0);
+  const __m128d zero = _mm_setzero_pd();
+  for (; q + 2 <= count; q += 2) {
+    const __m128d d = _mm_sub_pd(_mm_loadu_pd(gx + q), p);
+    const __m128d r = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(d, d), a));
+    const __m128d w = _mm_max_pd(_mm_sub_pd(one, _mm_mul_pd(r, inverse)), zero);
+    _mm_storeu_pd(term + q, _mm_mul_pd(f, w));
+  }
+#endif
+  for (; q < count; ++q) {
+    const Real d = gx[q] - px;
+    term[q] = factor * std::max(0.0, 1.0 - std::sqrt(d * d + across2) * inverse_radius);
+  }
+}
 
 bool positive_finite(Real value) { return value > 0 && std::isfinite(value); }
 bool non_negative_finite(Real value) { return value >= 0 && std::isfinite(value); }
+
+// Weight changed by more than tolerance relative to the recorded one.
+bool reweighted(Real now, Real recorded, Real tolerance) {
+  return std::abs(now - recorded) > tolerance * recorded;
+}
 
 }  // namespace
 
@@ -58,9 +109,6 @@ void validate(const DensityFieldSettings& settings) {
   if (settings.resolution < 1) {
     bad_setting("resolution", settings.resolution, "must be at least 1");
   }
-  if (!non_negative_finite(settings.skin_ratio)) {
-    bad_setting("skin_ratio", settings.skin_ratio, "must be non-negative and finite");
-  }
   if (!positive_finite(settings.iso)) {
     bad_setting("iso", settings.iso, "must be positive and finite");
   }
@@ -87,16 +135,20 @@ DensityField::DensityField(const DensityFieldSettings& settings, Real dx)
               : throw std::invalid_argument("DensityField: dx = " + std::to_string(dx) +
                                             " must be positive and finite")),
       mass_(dx * dx * dx),
-      kernel_(settings.kernel, settings.support_ratio * dx),
-      skin_(settings.skin_ratio * dx) {}
+      kernel_(settings.kernel, settings.support_ratio * dx) {}
 
 const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
-                                       const std::vector<std::uint8_t>& contributes) {
+                                       const std::vector<std::uint8_t>& contributes,
+                                       const std::vector<Real>* weights) {
   const Index n = static_cast<Index>(positions.size());
   if (contributes.size() != positions.size()) {
     throw std::invalid_argument("DensityField::update: " + std::to_string(positions.size()) +
                                 " positions but " + std::to_string(contributes.size()) +
                                 " contribution flags");
+  }
+  if (weights != nullptr && weights->size() != positions.size()) {
+    throw std::invalid_argument("DensityField::update: " + std::to_string(positions.size()) +
+                                " positions but " + std::to_string(weights->size()) + " weights");
   }
   for (Index p = 0; p < n; ++p) {
     if (!positions[p].allFinite()) {
@@ -105,10 +157,21 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
               << positions[p].transpose() << ")";
       throw std::invalid_argument(message.str());
     }
+    if (weights != nullptr && !non_negative_finite((*weights)[p])) {
+      std::ostringstream message;
+      message << "DensityField::update: weight of particle " << p << " = " << (*weights)[p]
+              << " must be non-negative and finite";
+      throw std::invalid_argument(message.str());
+    }
   }
   last_ = {};
   const bool restart = updates_ == 0 || static_cast<Index>(previous_mask_.size()) != n;
   if (restart) previous_mask_.assign(n, 0);
+  if (weights != nullptr) {
+    weight_ = *weights;
+  } else {
+    weight_.assign(n, 1.0);
+  }
 
   std::vector<std::uint8_t>& mask = current_mask_;
   mask.resize(n);
@@ -139,23 +202,18 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     ++refits_;
     last_.refitted = true;
   }
-  // Verlet-skin rule: the cells stay valid while no member has moved skin/2 since binning.
-  const Real half_skin = 0.5 * skin_;
-  if (refit || last_.mask_changes > 0 || cells_.member_count() == 0 ||
-      cells_.max_drift_squared(positions) > half_skin * half_skin) {
-    cells_.build(positions, mask, kernel_.support_radius() + skin_);
-    last_.cells_rebuilt = true;
-  }
-  cells_.refresh(positions);
+  gather_members(positions);
 
   const DensityUpdateMode mode = settings_.mode;
   const bool full =
       refit || mode == DensityUpdateMode::Full ||
       (mode == DensityUpdateMode::NearIso && updates_since_full_ + 1 >= settings_.full_every);
+  const Real tolerance = settings_.move_tolerance;
   balls_.clear();
   if (full) {
     recompute_all();
     recorded_position_ = positions;
+    recorded_weight_ = weight_;
     full_pass_position_ = positions;
     drift_since_full_.assign(n, 0);
     updates_since_full_ = 0;
@@ -163,33 +221,37 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
   } else if (mode == DensityUpdateMode::MovedParticles) {
     // Between recomputes a particle stays within move_tolerance of its recorded position,
     // so every point that holds its contribution lies within R + tolerance of that.
-    const Real tolerance = settings_.move_tolerance * dx_;
+    const Real reach = tolerance * dx_;
     const Real radius = kernel_.support_radius();
     for (Index p = 0; p < n; ++p) {
       const bool was = previous_mask_[p] != 0, now = mask[p] != 0;
       if (!was && !now) continue;
+      const bool heavier = was && now && reweighted(weight_[p], recorded_weight_[p], tolerance);
       const bool moved =
           was && now &&
-          (positions[p] - recorded_position_[p]).squaredNorm() > tolerance * tolerance;
+          ((positions[p] - recorded_position_[p]).squaredNorm() > reach * reach || heavier);
       if (!moved && was == now) continue;
       ++last_.particles_moved;
+      last_.weight_changes += heavier;
       const Real step = (positions[p] - recorded_position_[p]).norm();
       if (moved && step <= radius) {
         // One ball around the midpoint holds both (and only a little more).
         balls_.push_back(
-            {0.5 * (positions[p] + recorded_position_[p]), radius + tolerance + 0.5 * step});
+            {0.5 * (positions[p] + recorded_position_[p]), radius + reach + 0.5 * step});
       } else {
-        if (was) balls_.push_back({recorded_position_[p], radius + tolerance});
+        if (was) balls_.push_back({recorded_position_[p], radius + reach});
         if (now) balls_.push_back({positions[p], radius});
       }
       recorded_position_[p] = positions[p];
+      recorded_weight_[p] = weight_[p];
     }
     mark_balls();
     recompute_marked_and_band(false);
   } else {
     // NearIso: a point outside the band may hold a particle's contribution from any update
-    // since the last full pass, so a particle that stops contributing clears the points
-    // within R of everywhere it has been since: R + its largest drift from then.
+    // since the last full pass, so a particle that stops contributing, or whose weight
+    // changed, clears the points within R of everywhere it has been since: R + its
+    // largest drift from then. Those then hold it as it is now, as after a full pass.
     const Real radius = kernel_.support_radius();
     for (Index p = 0; p < n; ++p) {
       const bool was = previous_mask_[p] != 0, now = mask[p] != 0;
@@ -197,12 +259,15 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
         drift_since_full_[p] =
             std::max(drift_since_full_[p], (positions[p] - full_pass_position_[p]).norm());
       }
-      if (was == now) continue;
+      const bool heavier = was && now && reweighted(weight_[p], recorded_weight_[p], tolerance);
+      if (was == now && !heavier) continue;
+      last_.weight_changes += heavier;
       if (was) balls_.push_back({full_pass_position_[p], radius + drift_since_full_[p]});
       if (now) {
-        balls_.push_back({positions[p], radius});
+        if (!was) balls_.push_back({positions[p], radius});
         full_pass_position_[p] = positions[p];
         drift_since_full_[p] = 0;
+        recorded_weight_[p] = weight_[p];
       }
     }
     mark_balls();
@@ -265,20 +330,71 @@ void DensityField::fit_grid(const Vec3& lo, const Vec3& hi) {
   const Index lines = g.points[1] * g.points[2];
   grid_.values.assign(g.point_count(), 0.0);
   marked_.assign(g.point_count(), 0);
-  line_marked_.assign(lines, 0);
+  line_first_.assign(lines, g.points[0]);
+  line_last_.assign(lines, -1);
   line_in_band_.assign(lines, 0);
+  for (int a = 0; a < 3; ++a) blocks_[a] = (g.points[a] + block_size - 1) / block_size;
+  block_marked_.assign(std::size_t(blocks_[0]) * blocks_[1] * blocks_[2], 0);
+  // The same expressions as GridGeometry::point, so brute force sees the same points.
+  std::vector<Real>* axes[3] = {&grid_x_, &grid_y_, &grid_z_};
+  for (int a = 0; a < 3; ++a) {
+    axes[a]->resize(g.points[a]);
+    for (Index i = 0; i < g.points[a]; ++i) (*axes[a])[i] = g.origin[a] + spacing * Real(i);
+  }
+}
+
+void DensityField::gather_members(const std::vector<Vec3>& positions) {
+  const Real constant = kernel_.kind() == DisplayKernelKind::Cone ? kernel_.value(0.0) : 1.0;
+  member_x_.clear();
+  member_y_.clear();
+  member_z_.clear();
+  member_factor_.clear();
+  for (Index p = 0; p < static_cast<Index>(positions.size()); ++p) {
+    if (!current_mask_[p]) continue;
+    member_x_.push_back(positions[p][0]);
+    member_y_.push_back(positions[p][1]);
+    member_z_.push_back(positions[p][2]);
+    member_factor_.push_back(weight_[p] * mass_ * constant);
+  }
+}
+
+std::pair<Index, Index> DensityField::slab(int thread, int threads) const {
+  const Index nz = grid_.geometry.points[2];
+  const auto boundary = [&](int t) -> Index {
+    if (t == 0) return 0;
+    if (t == threads) return nz;
+    const Index target = static_cast<Index>(double(plane_work_[nz]) * double(t) / double(threads));
+    return static_cast<Index>(std::lower_bound(plane_work_.begin(), plane_work_.end(), target) -
+                              plane_work_.begin());
+  };
+  return {std::min(boundary(thread), nz), std::min(boundary(thread + 1), nz)};
 }
 
 void DensityField::recompute_all() {
-  const Index nx = grid_.geometry.points[0];
-  const Index lines = grid_.geometry.points[1] * grid_.geometry.points[2];
+  const GridGeometry& g = grid_.geometry;
+  const Index nx = g.points[0], ny = g.points[1], nz = g.points[2];
   const bool track_band = settings_.mode == DensityUpdateMode::NearIso;
-#pragma omp parallel for schedule(static) if (lines * nx >= parallel_points)
-  for (Index line = 0; line < lines; ++line) {
-    compute_run(line, 0, nx);
-    if (track_band) line_in_band_[line] = line_has_band_point(line);
+  // A plane's work is about the number of particles centred on it.
+  plane_work_.assign(nz + 1, 0);
+  const Real inverse_spacing = 1.0 / g.spacing;
+  for (const Real z : member_z_) {
+    const Real k = std::round((z - g.origin[2]) * inverse_spacing);
+    ++plane_work_[1 + static_cast<Index>(std::clamp<Real>(k, 0, Real(nz - 1)))];
   }
-  last_.points_recomputed = lines * nx;
+  for (Index k = 0; k < nz; ++k) plane_work_[k + 1] += plane_work_[k];
+#pragma omp parallel if (g.point_count() >= parallel_points)
+  {
+    const auto [k_begin, k_end] = slab(omp_get_thread_num(), omp_get_num_threads());
+    const std::size_t plane = std::size_t(nx) * ny;
+    std::fill(grid_.values.begin() + std::ptrdiff_t(plane * k_begin),
+              grid_.values.begin() + std::ptrdiff_t(plane * k_end), 0.0);
+    scatter(k_begin, k_end, false);
+    if (track_band) {
+      for (Index line = k_begin * ny; line < k_end * ny; ++line)
+        line_in_band_[line] = line_has_band_point(line);
+    }
+  }
+  last_.points_recomputed = g.point_count();
 }
 
 bool DensityField::line_has_band_point(Index line) const {
@@ -339,135 +455,162 @@ void DensityField::mark_balls() {
         const Index line = j + ny * k;
         std::fill(marked_.begin() + std::ptrdiff_t(line) * nx + i0,
                   marked_.begin() + std::ptrdiff_t(line) * nx + i1 + 1, std::uint8_t{1});
-        line_marked_[line] = 1;
+        line_first_[line] = std::min(line_first_[line], i0);
+        line_last_[line] = std::max(line_last_[line], i1);
       }
     }
   }
+}
+
+void DensityField::mark_band() {
+  // Band membership is judged by the previous values, before any point is zeroed.
+  const Index nx = grid_.geometry.points[0];
+  const Index lines = grid_.geometry.points[1] * grid_.geometry.points[2];
+  const Real iso = iso_value(), band = settings_.iso_band;
+#pragma omp parallel for schedule(static) if (lines * nx >= 4 * parallel_points)
+  for (Index line = 0; line < lines; ++line) {
+    if (!line_in_band_[line]) continue;
+    const Real* row = grid_.values.data() + std::size_t(line) * nx;
+    std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
+    Index first = line_first_[line], last = line_last_[line];
+    for (Index i = 0; i < nx; ++i) {
+      if (std::abs(row[i] - iso) > band) continue;
+      mark[i] = 1;
+      first = std::min(first, i);
+      last = std::max(last, i);
+    }
+    line_first_[line] = first;
+    line_last_[line] = last;
+  }
+}
+
+void DensityField::summarise_marks() {
+  // Per-plane counts of marked points (the work of the scatter) and the marked blocks.
+  const Index nx = grid_.geometry.points[0], ny = grid_.geometry.points[1];
+  const Index nz = grid_.geometry.points[2];
+  plane_work_.assign(nz + 1, 0);
+  std::fill(block_marked_.begin(), block_marked_.end(), std::uint8_t{0});
+  for (Index k = 0; k < nz; ++k) {
+    Index count = 0;
+    for (Index j = 0; j < ny; ++j) {
+      const Index line = j + ny * k;
+      if (line_last_[line] < line_first_[line]) continue;
+      const std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
+      for (Index i = line_first_[line]; i <= line_last_[line]; ++i) count += mark[i];
+      const std::size_t row =
+          std::size_t(blocks_[0]) * (j / block_size + blocks_[1] * (k / block_size));
+      for (Index b = line_first_[line] / block_size; b <= line_last_[line] / block_size; ++b)
+        block_marked_[row + std::size_t(b)] = 1;
+    }
+    plane_work_[k + 1] = plane_work_[k] + count;
+  }
+  marked_count_ = plane_work_[nz];
 }
 
 void DensityField::recompute_marked_and_band(bool use_band) {
-  const Index nx = grid_.geometry.points[0];
-  const Index lines = grid_.geometry.points[1] * grid_.geometry.points[2];
-  lines_.clear();
-  for (Index line = 0; line < lines; ++line) {
-    if (line_marked_[line] || (use_band && line_in_band_[line])) lines_.push_back(line);
-  }
-  const Index visits = static_cast<Index>(lines_.size());
-  const Real iso = iso_value(), band = settings_.iso_band;
-  const Real reach = kernel_.support_radius() + 0.5 * skin_;
-  const Index merge_gap =
-      std::max<Index>(1, static_cast<Index>(std::ceil(2 * reach / grid_.geometry.spacing)));
-  Index recomputed = 0;
-#pragma omp parallel for schedule(static) reduction(+ : recomputed) \
-    if (visits * nx >= parallel_points)
-  for (Index v = 0; v < visits; ++v) {
-    const Index line = lines_[v];
-    Real* row = grid_.values.data() + std::size_t(line) * nx;
-    std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
-    // Band membership is read before the run containing the point is recomputed and
-    // runs go left to right, so every point is judged by its previous value.
-    const auto wanted = [&](Index i) {
-      return mark[i] != 0 || (use_band && std::abs(row[i] - iso) <= band);
-    };
-    for (Index i = 0; i < nx;) {
-      if (!wanted(i)) {
-        ++i;
-        continue;
-      }
-      // Runs closer than merge_gap are computed as one: a run's fixed cost (scanning the
-      // cells around it) is that of about as many points.
-      const Index begin = i;
-      Index end = i + 1;
-      for (Index next = end; next < nx && next - end < merge_gap; ++next) {
-        if (wanted(next)) end = next + 1;
-      }
-      compute_run(line, begin, end);
-      recomputed += end - begin;
-      i = end;
-    }
-    std::fill(mark, mark + nx, std::uint8_t{0});
-    line_marked_[line] = 0;
-    if (use_band) line_in_band_[line] = line_has_band_point(line);
-  }
-  last_.points_recomputed = recomputed;
-}
-
-void DensityField::compute_run(Index line, Index i_begin, Index i_end) {
   const GridGeometry& g = grid_.geometry;
   const Index nx = g.points[0], ny = g.points[1];
-  Real* out = grid_.values.data() + std::size_t(line) * nx;
-  std::fill(out + i_begin, out + i_end, 0.0);
-  const Real s = g.spacing, ox = g.origin[0];
-  // The same expressions as GridGeometry::point, so brute force sees the same points.
-  const Real y = g.origin[1] + s * Real(line % ny);
-  const Real z = g.origin[2] + s * Real(line / ny);
+  if (use_band) mark_band();
+  summarise_marks();
+  last_.points_recomputed = marked_count_;
+  if (marked_count_ == 0) return;
+#pragma omp parallel if (marked_count_ >= parallel_points)
+  {
+    const auto [k_begin, k_end] = slab(omp_get_thread_num(), omp_get_num_threads());
+    for (Index line = k_begin * ny; line < k_end * ny; ++line) {
+      if (line_last_[line] < line_first_[line]) continue;
+      Real* row = grid_.values.data() + std::size_t(line) * nx;
+      const std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
+      for (Index i = line_first_[line]; i <= line_last_[line]; ++i)
+        if (mark[i]) row[i] = 0;
+    }
+    scatter(k_begin, k_end, true);
+    for (Index line = k_begin * ny; line < k_end * ny; ++line) {
+      if (line_last_[line] < line_first_[line]) continue;
+      std::fill(marked_.begin() + std::ptrdiff_t(line) * nx + line_first_[line],
+                marked_.begin() + std::ptrdiff_t(line) * nx + line_last_[line] + 1,
+                std::uint8_t{0});
+      line_first_[line] = nx;
+      line_last_[line] = -1;
+      if (use_band) line_in_band_[line] = line_has_band_point(line);
+    }
+  }
+}
+
+void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
+  if (k_end <= k_begin) return;
+  const GridGeometry& g = grid_.geometry;
+  const Index nx = g.points[0], ny = g.points[1];
+  const Real* gx = grid_x_.data();
+  const Real* gy = grid_y_.data();
+  const Real* gz = grid_z_.data();
+  const Real inverse_spacing = 1.0 / g.spacing;
   const Real radius = kernel_.support_radius(), radius2 = kernel_.support_radius_squared();
-  // Particles may have moved skin/2 since they were binned (PointCells).
-  const Real reach = radius + 0.5 * skin_;
-  const auto [cz0, cz1] = cells_.cell_range(2, z - reach, z + reach);
-  const auto [cy0, cy1] = cells_.cell_range(1, y - reach, y + reach);
-  const auto [cx0, cx1] =
-      cells_.cell_range(0, ox + s * Real(i_begin) - reach, ox + s * Real(i_end - 1) + reach);
-  if (cz1 < cz0 || cy1 < cy0 || cx1 < cx0) return;
-  const Real* px = cells_.x();
-  const Real* py = cells_.y();
-  const Real* pz = cells_.z();
-  const Real inverse_spacing = 1.0 / s;
   const Real inverse_radius = 1.0 / radius;
   const bool cone = kernel_.kind() == DisplayKernelKind::Cone;
-  // Particles outside these x bounds miss every point of the run (short runs of the
-  // incremental modes would otherwise set up many empty chords).
-  const Real run_low = ox + s * Real(i_begin) - radius;
-  const Real run_high = ox + s * Real(i_end - 1) + radius;
-  // Cells in linear order (x fastest; a row of cells is one contiguous member range), so
-  // each point sums its particles in the same order whatever run it is computed in.
-  constexpr Index chunk = 256;
-  Index reaching[chunk];
-  for (Index cz = cz0; cz <= cz1; ++cz) {
-    for (Index cy = cy0; cy <= cy1; ++cy) {
-      const Index row_end = cells_.cell_start(cells_.cell_index(cx1, cy, cz) + 1);
-      for (Index m_begin = cells_.cell_start(cells_.cell_index(cx0, cy, cz)); m_begin < row_end;
-           m_begin += chunk) {
-        // The candidates that reach the line, picked branch-free: about one in five does,
-        // at random, so a branch would mispredict often.
-        const Index m_end = std::min(row_end, m_begin + chunk);
-        Index count = 0;
-        for (Index m = m_begin; m < m_end; ++m) {
-          const Real dy = y - py[m], dz = z - pz[m];
-          reaching[count] = m;
-          count += (dy * dy + dz * dz < radius2) & (px[m] > run_low) & (px[m] < run_high);
+  Real term[chunk];
+  const Index members = static_cast<Index>(member_x_.size());
+  // Members in index order, so that every point sums them in that order.
+  for (Index m = 0; m < members; ++m) {
+    const Real px = member_x_[m], py = member_y_[m], pz = member_z_[m];
+    const auto [k0, k1] = axis_range(pz, radius, g.origin[2], inverse_spacing, k_begin, k_end - 1);
+    if (k1 < k0) continue;
+    if (masked) {
+      // Skip the member unless its footprint's box meets a marked block.
+      const auto [i0, i1] = axis_range(px, radius, g.origin[0], inverse_spacing, 0, nx - 1);
+      const auto [j0, j1] = axis_range(py, radius, g.origin[1], inverse_spacing, 0, ny - 1);
+      bool touches = false;
+      for (Index bk = k0 / block_size; bk <= k1 / block_size && !touches; ++bk)
+        for (Index bj = j0 / block_size; bj <= j1 / block_size && !touches; ++bj)
+          for (Index bi = i0 / block_size; bi <= i1 / block_size && !touches; ++bi)
+            touches =
+                block_marked_[std::size_t(bi) + std::size_t(blocks_[0]) * (bj + blocks_[1] * bk)] !=
+                0;
+      if (!touches) continue;
+    }
+    const Real factor = member_factor_[m];
+    for (Index k = k0; k <= k1; ++k) {
+      const Real dz = gz[k] - pz;
+      const Real in_plane = radius2 - dz * dz;
+      if (in_plane <= 0) continue;
+      const auto [j0, j1] =
+          axis_range(py, std::sqrt(in_plane), g.origin[1], inverse_spacing, 0, ny - 1);
+      for (Index j = j0; j <= j1; ++j) {
+        const Index line = j + ny * k;
+        Index lo = 0, hi = nx - 1;
+        if (masked) {
+          lo = line_first_[line];
+          hi = line_last_[line];
+          if (hi < lo) continue;
         }
-        for (Index c = 0; c < count; ++c) {
-          const Index m = reaching[c];
-          const Real dy = y - py[m], dz = z - pz[m];
-          const Real across2 = dy * dy + dz * dz;
-          // The points on the chord of the support along this line. A point that rounding
-          // moves across a chord end lies within an ulp of the support, where W is below
-          // 1e-15 of its peak; the kernel's own support test guards the ends.
-          const Real half_chord = std::sqrt(radius2 - across2);
-          const Real first = std::ceil((px[m] - half_chord - ox) * inverse_spacing);
-          const Real last = std::floor((px[m] + half_chord - ox) * inverse_spacing);
-          const Index i0 = static_cast<Index>(std::clamp<Real>(first, Real(i_begin), Real(i_end)));
-          const Index i1 =
-              static_cast<Index>(std::clamp<Real>(last, Real(i_begin - 1), Real(i_end - 1)));
+        const Real dy = gy[j] - py;
+        const Real across2 = dy * dy + dz * dz;
+        if (across2 >= radius2) continue;
+        // The points on the chord of the support along this line.
+        const auto [i0, i1] =
+            axis_range(px, std::sqrt(radius2 - across2), g.origin[0], inverse_spacing, lo, hi);
+        Real* out = grid_.values.data() + std::size_t(line) * nx;
+        const std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
+        for (Index c0 = i0; c0 <= i1; c0 += chunk) {
+          const Index count = std::min(chunk, i1 + 1 - c0);
           if (cone) {
-            // Eq. 2.9 without its constant (applied below); max() is its support test.
-            for (Index i = i0; i <= i1; ++i) {
-              const Real ddx = ox + s * Real(i) - px[m];
-              out[i] += std::max(0.0, 1.0 - std::sqrt(ddx * ddx + across2) * inverse_radius);
-            }
+            cone_terms(gx + c0, count, px, across2, factor, inverse_radius, term);
           } else {
-            for (Index i = i0; i <= i1; ++i) {
-              const Real ddx = ox + s * Real(i) - px[m];
-              out[i] += kernel_.value_squared(ddx * ddx + across2);
+            for (Index q = 0; q < count; ++q) {
+              const Real d = gx[c0 + q] - px;
+              term[q] = factor * kernel_.value_squared(d * d + across2);
             }
+          }
+          if (masked) {
+            // Adding 0 leaves an unmarked point's bits as they are (values are >= 0).
+            for (Index q = 0; q < count; ++q) out[c0 + q] += mark[c0 + q] ? term[q] : 0.0;
+          } else {
+            for (Index q = 0; q < count; ++q) out[c0 + q] += term[q];
           }
         }
       }
     }
   }
-  const Real scale = cone ? mass_ * kernel_.value(0.0) : mass_;
-  for (Index i = i_begin; i < i_end; ++i) out[i] *= scale;
 }
 
 }  // namespace sphcut

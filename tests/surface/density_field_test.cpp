@@ -27,9 +27,10 @@ std::vector<Vec3> lattice(int n, double dx, const Vec3& corner = Vec3::Zero()) {
   return x;
 }
 
-// Thesis Eq. 2.8 by brute force, O(points x particles), particles in index order.
+// Thesis Eq. 2.8 by brute force, O(points x particles), particles in index order, masses
+// weight * particle_mass.
 std::vector<double> brute_force(const DensityField& field, const std::vector<Vec3>& x,
-                                const Mask& mask) {
+                                const Mask& mask, const std::vector<double>* weights = nullptr) {
   const GridGeometry& g = field.grid().geometry;
   std::vector<double> rho(g.point_count(), 0.0);
   for (Index k = 0; k < g.points[2]; ++k)
@@ -38,7 +39,9 @@ std::vector<double> brute_force(const DensityField& field, const std::vector<Vec
         const Vec3 p = g.point(i, j, k);
         double sum = 0;
         for (std::size_t b = 0; b < x.size(); ++b)
-          if (mask[b]) sum += field.particle_mass() * field.kernel().value((p - x[b]).norm());
+          if (mask[b])
+            sum += (weights ? (*weights)[b] : 1.0) * field.particle_mass() *
+                   field.kernel().value((p - x[b]).norm());
         rho[g.index(i, j, k)] = sum;
       }
   return rho;
@@ -48,8 +51,8 @@ std::vector<double> brute_force(const DensityField& field, const std::vector<Vec
 // orders (and square distances with different groupings): rounding of ~30 terms of size
 // <= 1, so anything above 1e-12 is a missing or wrong term.
 double max_error_vs_brute_force(const DensityField& field, const std::vector<Vec3>& x,
-                                const Mask& mask) {
-  const std::vector<double> expected = brute_force(field, x, mask);
+                                const Mask& mask, const std::vector<double>* weights = nullptr) {
+  const std::vector<double> expected = brute_force(field, x, mask, weights);
   double worst = 0;
   for (std::size_t p = 0; p < expected.size(); ++p)
     worst = std::max(worst, std::abs(field.grid().values[p] - expected[p]));
@@ -101,7 +104,6 @@ TEST(DensityField, ValidateNamesTheFieldAndValue) {
             std::string::npos);
   EXPECT_NE(message([](auto& s) { s.iso = 0; }).find("iso = 0"), std::string::npos);
   EXPECT_NE(message([](auto& s) { s.slack_cells = 1; }).find("slack_cells = 1"), std::string::npos);
-  EXPECT_NE(message([](auto& s) { s.skin_ratio = -1; }).find("skin_ratio"), std::string::npos);
   EXPECT_EQ(message([](auto&) {}), "no throw");
   EXPECT_THROW(DensityField(DensityFieldSettings{}, 0.0), std::invalid_argument);
   const DensityField field(DensityFieldSettings{}, 0.5);
@@ -147,7 +149,7 @@ TEST(DensityField, MatchesBruteForceOnRandomPositionsAndMask) {
   }
 }
 
-TEST(DensityField, MatchesBruteForceAfterMovesWithAndWithoutCellRebuilds) {
+TEST(DensityField, MatchesBruteForceAfterSmallAndLargeMoves) {
   for (const DisplayKernelKind kind : {DisplayKernelKind::Cone, DisplayKernelKind::M5}) {
     const double dx = 0.4;
     std::vector<Vec3> x = lattice(7, dx);
@@ -156,19 +158,15 @@ TEST(DensityField, MatchesBruteForceAfterMovesWithAndWithoutCellRebuilds) {
     field.update(x, mask);
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> jitter(-1.0, 1.0);
-    // Steps of 0.05 dx per axis move no particle skin/2 = 0.25 dx in the first few updates
-    // (no rebuild); a step of 0.4 dx forces one.
-    bool saw_kept = false, saw_rebuilt = false;
+    // Steps of 0.05 dx per axis, then one of 0.4 dx (the field keeps no particle structure
+    // that could go stale: each update scatters from the current positions).
     for (int update = 0; update < 4; ++update) {
       const double amplitude = update == 3 ? 0.4 * dx : 0.05 * dx;
       for (Vec3& p : x) p += amplitude * Vec3(jitter(rng), jitter(rng), jitter(rng));
       field.update(x, mask);
-      (field.last_update().cells_rebuilt ? saw_rebuilt : saw_kept) = true;
       EXPECT_LT(max_error_vs_brute_force(field, x, mask), 1e-12) << to_string(kind) << update;
       expect_outer_points_zero(field.grid());
     }
-    EXPECT_TRUE(saw_kept);
-    EXPECT_TRUE(saw_rebuilt);
   }
 }
 
@@ -378,6 +376,99 @@ TEST(DensityField, NearIsoClearsWhereARemovedParticleHasBeenSinceTheFullPass) {
   field.update(x, mask);
   ASSERT_FALSE(field.last_update().full);
   EXPECT_LT(max_error_vs_brute_force(field, x, mask), 1e-12);
+}
+
+TEST(DensityField, WeightsScaleTheMasses) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> coordinate(-1.0, 2.0), weight(0.0, 2.0);
+  std::vector<Vec3> x(250);
+  std::vector<double> w(x.size());
+  Mask mask(x.size());
+  for (std::size_t p = 0; p < x.size(); ++p) {
+    x[p] = Vec3(coordinate(rng), coordinate(rng), 0.5 * coordinate(rng));
+    w[p] = p % 10 == 0 ? 0.0 : weight(rng);
+    mask[p] = rng() % 5 != 0;
+  }
+  for (const DisplayKernelKind kind : {DisplayKernelKind::Cone, DisplayKernelKind::M5}) {
+    DensityField field(settings_for(kind, 18), 0.3);
+    field.update(x, mask, &w);
+    EXPECT_LT(max_error_vs_brute_force(field, x, mask, &w), 1e-12) << to_string(kind);
+    expect_outer_points_zero(field.grid());
+  }
+  // A uniform weight 2 doubles the field exactly (a power of two scales every term).
+  DensityField ones(DensityFieldSettings{}, 0.3), twos(DensityFieldSettings{}, 0.3);
+  const std::vector<double> two(x.size(), 2.0);
+  ones.update(x, mask);
+  twos.update(x, mask, &two);
+  ASSERT_EQ(ones.grid().values.size(), twos.grid().values.size());
+  for (std::size_t at = 0; at < ones.grid().values.size(); ++at)
+    ASSERT_EQ(twos.grid().values[at], 2 * ones.grid().values[at]) << at;
+  EXPECT_GT(*std::max_element(twos.grid().values.begin(), twos.grid().values.end()), 0.0);
+}
+
+TEST(DensityField, IncrementalModesPickUpWeightChanges) {
+  // Nothing moves; one interior particle and one face particle change weight (beyond the
+  // tolerance), another particle by less than it. Each mode must then match brute force with
+  // the new weights everywhere but near the small change, and exactly so for Full.
+  const double dx = 0.5;
+  const std::vector<Vec3> x = lattice(8, dx);
+  const Mask mask(x.size(), 1);
+  const std::size_t interior = 3 * 64 + 4 * 8 + 3, face = 2 * 64 + 3 * 8 + 0,
+                    slight = 5 * 64 + 5 * 8 + 5;
+  for (const DensityUpdateMode mode :
+       {DensityUpdateMode::Full, DensityUpdateMode::MovedParticles, DensityUpdateMode::NearIso}) {
+    DensityFieldSettings s = settings_for(DisplayKernelKind::Cone, 14, mode);
+    s.move_tolerance = 0.01;
+    DensityField field(s, dx);
+    std::vector<double> w(x.size(), 1.0);
+    field.update(x, mask, &w);
+    field.update(x, mask, &w);
+    w[interior] = 1.5;
+    w[face] = 0.2;
+    w[slight] = 1.005;  // below the 1 % tolerance
+    field.update(x, mask, &w);
+    EXPECT_EQ(field.last_update().full, mode == DensityUpdateMode::Full) << to_string(mode);
+    if (mode != DensityUpdateMode::Full) {
+      EXPECT_EQ(field.last_update().weight_changes, 2) << to_string(mode);
+    }
+    // The slight change may be missed: by at most its mass change times the peak of W.
+    const double allowed = mode == DensityUpdateMode::Full
+                               ? 1e-12
+                               : 0.005 * field.particle_mass() * field.kernel().value(0) + 1e-12;
+    EXPECT_LT(max_error_vs_brute_force(field, x, mask, &w), allowed) << to_string(mode);
+    // Only the changed particles' neighbourhoods are recomputed (plus NearIso's band).
+    if (mode == DensityUpdateMode::MovedParticles) {
+      EXPECT_LT(field.last_update().points_recomputed, field.grid().geometry.point_count() / 10);
+    }
+    // Weights back to 1 (all beyond the tolerance now, relative to what was recorded but
+    // the slight one): the field is the unweighted one again, up to the slight change.
+    std::vector<double> back(x.size(), 1.0);
+    field.update(x, mask, &back);
+    EXPECT_LT(max_error_vs_brute_force(field, x, mask), allowed) << to_string(mode);
+  }
+}
+
+TEST(DensityField, RejectsBadWeights) {
+  DensityField field(DensityFieldSettings{}, 1.0);
+  const std::vector<Vec3> x = lattice(3, 1.0);
+  const Mask mask(x.size(), 1);
+  std::vector<double> w(x.size(), 1.0);
+  const std::vector<double> short_weights(x.size() - 1, 1.0);
+  EXPECT_THROW(field.update(x, mask, &short_weights), std::invalid_argument);
+  for (const double bad :
+       {-0.5, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    w[7] = bad;
+    try {
+      field.update(x, mask, &w);
+      ADD_FAILURE() << "no throw for " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("particle 7"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(field.update_count(), 0) << "a rejected update changes nothing";
+  w[7] = 0.0;  // zero is allowed: the particle adds nothing
+  field.update(x, mask, &w);
+  EXPECT_LT(max_error_vs_brute_force(field, x, mask, &w), 1e-12);
 }
 
 TEST(DensityField, OneAndTwoThreadsAreBitIdentical) {

@@ -10,18 +10,20 @@
 // particle comes within R + one spacing of its edge or when it has become more than
 // shrink_cells too large on a side.
 //
-// Grid points gather from a cell list on current positions (point_cells.hpp; rebuilt when
-// a particle has moved skin/2 since the last build, when the mask changes and on a refit)
-// and sum the particles in cell order, one grid line (fixed j, k) at a time: the result
-// of a point does not depend on which other points are computed with it or on the thread
-// count. A refit may change the spacing (the body's longest side always spans
-// `resolution` cells).
+// Each contributing particle scatters m_b W(x - x_b) onto the grid points within R of its
+// CURRENT position (its footprint: a ball of about (4/3) pi (R / spacing)^3 points), so no
+// particle neighbour structure is needed and none can go stale. The grid is split into
+// z-slabs, each owned by one thread, and every thread visits the particles in index order:
+// each point sums its particles in index order, whatever the thread count and whichever
+// other points are computed with it, so a recomputed point equals what Full gives with the
+// same positions bit for bit. A refit may change the spacing (the body's longest side
+// always spans `resolution` cells).
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "sphcut/core/types.hpp"
 #include "sphcut/surface/display_kernel.hpp"
-#include "sphcut/surface/point_cells.hpp"
 #include "sphcut/surface/scalar_grid.hpp"
 
 namespace sphcut {
@@ -30,13 +32,17 @@ enum class DensityUpdateMode : std::uint8_t {
   // Every update recomputes every grid point.
   Full,
   // Thesis 4.2 (mode b): only particles that moved more than move_tolerance since they
-  // last caused a recompute, or whose mask changed, cause one: of the grid points within
+  // last caused a recompute, whose weight changed by more than move_tolerance (relative)
+  // since then, or whose mask changed, cause one: of the grid points within
   // R + move_tolerance of where they were then and within R of where they are now. Every
-  // value is then the exact density of the particles displaced by at most move_tolerance.
+  // value is then the exact density of the particles displaced by at most move_tolerance
+  // and weighted within move_tolerance (relative) of their current weights.
   MovedParticles,
   // Thesis 5.2 (mode c): only the points whose previous value lay within iso +- iso_band
   // are recomputed (plus those a mask change touches), with a full pass every full_every
   // updates and after any refit. Points outside the band may lag until the next full pass.
+  // A particle whose weight changed by more than move_tolerance (relative) since the last
+  // full pass is handled like a mask change: every point that may hold it is recomputed.
   NearIso,
 };
 
@@ -50,10 +56,10 @@ struct DensityFieldSettings {
   Index slack_cells = 2;   // cells beyond R on each side; >= 2 so that a body can move
                            // by at least one cell before the grid is refitted
   Index shrink_cells = 3;  // refit when a side has this many cells more slack than needed
-  Real skin_ratio = 0.5;   // cell-list skin / dx: rebuilt when a particle moved skin/2
   Real iso = 0.8;          // fraction of the rest density (thesis 5.1); mode NearIso only
   DensityUpdateMode mode = DensityUpdateMode::Full;
-  Real move_tolerance = 0.001;  // mode MovedParticles: in units of dx (thesis 5.2: 0.001)
+  Real move_tolerance = 0.001;  // modes MovedParticles and NearIso: in units of dx
+                                // (thesis 5.2: 0.001) for moves, relative for weights
   // Mode NearIso, in units of the rest density. The thesis (5.2) used 0.19, but the default
   // kernel's interior dips to 0.938 (display_kernel.hpp), so 0.8 + 0.19 takes in much of
   // the interior: a resting 46^3 lattice on 2.1M points had 482k points in that band
@@ -69,25 +75,29 @@ struct DensityUpdateStatistics {
   Index points_recomputed = 0;
   Index particles_moved = 0;  // MovedParticles: particles that caused a recompute
   Index mask_changes = 0;     // particles that started or stopped contributing
-  bool cells_rebuilt = false;
+  Index weight_changes = 0;   // incremental modes: contributing particles whose weight
+                              // changed by more than move_tolerance (relative)
   bool refitted = false;
   bool full = false;  // every point recomputed
 };
 
 class DensityField {
  public:
-  // dx: lattice spacing; masses are dx^3 (rho_init = 1), R = support_ratio * dx.
+  // dx: lattice spacing; masses are weight * dx^3 (rho_init = 1), R = support_ratio * dx.
   // Throws std::invalid_argument for bad settings or dx.
   DensityField(const DensityFieldSettings& settings, Real dx);
 
   // Brings the field up to date with the particles' current positions (particles) and
   // contributes (particles; non-zero: material and hybrid, has_state(kind); ghosts never).
+  // weights (particles, optional): particle b's mass is weights[b] * dx^3, e.g. its current
+  // volume over dx^3; without them every weight is 1 (Eq. 2.8 with m_b = V_b rho_init).
   // The first update, and any with a different particle count, is full. No contributing
   // particle gives an empty grid (0 points). Throws std::invalid_argument for a size
-  // mismatch, a non-finite position (naming the particle) or a grid that would exceed
-  // 2^28 points; the field is then left as it was.
+  // mismatch, a non-finite position or a non-finite or negative weight (naming the
+  // particle) or a grid that would exceed 2^28 points; the field is then left as it was.
   const ScalarGrid& update(const std::vector<Vec3>& positions,
-                           const std::vector<std::uint8_t>& contributes);
+                           const std::vector<std::uint8_t>& contributes,
+                           const std::vector<Real>* weights = nullptr);
 
   const ScalarGrid& grid() const { return grid_; }
   const DensityUpdateStatistics& last_update() const { return last_; }
@@ -95,31 +105,42 @@ class DensityField {
   Index refit_count() const { return refits_; }
   const DensityFieldSettings& settings() const { return settings_; }
   const DisplayKernel& kernel() const { return kernel_; }
-  Real particle_mass() const { return mass_; }
+  Real particle_mass() const { return mass_; }  // of weight 1
   Real rest_density() const { return 1.0; }
   Real iso_value() const { return settings_.iso * rest_density(); }
 
  private:
   bool needs_refit(const Vec3& lo, const Vec3& hi) const;
   void fit_grid(const Vec3& lo, const Vec3& hi);
+  void gather_members(const std::vector<Vec3>& positions);
   void recompute_all();
   void recompute_marked_and_band(bool use_band);
   void mark_balls();
+  void mark_band();
+  void summarise_marks();
   bool line_has_band_point(Index line) const;
-  // Recomputes points i_begin <= i < i_end of grid line `line` (= j + ny k).
-  void compute_run(Index line, Index i_begin, Index i_end);
+  // Planes [first, last) of thread `thread` of `threads`, balanced by plane_work_.
+  std::pair<Index, Index> slab(int thread, int threads) const;
+  // Adds the terms of every member to the points of planes [k_begin, k_end); only to
+  // marked points (and only from members whose footprint meets a marked block) if masked.
+  void scatter(Index k_begin, Index k_end, bool masked);
 
   DensityFieldSettings settings_;
   Real dx_;
   Real mass_;  // dx^3
   DisplayKernel kernel_;
-  Real skin_;
 
   ScalarGrid grid_;
-  PointCells cells_;
+  std::vector<Real> grid_x_, grid_y_, grid_z_;  // (points per axis) point coordinates
+  // The contributing particles in index order (members), current positions and
+  // factor = weight * mass (times the cone's constant for the cone).
+  std::vector<Real> member_x_, member_y_, member_z_, member_factor_;  // (members)
+  std::vector<Real> weight_;                 // (particles) this update's weights
   std::vector<std::uint8_t> previous_mask_;  // (particles) contributes of the last update
   std::vector<std::uint8_t> current_mask_;   // (particles) scratch: this update's, 0 or 1
   std::vector<Vec3> recorded_position_;      // (particles) MovedParticles: last contribution
+  std::vector<Real> recorded_weight_;        // (particles) weight then (NearIso: at the
+                                             // last full pass or reset)
   std::vector<Vec3> full_pass_position_;     // (particles) NearIso: at the last full pass
   std::vector<Real> drift_since_full_;       // (particles) NearIso: max distance from it
   struct Ball {
@@ -128,12 +149,16 @@ class DensityField {
   };
   std::vector<Ball> balls_;                 // (touched regions) points to recompute
   std::vector<std::uint8_t> marked_;        // (grid points) 1: recompute this update
-  std::vector<std::uint8_t> line_marked_;   // (grid lines j + ny k) some point marked
+  std::vector<Index> line_first_;           // (grid lines j + ny k) first marked i, or nx
+  std::vector<Index> line_last_;            // (grid lines) last marked i, or -1
   std::vector<std::uint8_t> line_in_band_;  // (grid lines) NearIso: some value in the band
-  std::vector<Index> lines_;                // scratch: lines to visit
+  Int3 blocks_{0, 0, 0};                    // blocks of block_size^3 points per axis
+  std::vector<std::uint8_t> block_marked_;  // (blocks, x fastest) some point marked
+  std::vector<Index> plane_work_;           // scratch: (z-planes + 1) prefix sums of work
   std::vector<Index> plane_start_;          // scratch: (z-planes + 1) CSR into plane_balls_
   std::vector<Index> plane_balls_;          // scratch: balls touching each z-plane
   std::vector<Index> plane_fill_;           // scratch
+  Index marked_count_ = 0;
   Index updates_ = 0;
   Index refits_ = 0;
   Index updates_since_full_ = 0;

@@ -1,10 +1,11 @@
 #pragma once
-// A cell list on CURRENT particle positions with a Verlet skin, for the density field's
-// gather (thesis 4.2 used cells of the reference positions, which misses particles that
-// moved far; these are rebuilt instead). Particles are binned by where they were at the
-// last build; as long as none has moved more than skin/2 since, a query box widened by
-// skin/2 still finds every particle now inside the unwidened box, so the list stays
-// valid without rebuilding.
+// A cell list on CURRENT particle positions with a Verlet skin, for point queries among
+// moving particles (thesis 4.2 used cells of the reference positions, which misses
+// particles that moved far; these are rebuilt instead). The density field used it for its
+// gather; it now scatters each particle onto the grid and needs no particle structure. Particles
+// are binned by where they were at the last build; as long as none has moved more than skin/2
+// since, a query box widened by skin/2 still finds every particle now inside the unwidened box, so
+// the list stays valid without rebuilding.
 #include <cstdint>
 #include <utility>
 #include <vector>
