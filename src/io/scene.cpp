@@ -301,11 +301,15 @@ bool boolean(const json& v, const std::string& path) {
 }
 
 SurfaceSettings parse_surface(const json& v) {
-  const Object o(
-      v, "surface",
-      {"formats", "kernel", "support_ratio", "iso", "resolution", "face_offset", "update"});
+  const Object o(v, "surface",
+                 {"formats", "field", "kernel", "support_ratio", "iso", "resolution", "face_offset",
+                  "update"});
   SurfaceSettings s;
   DensityFieldSettings& d = s.density;
+  if (const json* x = o.find("field"))
+    s.field = choice<SurfaceField>(
+        *x, o.path("field"),
+        {{"density", SurfaceField::Density}, {"volume_fraction", SurfaceField::VolumeFraction}});
   if (const json* x = o.find("formats")) {
     const std::string path = o.path("formats");
     if (!x->is_array() || x->empty())

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "sphcut/surface/marching_cubes.hpp"
+#include "sphcut/surface/particle_volume.hpp"
 
 namespace sphcut {
 namespace {
@@ -42,9 +43,10 @@ OrganSurface::OrganSurface(const SurfaceSettings& settings, Real dx)
                   : 0.0) {}
 
 const TriangleMesh& OrganSurface::update(const std::vector<Vec3>& positions,
-                                         const std::vector<std::uint8_t>& contributes) {
+                                         const std::vector<std::uint8_t>& contributes,
+                                         const std::vector<Real>* weights) {
   const auto start = Clock::now();
-  const ScalarGrid& grid = field_.update(positions, contributes);
+  const ScalarGrid& grid = field_.update(positions, contributes, weights);
   last_.density = field_.last_update();
   last_.density_seconds = seconds_since(start);
   const auto mc_start = Clock::now();
@@ -70,7 +72,9 @@ const TriangleMesh& OrganSurface::update(const Model& model, const State& state)
     positions_[p] = own ? Vec3(model.reference_position[p] + state.displacement[p])
                         : model.reference_position[p];
   }
-  return update(positions_, contributes_);
+  if (settings_.field == SurfaceField::Density) return update(positions_, contributes_);
+  current_volume_ratios(model, state, field_.kernel(), weights_);
+  return update(positions_, contributes_, &weights_);
 }
 
 }  // namespace sphcut

@@ -727,7 +727,8 @@ TEST(SceneCutting, ErrorsNameTheFile) {
 
 TEST(SceneParse, SurfaceSettings) {
   json j = base_json();
-  j["surface"] = json::parse(R"({"formats": ["ply", "vtp", "obj"], "kernel": "m5",
+  j["surface"] =
+      json::parse(R"({"formats": ["ply", "vtp", "obj"], "field": "volume_fraction", "kernel": "m5",
       "support_ratio": 2, "iso": 0.7, "resolution": 64, "face_offset": false,
       "update": {"every": 3, "mode": "near_iso", "move_tolerance": 0.01, "iso_band": 0.1,
                  "full_every": 5}})");
@@ -736,6 +737,7 @@ TEST(SceneParse, SurfaceSettings) {
   const SurfaceSettings& m = *s.surface;
   EXPECT_EQ(m.formats,
             (std::vector<MeshFormat>{MeshFormat::Ply, MeshFormat::Vtp, MeshFormat::Obj}));
+  EXPECT_EQ(m.field, SurfaceField::VolumeFraction);
   EXPECT_EQ(m.density.kernel, DisplayKernelKind::M5);
   EXPECT_EQ(m.density.support_ratio, 2);
   EXPECT_EQ(m.density.iso, 0.7);
@@ -753,6 +755,7 @@ TEST(SceneParse, SurfaceSettings) {
   EXPECT_EQ(d.surface->formats, std::vector<MeshFormat>{MeshFormat::Vtp});
   EXPECT_EQ(d.surface->density.resolution, 20);
   EXPECT_TRUE(d.surface->face_offset);
+  EXPECT_EQ(d.surface->field, SurfaceField::Density);
   j.erase("surface");
   EXPECT_FALSE(parse_scene(j.dump()).surface);
 }
@@ -766,6 +769,8 @@ TEST(SceneReject, SurfaceSettings) {
   EXPECT_TRUE(rejected(R"({"surface": {"formats": ["vtp", "vtp"]}})",
                        {"surface.formats[1] = \"vtp\"", "listed twice"}));
   EXPECT_TRUE(rejected(R"({"surface": {"kernel": "gauss"}})", {"surface.kernel = \"gauss\""}));
+  EXPECT_TRUE(rejected(R"({"surface": {"field": "mass"}})",
+                       {"surface.field = \"mass\"", "\"volume_fraction\""}));
   EXPECT_TRUE(rejected(R"({"surface": {"support_ratio": -1}})", {"surface.support_ratio = -1"}));
   EXPECT_TRUE(rejected(R"({"surface": {"iso": 0}})", {"surface.iso = 0"}));
   EXPECT_TRUE(rejected(R"({"surface": {"iso": 5}})", {"surface", "5"}));

@@ -11,6 +11,7 @@
 #include <tuple>
 
 #include "sphcut/core/integrator.hpp"
+#include "sphcut/core/model.hpp"
 #include "sphcut/cutting/cutting_session.hpp"
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/scene.hpp"
@@ -141,6 +142,31 @@ TEST(OrganSurface, DegenerateInputsGiveAnEmptyMeshOrAClearError) {
   bad.formats.clear();
   EXPECT_THROW(OrganSurface(bad, dx), std::invalid_argument);
   EXPECT_THROW(OrganSurface(SurfaceSettings{}, 0.0), std::invalid_argument);
+}
+
+TEST(OrganSurface, VolumeFractionKeepsAStretchedBodyWhole) {
+  // The thesis cube stretched by 20 % along x: rest masses thin the density to about
+  // 1 / 1.2 = 0.83, so at iso 0.8 the faces sink in and the volume falls short; weighted by
+  // their current volume the particles fill the stretched body.
+  ModelSpec spec;
+  spec.body.counts = {9, 9, 9};
+  spec.body.spacing = 0.25;
+  const Model model = build_model(spec);
+  State state = make_state(model);
+  for (Index p : model.op.rows)
+    state.displacement[p] = Vec3(0.2 * model.reference_position[p].x(), 0, 0);
+  const Real stretched = 1.2 * 729 * std::pow(0.25, 3);
+  SurfaceSettings density, fraction;
+  fraction.field = SurfaceField::VolumeFraction;
+  OrganSurface a(density, 0.25), b(fraction, 0.25);
+  const MeshAnalysis ma = analyse_mesh(a.update(model, state));
+  const MeshAnalysis mb = analyse_mesh(b.update(model, state));
+  EXPECT_TRUE(mb.closed_manifold);
+  EXPECT_EQ(mb.components.size(), 1u);
+  // Within 10 % (the bound for the uncut cube), as undeformed; the density field
+  // loses a further 15 % or more.
+  EXPECT_NEAR(mb.volume / stretched, 1.0, 0.10);
+  EXPECT_LT(ma.volume, mb.volume - 0.1 * stretched);
 }
 
 // Vertices of a mesh extracted without the face offset lie on grid edges: keyed by the

@@ -23,7 +23,19 @@
 
 namespace sphcut {
 
+// What the iso-surface is taken of.
+enum class SurfaceField : std::uint8_t {
+  // Thesis Eq. 2.8 with rest masses m_b = V_b rho_init: about 1/J where the tissue is
+  // dilated by J, so stretched tissue looks thinner and, past some 17 % of local dilation,
+  // shows holes at iso 0.8.
+  Density,
+  // Each particle weighted by its current volume ratio J_b (particle_volume.hpp): a volume
+  // fraction, about 1 inside whatever the strain.
+  VolumeFraction,
+};
+
 struct SurfaceSettings {
+  SurfaceField field = SurfaceField::Density;
   DensityFieldSettings density;  // kernel, support, grid resolution, incremental mode, iso
   bool face_offset = true;       // move the iso-surface out onto the material face
   // Thesis mode (a): steps between surface updates; the output shows the latest. 0: the
@@ -48,10 +60,13 @@ class OrganSurface {
   OrganSurface(const SurfaceSettings& settings, Real dx);
 
   // The surface of particles at positions (particles) of which those with a non-zero
-  // contributes (particles) count. Same errors as DensityField::update.
+  // contributes (particles) count, each with mass weights[b] dx^3 (all 1 when null). Same
+  // errors as DensityField::update.
   const TriangleMesh& update(const std::vector<Vec3>& positions,
-                             const std::vector<std::uint8_t>& contributes);
-  // The surface of a simulation: material and hybrid particles at xi + d; ghosts never.
+                             const std::vector<std::uint8_t>& contributes,
+                             const std::vector<Real>* weights = nullptr);
+  // The surface of a simulation: material and hybrid particles at xi + d, weighted as
+  // settings.field says; ghosts never.
   const TriangleMesh& update(const Model& model, const State& state);
 
   const TriangleMesh& mesh() const { return mesh_; }
@@ -73,6 +88,7 @@ class OrganSurface {
   Real total_seconds_ = 0;
   std::vector<Vec3> positions_;            // scratch (particles)
   std::vector<std::uint8_t> contributes_;  // scratch (particles)
+  std::vector<Real> weights_;              // scratch (particles): J_b for VolumeFraction
 };
 
 }  // namespace sphcut
