@@ -32,44 +32,60 @@ constexpr Index parallel_points = 16 * parallel_threshold;
 // footprint (about 9^3 points at 128 cells across) meets no mark is skipped after a few
 // look-ups.
 constexpr Index block_size = 8;
-constexpr Index chunk = 64;  // terms computed at a time along a grid line
+
+// floor and ceil for |x| well inside the Index range, by truncation: without SSE4.1
+// std::floor and std::ceil are calls, and they ran on every grid line of every footprint.
+Index floor_index(Real x) {
+  const Index t = static_cast<Index>(x);
+  return t - (Real(t) > x);
+}
+Index ceil_index(Real x) {
+  const Index t = static_cast<Index>(x);
+  return t + (Real(t) < x);
+}
 
 // The points of one axis within `half` of coordinate c: [first, last] clamped to
 // [lo, hi], empty when last < first. Rounding may drop a point within an ulp of the
 // support, where W is below 1e-15 of its peak.
 std::pair<Index, Index> axis_range(Real c, Real half, Real origin, Real inverse_spacing, Index lo,
                                    Index hi) {
-  const Real first = std::ceil((c - half - origin) * inverse_spacing);
-  const Real last = std::floor((c + half - origin) * inverse_spacing);
-  return {static_cast<Index>(std::clamp<Real>(first, Real(lo), Real(hi) + 1)),
-          static_cast<Index>(std::clamp<Real>(last, Real(lo) - 1, Real(hi)))};
+  const Real low = Real(lo) - 1, high = Real(hi) + 1;
+  const Real first = std::clamp((c - half - origin) * inverse_spacing, low, high);
+  const Real last = std::clamp((c + half - origin) * inverse_spacing, low, high);
+  return {std::max(ceil_index(first), lo), std::min(floor_index(last), hi)};
 }
 
-// The cone's terms factor * max(0, 1 - |g - p| / R) at the points gx[q], q < count, of a
-// grid line at squared distance across2 from the particle. Eq. 2.9 without its constant
-// (in factor); max() is its support test. Two at a time with SSE2 (sqrtpd is correctly
-// rounded like std::sqrt, so both paths give the same bits, and std::sqrt would not
-// vectorise without -fno-math-errno).
-void cone_terms(const Real* gx, Index count, Real px, Real across2, Real factor,
-                Real inverse_radius, Real* term) {
-  Index q = 0;
+// Adds the cone's terms factor * max(0, 1 - |g - p| / R) to out[i], i0 <= i <= i1, the
+// points gx[i] of a grid line at squared distance across2 from the particle; if mark is
+// given, only where mark[i] != 0 (adding +0 elsewhere leaves a value's bits as they are).
+// Eq. 2.9 without its constant (in factor); max() is its support test. Two at a time with
+// SSE2: sqrtpd is correctly rounded like std::sqrt, so both paths give the same bits, and
+// std::sqrt would not vectorise without -fno-math-errno.
+void add_cone_line(const Real* gx, Real* out, const std::uint8_t* mark, Index i0, Index i1, Real px,
+                   Real across2, Real factor, Real inverse_radius) {
+  Index i = i0;
 #if defined(__SSE2__)
   const __m128d p = _mm_set1_pd(px), a = _mm_set1_pd(across2), f = _mm_set1_pd(factor);
   const __m128d inverse = _mm_set1_pd(inverse_radius), one = _mm_set1_pd(1.0);
   const __m128d zero = _mm_setzero_pd();
-  for (; q + 2 <= count; q += 2) {
-    const __m128d d = _mm_sub_pd(_mm_loadu_pd(gx + q), p);
+  for (; i + 1 <= i1; i += 2) {
+    const __m128d d = _mm_sub_pd(_mm_loadu_pd(gx + i), p);
     const __m128d r = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(d, d), a));
-    const __m128d w = _mm_max_pd(_mm_sub_pd(one, _mm_mul_pd(r, inverse)), zero);
-    _mm_storeu_pd(term + q, _mm_mul_pd(f, w));
+    __m128d term = _mm_mul_pd(f, _mm_max_pd(_mm_sub_pd(one, _mm_mul_pd(r, inverse)), zero));
+    if (mark != nullptr) {
+      const __m128i keep =
+          _mm_set_epi64x(-std::int64_t{mark[i + 1] != 0}, -std::int64_t{mark[i] != 0});
+      term = _mm_and_pd(term, _mm_castsi128_pd(keep));
+    }
+    _mm_storeu_pd(out + i, _mm_add_pd(_mm_loadu_pd(out + i), term));
   }
 #endif
-  for (; q < count; ++q) {
-    const Real d = gx[q] - px;
-    term[q] = factor * std::max(0.0, 1.0 - std::sqrt(d * d + across2) * inverse_radius);
+  for (; i <= i1; ++i) {
+    const Real d = gx[i] - px;
+    const Real term = factor * std::max(0.0, 1.0 - std::sqrt(d * d + across2) * inverse_radius);
+    out[i] += (mark == nullptr || mark[i] != 0) ? term : 0.0;
   }
 }
-
 bool positive_finite(Real value) { return value > 0 && std::isfinite(value); }
 bool non_negative_finite(Real value) { return value >= 0 && std::isfinite(value); }
 
@@ -548,7 +564,10 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
   const Real radius = kernel_.support_radius(), radius2 = kernel_.support_radius_squared();
   const Real inverse_radius = 1.0 / radius;
   const bool cone = kernel_.kind() == DisplayKernelKind::Cone;
-  Real term[chunk];
+  // Points of a line within R of a coordinate: at most ceil(2 R / spacing); the grid is
+  // wider than that by the padding.
+  const Index window =
+      std::min(nx, static_cast<Index>(std::ceil(2 * radius * inverse_spacing)) + Index{1});
   const Index members = static_cast<Index>(member_x_.size());
   // Members in index order, so that every point sums them in that order.
   for (Index m = 0; m < members; ++m) {
@@ -569,6 +588,12 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
       if (!touches) continue;
     }
     const Real factor = member_factor_[m];
+    // The footprint's x-window, the same on every line, so that the loops below have a
+    // fixed trip count (a chord per line cost a square root and a mispredicted loop exit
+    // each); its points beyond the support add +0.
+    const Index i0 = std::clamp(ceil_index((px - radius - g.origin[0]) * inverse_spacing), Index{0},
+                                nx - window);
+    const Index i1 = i0 + window - 1;
     for (Index k = k0; k <= k1; ++k) {
       const Real dz = gz[k] - pz;
       const Real in_plane = radius2 - dz * dz;
@@ -577,35 +602,19 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
           axis_range(py, std::sqrt(in_plane), g.origin[1], inverse_spacing, 0, ny - 1);
       for (Index j = j0; j <= j1; ++j) {
         const Index line = j + ny * k;
-        Index lo = 0, hi = nx - 1;
-        if (masked) {
-          lo = line_first_[line];
-          hi = line_last_[line];
-          if (hi < lo) continue;
-        }
+        if (masked && (line_last_[line] < i0 || line_first_[line] > i1)) continue;
         const Real dy = gy[j] - py;
         const Real across2 = dy * dy + dz * dz;
         if (across2 >= radius2) continue;
-        // The points on the chord of the support along this line.
-        const auto [i0, i1] =
-            axis_range(px, std::sqrt(radius2 - across2), g.origin[0], inverse_spacing, lo, hi);
         Real* out = grid_.values.data() + std::size_t(line) * nx;
-        const std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
-        for (Index c0 = i0; c0 <= i1; c0 += chunk) {
-          const Index count = std::min(chunk, i1 + 1 - c0);
-          if (cone) {
-            cone_terms(gx + c0, count, px, across2, factor, inverse_radius, term);
-          } else {
-            for (Index q = 0; q < count; ++q) {
-              const Real d = gx[c0 + q] - px;
-              term[q] = factor * kernel_.value_squared(d * d + across2);
-            }
-          }
-          if (masked) {
-            // Adding 0 leaves an unmarked point's bits as they are (values are >= 0).
-            for (Index q = 0; q < count; ++q) out[c0 + q] += mark[c0 + q] ? term[q] : 0.0;
-          } else {
-            for (Index q = 0; q < count; ++q) out[c0 + q] += term[q];
+        const std::uint8_t* mark = masked ? marked_.data() + std::size_t(line) * nx : nullptr;
+        if (cone) {
+          add_cone_line(gx, out, mark, i0, i1, px, across2, factor, inverse_radius);
+        } else {
+          for (Index i = i0; i <= i1; ++i) {
+            const Real d = gx[i] - px;
+            const Real term = factor * kernel_.value_squared(d * d + across2);
+            out[i] += (mark == nullptr || mark[i] != 0) ? term : 0.0;
           }
         }
       }
