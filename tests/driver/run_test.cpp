@@ -93,6 +93,13 @@ void expect_same_outputs(const fs::path& a, const fs::path& b) {
   if (cut) {
     EXPECT_GT(expect_same_frames(a, b, "cut_surfaces.pvd"), 1);
   }
+  // The organ surface (scenes with "surface", such as the default one).
+  const bool surface = fs::exists(a / "surface.pvd");
+  EXPECT_EQ(surface, fs::exists(b / "surface.pvd"));
+  if (surface) {
+    EXPECT_TRUE(read(a / "surface.pvd") == read(b / "surface.pvd")) << "surface.pvd differs";
+    EXPECT_GT(expect_same_frames(a, b, "surface.pvd"), 1);
+  }
   const nlohmann::json sa = nlohmann::json::parse(read(a / "summary.json"));
   const nlohmann::json sb = nlohmann::json::parse(read(b / "summary.json"));
   for (const char* key : {"status", "steps", "simulated_time", "max_displacement", "kinetic_energy",
