@@ -351,6 +351,7 @@ void DensityField::fit_grid(const Vec3& lo, const Vec3& hi) {
   line_in_band_.assign(lines, 0);
   for (int a = 0; a < 3; ++a) blocks_[a] = (g.points[a] + block_size - 1) / block_size;
   block_marked_.assign(std::size_t(blocks_[0]) * blocks_[1] * blocks_[2], 0);
+  segment_marked_.assign(std::size_t(lines) * blocks_[0], 0);
   // The same expressions as GridGeometry::point, so brute force sees the same points.
   std::vector<Real>* axes[3] = {&grid_x_, &grid_y_, &grid_z_};
   for (int a = 0; a < 3; ++a) {
@@ -501,24 +502,37 @@ void DensityField::mark_band() {
 }
 
 void DensityField::summarise_marks() {
-  // Per-plane counts of marked points (the work of the scatter) and the marked blocks.
+  // Per-plane counts of marked points (the work of the scatter), the marked segments of
+  // block_size points along each line and, from those, the marked blocks.
   const Index nx = grid_.geometry.points[0], ny = grid_.geometry.points[1];
   const Index nz = grid_.geometry.points[2];
+  const Index segments = blocks_[0];
   plane_work_.assign(nz + 1, 0);
-  std::fill(block_marked_.begin(), block_marked_.end(), std::uint8_t{0});
+#pragma omp parallel for schedule(static) if (ny * nz * segments >= parallel_points)
   for (Index k = 0; k < nz; ++k) {
     Index count = 0;
     for (Index j = 0; j < ny; ++j) {
       const Index line = j + ny * k;
-      if (line_last_[line] < line_first_[line]) continue;
+      std::uint8_t* segment = segment_marked_.data() + std::size_t(line) * segments;
+      std::fill(segment, segment + segments, std::uint8_t{0});
       const std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
-      for (Index i = line_first_[line]; i <= line_last_[line]; ++i) count += mark[i];
-      const std::size_t row =
-          std::size_t(blocks_[0]) * (j / block_size + blocks_[1] * (k / block_size));
-      for (Index b = line_first_[line] / block_size; b <= line_last_[line] / block_size; ++b)
-        block_marked_[row + std::size_t(b)] = 1;
+      for (Index i = line_first_[line]; i <= line_last_[line]; ++i) {
+        count += mark[i];
+        segment[i / block_size] |= mark[i];
+      }
     }
-    plane_work_[k + 1] = plane_work_[k] + count;
+    plane_work_[k + 1] = count;
+  }
+  for (Index k = 0; k < nz; ++k) plane_work_[k + 1] += plane_work_[k];
+  std::fill(block_marked_.begin(), block_marked_.end(), std::uint8_t{0});
+  for (Index line = 0; line < ny * nz; ++line) {
+    if (line_last_[line] < line_first_[line]) continue;
+    const Index j = line % ny, k = line / ny;
+    const std::uint8_t* segment = segment_marked_.data() + std::size_t(line) * segments;
+    std::uint8_t* block =
+        block_marked_.data() +
+        std::size_t(blocks_[0]) * (j / block_size + blocks_[1] * (k / block_size));
+    for (Index b = 0; b < segments; ++b) block[b] |= segment[b];
   }
   marked_count_ = plane_work_[nz];
 }
@@ -602,7 +616,13 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
           axis_range(py, std::sqrt(in_plane), g.origin[1], inverse_spacing, 0, ny - 1);
       for (Index j = j0; j <= j1; ++j) {
         const Index line = j + ny * k;
-        if (masked && (line_last_[line] < i0 || line_first_[line] > i1)) continue;
+        if (masked) {
+          if (line_last_[line] < i0 || line_first_[line] > i1) continue;
+          const std::uint8_t* segment = segment_marked_.data() + std::size_t(line) * blocks_[0];
+          bool any = false;
+          for (Index b = i0 / block_size; b <= i1 / block_size; ++b) any |= segment[b] != 0;
+          if (!any) continue;
+        }
         const Real dy = gy[j] - py;
         const Real across2 = dy * dy + dz * dz;
         if (across2 >= radius2) continue;

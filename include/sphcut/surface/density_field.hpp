@@ -147,17 +147,19 @@ class DensityField {
     Vec3 centre;
     Real radius;
   };
-  std::vector<Ball> balls_;                 // (touched regions) points to recompute
-  std::vector<std::uint8_t> marked_;        // (grid points) 1: recompute this update
-  std::vector<Index> line_first_;           // (grid lines j + ny k) first marked i, or nx
-  std::vector<Index> line_last_;            // (grid lines) last marked i, or -1
-  std::vector<std::uint8_t> line_in_band_;  // (grid lines) NearIso: some value in the band
-  Int3 blocks_{0, 0, 0};                    // blocks of block_size^3 points per axis
-  std::vector<std::uint8_t> block_marked_;  // (blocks, x fastest) some point marked
-  std::vector<Index> plane_work_;           // scratch: (z-planes + 1) prefix sums of work
-  std::vector<Index> plane_start_;          // scratch: (z-planes + 1) CSR into plane_balls_
-  std::vector<Index> plane_balls_;          // scratch: balls touching each z-plane
-  std::vector<Index> plane_fill_;           // scratch
+  std::vector<Ball> balls_;                   // (touched regions) points to recompute
+  std::vector<std::uint8_t> marked_;          // (grid points) 1: recompute this update
+  std::vector<Index> line_first_;             // (grid lines j + ny k) first marked i, or nx
+  std::vector<Index> line_last_;              // (grid lines) last marked i, or -1
+  std::vector<std::uint8_t> line_in_band_;    // (grid lines) NearIso: some value in the band
+  Int3 blocks_{0, 0, 0};                      // blocks of block_size^3 points per axis
+  std::vector<std::uint8_t> block_marked_;    // (blocks, x fastest) some point marked
+  std::vector<std::uint8_t> segment_marked_;  // (lines x blocks_[0]) some point of the
+                                              // line's block_size-point segment marked
+  std::vector<Index> plane_work_;             // scratch: (z-planes + 1) prefix sums of work
+  std::vector<Index> plane_start_;            // scratch: (z-planes + 1) CSR into plane_balls_
+  std::vector<Index> plane_balls_;            // scratch: balls touching each z-plane
+  std::vector<Index> plane_fill_;             // scratch
   Index marked_count_ = 0;
   Index updates_ = 0;
   Index refits_ = 0;
