@@ -578,10 +578,6 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
   const Real radius = kernel_.support_radius(), radius2 = kernel_.support_radius_squared();
   const Real inverse_radius = 1.0 / radius;
   const bool cone = kernel_.kind() == DisplayKernelKind::Cone;
-  // Points of a line within R of a coordinate: at most ceil(2 R / spacing); the grid is
-  // wider than that by the padding.
-  const Index window =
-      std::min(nx, static_cast<Index>(std::ceil(2 * radius * inverse_spacing)) + Index{1});
   const Index members = static_cast<Index>(member_x_.size());
   // Members in index order, so that every point sums them in that order.
   for (Index m = 0; m < members; ++m) {
@@ -602,18 +598,21 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
       if (!touches) continue;
     }
     const Real factor = member_factor_[m];
-    // The footprint's x-window, the same on every line, so that the loops below have a
-    // fixed trip count (a chord per line cost a square root and a mispredicted loop exit
-    // each); its points beyond the support add +0.
-    const Index i0 = std::clamp(ceil_index((px - radius - g.origin[0]) * inverse_spacing), Index{0},
-                                nx - window);
-    const Index i1 = i0 + window - 1;
     for (Index k = k0; k <= k1; ++k) {
       const Real dz = gz[k] - pz;
       const Real in_plane = radius2 - dz * dz;
       if (in_plane <= 0) continue;
-      const auto [j0, j1] =
-          axis_range(py, std::sqrt(in_plane), g.origin[1], inverse_spacing, 0, ny - 1);
+      const Real half = std::sqrt(in_plane);  // the support's radius in this plane
+      const auto [j0, j1] = axis_range(py, half, g.origin[1], inverse_spacing, 0, ny - 1);
+      // The footprint's x-window in this plane, the same on each of its lines, so that the
+      // loops below have a fixed trip count (a chord per line cost a square root and a
+      // mispredicted loop exit each); its points beyond the support add +0. A line holds at
+      // most ceil(2 half / spacing) points within half of a coordinate, one more for
+      // rounding; the grid is wider than that by the padding.
+      const Index width = std::min(nx, ceil_index(2 * half * inverse_spacing) + 1);
+      const Index i0 =
+          std::clamp(ceil_index((px - half - g.origin[0]) * inverse_spacing), Index{0}, nx - width);
+      const Index i1 = i0 + width - 1;
       for (Index j = j0; j <= j1; ++j) {
         const Index line = j + ny * k;
         if (masked) {
