@@ -32,6 +32,10 @@ constexpr Index parallel_points = 16 * parallel_threshold;
 // footprint (about 9^3 points at 128 cells across) meets no mark is skipped after a few
 // look-ups.
 constexpr Index block_size = 8;
+// Each line's marks are also summarised in segments of segment_size points, which bound
+// the part of a footprint's line window that a masked scatter computes.
+constexpr Index segment_size = 4;
+constexpr Index segments_per_block = block_size / segment_size;
 
 // floor and ceil for |x| well inside the Index range, by truncation: without SSE4.1
 // std::floor and std::ceil are calls, and they ran on every grid line of every footprint.
@@ -351,7 +355,8 @@ void DensityField::fit_grid(const Vec3& lo, const Vec3& hi) {
   line_in_band_.assign(lines, 0);
   for (int a = 0; a < 3; ++a) blocks_[a] = (g.points[a] + block_size - 1) / block_size;
   block_marked_.assign(std::size_t(blocks_[0]) * blocks_[1] * blocks_[2], 0);
-  segment_marked_.assign(std::size_t(lines) * blocks_[0], 0);
+  segments_ = (g.points[0] + segment_size - 1) / segment_size;
+  segment_marked_.assign(std::size_t(lines) * segments_, 0);
   // The same expressions as GridGeometry::point, so brute force sees the same points.
   std::vector<Real>* axes[3] = {&grid_x_, &grid_y_, &grid_z_};
   for (int a = 0; a < 3; ++a) {
@@ -506,7 +511,7 @@ void DensityField::summarise_marks() {
   // block_size points along each line and, from those, the marked blocks.
   const Index nx = grid_.geometry.points[0], ny = grid_.geometry.points[1];
   const Index nz = grid_.geometry.points[2];
-  const Index segments = blocks_[0];
+  const Index segments = segments_;
   plane_work_.assign(nz + 1, 0);
 #pragma omp parallel for schedule(static) if (ny * nz * segments >= parallel_points)
   for (Index k = 0; k < nz; ++k) {
@@ -518,7 +523,7 @@ void DensityField::summarise_marks() {
       const std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
       for (Index i = line_first_[line]; i <= line_last_[line]; ++i) {
         count += mark[i];
-        segment[i / block_size] |= mark[i];
+        segment[i / segment_size] |= mark[i];
       }
     }
     plane_work_[k + 1] = count;
@@ -532,7 +537,7 @@ void DensityField::summarise_marks() {
     std::uint8_t* block =
         block_marked_.data() +
         std::size_t(blocks_[0]) * (j / block_size + blocks_[1] * (k / block_size));
-    for (Index b = 0; b < segments; ++b) block[b] |= segment[b];
+    for (Index b = 0; b < segments; ++b) block[b / segments_per_block] |= segment[b];
   }
   marked_count_ = plane_work_[nz];
 }
@@ -615,12 +620,18 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
       const Index i1 = i0 + width - 1;
       for (Index j = j0; j <= j1; ++j) {
         const Index line = j + ny * k;
+        Index first = i0, last = i1;
         if (masked) {
+          // Only the window's marked segments: each point's term is the same whichever
+          // lanes are computed with it, and the others are not added.
           if (line_last_[line] < i0 || line_first_[line] > i1) continue;
-          const std::uint8_t* segment = segment_marked_.data() + std::size_t(line) * blocks_[0];
-          bool any = false;
-          for (Index b = i0 / block_size; b <= i1 / block_size; ++b) any |= segment[b] != 0;
-          if (!any) continue;
+          const std::uint8_t* segment = segment_marked_.data() + std::size_t(line) * segments_;
+          Index b0 = i0 / segment_size, b1 = i1 / segment_size;
+          while (b0 <= b1 && segment[b0] == 0) ++b0;
+          while (b1 >= b0 && segment[b1] == 0) --b1;
+          if (b1 < b0) continue;
+          first = std::max(i0, b0 * segment_size);
+          last = std::min(i1, b1 * segment_size + segment_size - 1);
         }
         const Real dy = gy[j] - py;
         const Real across2 = dy * dy + dz * dz;
@@ -628,9 +639,9 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
         Real* out = grid_.values.data() + std::size_t(line) * nx;
         const std::uint8_t* mark = masked ? marked_.data() + std::size_t(line) * nx : nullptr;
         if (cone) {
-          add_cone_line(gx, out, mark, i0, i1, px, across2, factor, inverse_radius);
+          add_cone_line(gx, out, mark, first, last, px, across2, factor, inverse_radius);
         } else {
-          for (Index i = i0; i <= i1; ++i) {
+          for (Index i = first; i <= last; ++i) {
             const Real d = gx[i] - px;
             const Real term = factor * kernel_.value_squared(d * d + across2);
             out[i] += (mark == nullptr || mark[i] != 0) ? term : 0.0;

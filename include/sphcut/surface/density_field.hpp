@@ -154,8 +154,8 @@ class DensityField {
   std::vector<std::uint8_t> line_in_band_;    // (grid lines) NearIso: some value in the band
   Int3 blocks_{0, 0, 0};                      // blocks of block_size^3 points per axis
   std::vector<std::uint8_t> block_marked_;    // (blocks, x fastest) some point marked
-  std::vector<std::uint8_t> segment_marked_;  // (lines x blocks_[0]) some point of the
-                                              // line's block_size-point segment marked
+  Index segments_ = 0;                        // segments of segment_size points per line
+  std::vector<std::uint8_t> segment_marked_;  // (lines x segments_) some point marked
   std::vector<Index> plane_work_;             // scratch: (z-planes + 1) prefix sums of work
   std::vector<Index> plane_start_;            // scratch: (z-planes + 1) CSR into plane_balls_
   std::vector<Index> plane_balls_;            // scratch: balls touching each z-plane
