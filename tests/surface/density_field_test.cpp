@@ -484,11 +484,14 @@ TEST(DensityField, OneAndTwoThreadsAreBitIdentical) {
       DensityField field(settings_for(DisplayKernelKind::Cone, 34, mode), dx);
       std::mt19937 rng(9);
       std::uniform_real_distribution<double> jitter(-1.0, 1.0);
+      std::vector<double> w(x.size(), 1.0);
       for (int update = 0; update < 5; ++update) {
-        for (std::size_t p = 0; p < x.size(); p += 3)
+        for (std::size_t p = 0; p < x.size(); p += 3) {
           x[p] += 0.05 * dx * Vec3(jitter(rng), jitter(rng), jitter(rng));
+          w[p] = 1.0 + 0.1 * jitter(rng);
+        }
         if (update == 3) mask[x.size() / 2] = 0;
-        field.update(x, mask);
+        field.update(x, mask, &w);
       }
       // Parallel regions need 65536 points to compute (density_field.cpp).
       ASSERT_GE(field.grid().geometry.point_count(), 90000) << "large enough to fork";

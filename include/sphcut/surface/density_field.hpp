@@ -16,8 +16,13 @@
 // z-slabs, each owned by one thread, and every thread visits the particles in index order:
 // each point sums its particles in index order, whatever the thread count and whichever
 // other points are computed with it, so a recomputed point equals what Full gives with the
-// same positions bit for bit. A refit may change the spacing (the body's longest side
-// always spans `resolution` cells).
+// same positions (and weights) bit for bit. The incremental modes zero the points to
+// recompute and re-scatter only the particles whose footprint meets one of them (found
+// through marked blocks of 8^3 points and marked 4-point segments of each grid line).
+// Measured (density_field_benchmark, 97k particles, 139^3 points, cone): a full update
+// ~71 ms on 1 thread and ~42 ms on 2, against ~330 ms for the earlier gather from a cell
+// list. A refit may change the spacing (the body's longest side always spans
+// `resolution` cells).
 #include <cstdint>
 #include <utility>
 #include <vector>
