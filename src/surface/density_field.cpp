@@ -458,8 +458,11 @@ void DensityField::mark_balls() {
       for (Index k = k0; k <= k1; ++k) plane_balls_[fill[k]++] = b;
     }
   }
-  // Each z-plane is marked by one thread, so the marks need no synchronisation.
-#pragma omp parallel for schedule(static) if (plane_start_[nz] * nx >= parallel_points)
+  // Each z-plane is marked by one thread, so the marks need no synchronisation. A ball's
+  // plane costs a few filled lines, far less than computing as many points: the thesis
+  // cube's 240 moved particles (1e5 plane entries x points per line) took 0.76 ms on 2
+  // threads against 0.56 ms on 1 when this forked at parallel_points.
+#pragma omp parallel for schedule(static) if (plane_start_[nz] * nx >= 16 * parallel_points)
   for (Index k = 0; k < nz; ++k) {
     const Real z = g.origin[2] + s * Real(k);
     for (Index entry = plane_start_[k]; entry < plane_start_[k + 1]; ++entry) {
