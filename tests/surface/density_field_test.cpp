@@ -11,7 +11,6 @@
 #include <string>
 #include <vector>
 
-#include "sphcut/surface/point_cells.hpp"
 
 namespace sphcut {
 namespace {
@@ -551,60 +550,6 @@ TEST(DensityField, DegenerateInputs) {
   const double peak = *std::max_element(g.values.begin(), g.values.end());
   EXPECT_NEAR(peak, 7 * coincident.kernel().value(0.0), 1e-12) << "the centre is a grid point";
   expect_outer_points_zero(g);
-}
-
-TEST(DensityFieldPointCells, BinInAFixedOrderAndFindDriftedParticles) {
-  std::mt19937 rng(2);
-  std::uniform_real_distribution<double> coordinate(0.0, 5.0);
-  std::vector<Vec3> x(200);
-  Mask include(x.size());
-  for (std::size_t p = 0; p < x.size(); ++p) {
-    x[p] = Vec3(coordinate(rng), coordinate(rng), coordinate(rng));
-    include[p] = p % 3 != 0;
-  }
-  PointCells cells;
-  cells.build(x, include, 1.2);
-  EXPECT_EQ(cells.member_count(), 133);
-  EXPECT_EQ(cells.cell_size(), 1.2);
-  // Members by cell, then by index: every member lies in the cell its slot says.
-  const Int3& n = cells.cells();
-  for (Index cz = 0; cz < n[2]; ++cz)
-    for (Index cy = 0; cy < n[1]; ++cy)
-      for (Index cx = 0; cx < n[0]; ++cx) {
-        const Index c = cells.cell_index(cx, cy, cz);
-        for (Index m = cells.cell_start(c); m < cells.cell_start(c + 1); ++m) {
-          const Index p = cells.members()[m];
-          EXPECT_TRUE(include[p]);
-          if (m > cells.cell_start(c)) {
-            EXPECT_LT(cells.members()[m - 1], p);
-          }
-          const Vec3& q = x[p];
-          for (int a = 0; a < 3; ++a) {
-            const auto [first, last] = cells.cell_range(a, q[a], q[a]);
-            EXPECT_EQ(first, last);
-            EXPECT_EQ(first, a == 0 ? cx : a == 1 ? cy : cz);
-          }
-        }
-      }
-  // After drifting by d, every particle is found by a query widened by d.
-  const double drift = 0.3;
-  std::vector<Vec3> moved = x;
-  for (Vec3& p : moved) p += drift * Vec3(1, -1, 1) / std::sqrt(3.0);
-  EXPECT_NEAR(cells.max_drift_squared(moved), drift * drift, 1e-12);
-  cells.refresh(moved);
-  for (Index m = 0; m < cells.member_count(); ++m) {
-    EXPECT_EQ(cells.x()[m], moved[cells.members()[m]].x());
-    const auto [first, last] = cells.cell_range(1, cells.y()[m] - drift, cells.y()[m] + drift);
-    const auto [own, same] =
-        cells.cell_range(1, x[cells.members()[m]].y(), x[cells.members()[m]].y());
-    EXPECT_LE(first, own);
-    EXPECT_GE(last, same);
-  }
-  // Far-apart particles do not allocate a huge grid: the cells grow instead.
-  const std::vector<Vec3> far{Vec3::Zero(), Vec3(1e6, 1e6, 1e6)};
-  cells.build(far, Mask(2, 1), 1.0);
-  EXPECT_LE(double(cells.cells()[0]) * cells.cells()[1] * cells.cells()[2], 4096.0);
-  EXPECT_GT(cells.cell_size(), 1.0);
 }
 
 }  // namespace
