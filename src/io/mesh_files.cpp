@@ -9,39 +9,19 @@
 #include <string>
 #include <string_view>
 
+#include "number_text.hpp"
 #include "sphcut/io/atomic_file.hpp"
 
 namespace sphcut {
 namespace {
 
-// Local copies of vtk.cpp's number helpers (they live in its anonymous namespace).
-// std::to_chars is locale-independent, and its shortest form parses back to the identical
-// double, which is what "full precision" needs with fewer characters than %.17g.
-void append(std::string& out, double value) {
-  char buffer[32];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, static_cast<std::size_t>(result.ptr - buffer));
-}
-
-void append(std::string& out, long long value) {
-  char buffer[24];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, static_cast<std::size_t>(result.ptr - buffer));
-}
+using number_text::append;
+using number_text::append_tuple;
 
 std::string number(double value) {
   std::string out;
   append(out, value);
   return out;
-}
-
-void append_tuple(std::string& out, const Vec3& v) {
-  append(out, v.x());
-  out += ' ';
-  append(out, v.y());
-  out += ' ';
-  append(out, v.z());
-  out += '\n';
 }
 
 // Only reachable through a cast of an integer that names no enumerator.

@@ -7,34 +7,15 @@
 #include <string_view>
 #include <system_error>
 
+#include "number_text.hpp"
 #include "sphcut/io/atomic_file.hpp"
 
 namespace sphcut {
 namespace {
 
-// ASCII keeps the files diffable and needs no base64/compression code; the shortest
-// representation std::to_chars gives parses back to the identical double, so nothing is
-// lost, and it is several times faster than iostreams.
-void append(std::string& out, double value) {
-  char buffer[32];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, static_cast<std::size_t>(result.ptr - buffer));
-}
-
-void append(std::string& out, long long value) {
-  char buffer[24];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  out.append(buffer, static_cast<std::size_t>(result.ptr - buffer));
-}
-
-void append_tuple(std::string& out, const Vec3& v) {
-  append(out, v.x());
-  out += ' ';
-  append(out, v.y());
-  out += ' ';
-  append(out, v.z());
-  out += '\n';
-}
+// ASCII keeps the files diffable and needs no base64/compression code.
+using number_text::append;
+using number_text::append_tuple;
 
 std::string xml_escape(std::string_view text) {
   std::string out;
