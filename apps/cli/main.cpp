@@ -95,8 +95,9 @@ int run(const std::string& scene_path, const std::string& resume,
   std::printf("%s: %lld steps, t = %g, %.1f steps/s (%.3g particle-steps/s), max |d| = %.6g\n",
               name.c_str(), static_cast<long long>(r.steps), r.simulated_time, sps,
               sps * r.material_particles, r.max_displacement);
-  std::printf("output: %s (%d frames, particles.pvd, probes.csv, summary.json%s%s)\n",
+  std::printf("output: %s (%d frames, particles.pvd, %s%sprobes.csv, summary.json%s%s)\n",
               opts.output_directory.string().c_str(), r.frames,
+              r.cutting ? "cut_surfaces.pvd, " : "", r.surface ? "surface meshes, " : "",
               r.checkpoints > 0 ? ", checkpoint.bin" : "",
               r.last_good_checkpoint.empty() ? "" : ", last_good_checkpoint.bin");
   if (r.status == sphcut::RunStatus::Diverged) {
