@@ -7,8 +7,8 @@
 // Why the face offset: the body's material fills the cells of its particles, so its
 // surface lies half a spacing outside the outermost particles (DESIGN.md section 1). A
 // symmetric kernel puts density 0.5 of the rest density on that face, so the thesis's
-// iso-value 0.8 lies inside it, by half a spacing for the default kernel: a 9^3 cube then
-// shows 70 % of its volume and a cut's gap looks a spacing wider than it is. Moving every
+// iso-value 0.8 lies inside it, by 0.44 of a spacing for the default kernel: a 9^3 cube then
+// shows 71 % of its volume and a cut's gap looks almost a spacing wider than it is. Moving every
 // vertex out along its normal by planar_face_offset (the distance for a flat face) puts
 // the surface on the face; for a curved face the error is of order offset^2 * curvature.
 #include <cstdint>
