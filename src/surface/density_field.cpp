@@ -197,10 +197,12 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
   mask.resize(n);
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
   bool any = false;
+  Index contributing = 0;
   for (Index p = 0; p < n; ++p) {
     mask[p] = contributes[p] != 0;
     if (!restart && mask[p] != previous_mask_[p]) ++last_.mask_changes;
     if (!mask[p]) continue;
+    ++contributing;
     lo = any ? lo.cwiseMin(positions[p]) : positions[p];
     hi = any ? hi.cwiseMax(positions[p]) : positions[p];
     any = true;
@@ -211,6 +213,7 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     last_.refitted = grid_.geometry.point_count() > 0;
     last_.full = true;
     grid_ = ScalarGrid{};
+    changes_.reset(grid_.geometry, true);
     std::swap(previous_mask_, current_mask_);
     ++updates_;
     return grid_;
@@ -222,8 +225,6 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     ++refits_;
     last_.refitted = true;
   }
-  gather_members(positions);
-
   const DensityUpdateMode mode = settings_.mode;
   const bool full =
       refit || mode == DensityUpdateMode::Full ||
@@ -231,6 +232,7 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
   const Real tolerance = settings_.move_tolerance;
   balls_.clear();
   if (full) {
+    gather_members(positions);
     recompute_all();
     recorded_position_ = positions;
     recorded_weight_ = weight_;
@@ -239,10 +241,13 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     updates_since_full_ = 0;
     last_.full = true;
   } else if (mode == DensityUpdateMode::MovedParticles) {
-    // Between recomputes a particle stays within move_tolerance of its recorded position,
-    // so every point that holds its contribution lies within R + tolerance of that.
+    // Each particle that moved by more than the tolerance since it was recorded, changed
+    // weight by more than it, or started or stopped contributing, takes its recorded term
+    // out and puts its current one in: every value is then the density of the particles
+    // as recorded, each within move_tolerance of where it is (and of its weight), up to
+    // the rounding of the added and subtracted terms.
+    deltas_.clear();
     const Real reach = tolerance * dx_;
-    const Real radius = kernel_.support_radius();
     for (Index p = 0; p < n; ++p) {
       const bool was = previous_mask_[p] != 0, now = mask[p] != 0;
       if (!was && !now) continue;
@@ -253,20 +258,19 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
       if (!moved && was == now) continue;
       ++last_.particles_moved;
       last_.weight_changes += heavier;
-      const Real step = (positions[p] - recorded_position_[p]).norm();
-      if (moved && step <= radius) {
-        // One ball around the midpoint holds both (and only a little more).
-        balls_.push_back(
-            {0.5 * (positions[p] + recorded_position_[p]), radius + reach + 0.5 * step});
-      } else {
-        if (was) balls_.push_back({recorded_position_[p], radius + reach});
-        if (now) balls_.push_back({positions[p], radius});
-      }
+      if (was) deltas_.push(recorded_position_[p], -factor_of(recorded_weight_[p]));
+      if (now) deltas_.push(positions[p], factor_of(weight_[p]));
       recorded_position_[p] = positions[p];
       recorded_weight_[p] = weight_[p];
     }
-    mark_balls();
-    recompute_marked_and_band(false);
+    if (deltas_.size() > contributing) {
+      // More terms to take out and put in than a full pass adds, which is exact as well.
+      gather_members(positions);
+      recompute_all();
+      last_.full = true;
+    } else {
+      apply_deltas();
+    }
   } else {
     // NearIso: a point outside the band may hold a particle's contribution from any update
     // since the last full pass, so a particle that stops contributing, or whose weight
@@ -290,6 +294,7 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
         recorded_weight_[p] = weight_[p];
       }
     }
+    gather_members(positions);
     mark_balls();
     recompute_marked_and_band(true);
     ++updates_since_full_;
@@ -365,19 +370,41 @@ void DensityField::fit_grid(const Vec3& lo, const Vec3& hi) {
   }
 }
 
-void DensityField::gather_members(const std::vector<Vec3>& positions) {
+void DensityField::Sources::clear() {
+  x.clear();
+  y.clear();
+  z.clear();
+  factor.clear();
+}
+
+void DensityField::Sources::push(const Vec3& position, Real source_factor) {
+  x.push_back(position[0]);
+  y.push_back(position[1]);
+  z.push_back(position[2]);
+  factor.push_back(source_factor);
+}
+
+Real DensityField::factor_of(Real weight) const {
   const Real constant = kernel_.kind() == DisplayKernelKind::Cone ? kernel_.value(0.0) : 1.0;
-  member_x_.clear();
-  member_y_.clear();
-  member_z_.clear();
-  member_factor_.clear();
-  for (Index p = 0; p < static_cast<Index>(positions.size()); ++p) {
-    if (!current_mask_[p]) continue;
-    member_x_.push_back(positions[p][0]);
-    member_y_.push_back(positions[p][1]);
-    member_z_.push_back(positions[p][2]);
-    member_factor_.push_back(weight_[p] * mass_ * constant);
+  return weight * mass_ * constant;
+}
+
+void DensityField::gather_members(const std::vector<Vec3>& positions) {
+  members_.clear();
+  for (Index p = 0; p < static_cast<Index>(positions.size()); ++p)
+    if (current_mask_[p]) members_.push(positions[p], factor_of(weight_[p]));
+}
+
+void DensityField::balance_planes(const Sources& sources) {
+  const GridGeometry& g = grid_.geometry;
+  const Index nz = g.points[2];
+  plane_work_.assign(nz + 1, 0);
+  const Real inverse_spacing = 1.0 / g.spacing;
+  for (const Real z : sources.z) {
+    const Real k = std::round((z - g.origin[2]) * inverse_spacing);
+    ++plane_work_[1 + static_cast<Index>(std::clamp<Real>(k, 0, Real(nz - 1)))];
   }
+  for (Index k = 0; k < nz; ++k) plane_work_[k + 1] += plane_work_[k];
 }
 
 std::pair<Index, Index> DensityField::slab(int thread, int threads) const {
@@ -394,29 +421,39 @@ std::pair<Index, Index> DensityField::slab(int thread, int threads) const {
 
 void DensityField::recompute_all() {
   const GridGeometry& g = grid_.geometry;
-  const Index nx = g.points[0], ny = g.points[1], nz = g.points[2];
+  const Index nx = g.points[0], ny = g.points[1];
   const bool track_band = settings_.mode == DensityUpdateMode::NearIso;
-  // A plane's work is about the number of particles centred on it.
-  plane_work_.assign(nz + 1, 0);
-  const Real inverse_spacing = 1.0 / g.spacing;
-  for (const Real z : member_z_) {
-    const Real k = std::round((z - g.origin[2]) * inverse_spacing);
-    ++plane_work_[1 + static_cast<Index>(std::clamp<Real>(k, 0, Real(nz - 1)))];
-  }
-  for (Index k = 0; k < nz; ++k) plane_work_[k + 1] += plane_work_[k];
+  balance_planes(members_);
 #pragma omp parallel if (g.point_count() >= parallel_points)
   {
     const auto [k_begin, k_end] = slab(omp_get_thread_num(), omp_get_num_threads());
     const std::size_t plane = std::size_t(nx) * ny;
     std::fill(grid_.values.begin() + std::ptrdiff_t(plane * k_begin),
               grid_.values.begin() + std::ptrdiff_t(plane * k_end), 0.0);
-    scatter(k_begin, k_end, false);
+    scatter(members_, k_begin, k_end, false);
     if (track_band) {
       for (Index line = k_begin * ny; line < k_end * ny; ++line)
         line_in_band_[line] = line_has_band_point(line);
     }
   }
   last_.points_recomputed = g.point_count();
+  changes_.reset(g, true);
+}
+
+void DensityField::apply_deltas() {
+  const GridGeometry& g = grid_.geometry;
+  changes_.reset(g, false);
+  if (deltas_.size() > 0) {
+    balance_planes(deltas_);
+    // A footprint is some 300 points at 128 cells across, so a few dozen sources are
+    // already worth the fork.
+#pragma omp parallel if (deltas_.size() * 256 >= parallel_points)
+    {
+      const auto [k_begin, k_end] = slab(omp_get_thread_num(), omp_get_num_threads());
+      scatter(deltas_, k_begin, k_end, false, &changes_);
+    }
+  }
+  last_.points_recomputed = changes_.count(g);
 }
 
 bool DensityField::line_has_band_point(Index line) const {
@@ -551,6 +588,7 @@ void DensityField::recompute_marked_and_band(bool use_band) {
   if (use_band) mark_band();
   summarise_marks();
   last_.points_recomputed = marked_count_;
+  changes_.reset(g, false);
   if (marked_count_ == 0) return;
 #pragma omp parallel if (marked_count_ >= parallel_points)
   {
@@ -559,10 +597,15 @@ void DensityField::recompute_marked_and_band(bool use_band) {
       if (line_last_[line] < line_first_[line]) continue;
       Real* row = grid_.values.data() + std::size_t(line) * nx;
       const std::uint8_t* mark = marked_.data() + std::size_t(line) * nx;
-      for (Index i = line_first_[line]; i <= line_last_[line]; ++i)
-        if (mark[i]) row[i] = 0;
+      GridChanges::Word* changed =
+          changes_.bits.data() + std::size_t(line) * std::size_t(changes_.words_per_line);
+      for (Index i = line_first_[line]; i <= line_last_[line]; ++i) {
+        if (!mark[i]) continue;
+        row[i] = 0;
+        changed[i / GridChanges::word_bits] |= GridChanges::Word{1} << (i % GridChanges::word_bits);
+      }
     }
-    scatter(k_begin, k_end, true);
+    scatter(members_, k_begin, k_end, true);
     for (Index line = k_begin * ny; line < k_end * ny; ++line) {
       if (line_last_[line] < line_first_[line]) continue;
       std::fill(marked_.begin() + std::ptrdiff_t(line) * nx + line_first_[line],
@@ -575,7 +618,8 @@ void DensityField::recompute_marked_and_band(bool use_band) {
   }
 }
 
-void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
+void DensityField::scatter(const Sources& sources, Index k_begin, Index k_end, bool masked,
+                           GridChanges* touched) {
   if (k_end <= k_begin) return;
   const GridGeometry& g = grid_.geometry;
   const Index nx = g.points[0], ny = g.points[1];
@@ -586,10 +630,9 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
   const Real radius = kernel_.support_radius(), radius2 = kernel_.support_radius_squared();
   const Real inverse_radius = 1.0 / radius;
   const bool cone = kernel_.kind() == DisplayKernelKind::Cone;
-  const Index members = static_cast<Index>(member_x_.size());
-  // Members in index order, so that every point sums them in that order.
-  for (Index m = 0; m < members; ++m) {
-    const Real px = member_x_[m], py = member_y_[m], pz = member_z_[m];
+  // Sources in index order, so that every point sums them in that order.
+  for (Index m = 0; m < sources.size(); ++m) {
+    const Real px = sources.x[m], py = sources.y[m], pz = sources.z[m];
     const auto [k0, k1] = axis_range(pz, radius, g.origin[2], inverse_spacing, k_begin, k_end - 1);
     if (k1 < k0) continue;
     if (masked) {
@@ -605,7 +648,7 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
                 0;
       if (!touches) continue;
     }
-    const Real factor = member_factor_[m];
+    const Real factor = sources.factor[m];
     for (Index k = k0; k <= k1; ++k) {
       const Real dz = gz[k] - pz;
       const Real in_plane = radius2 - dz * dz;
@@ -639,6 +682,7 @@ void DensityField::scatter(Index k_begin, Index k_end, bool masked) {
         const Real dy = gy[j] - py;
         const Real across2 = dy * dy + dz * dz;
         if (across2 >= radius2) continue;
+        if (touched != nullptr) touched->mark(line, first, last);
         Real* out = grid_.values.data() + std::size_t(line) * nx;
         const std::uint8_t* mark = masked ? marked_.data() + std::size_t(line) * nx : nullptr;
         if (cone) {

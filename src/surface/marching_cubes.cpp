@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -98,31 +100,41 @@ Index count_bits(Word w) {
 
 Word low_bits(int count) { return count == 0 ? 0 : (~Word{0} >> (word_bits - count)); }
 
-// Everything the passes share. Rows of points are r = j + ny k; each row holds `words`
-// words of bits. Vertex ids: row r's crossing edges in x, then y, then z order, each
-// numbered from vertex_base of its word plus the crossings below it in that word.
+// The bit planes of one extraction. Rows of points are r = j + ny k; each row holds
+// `words` words of bits. Vertex ids: row r's crossing edges in x, then y, then z order,
+// each numbered from vertex_base of its word plus the crossings below it in that word.
+struct Planes {
+  std::vector<Word> inside;           // (rows * words) bit set: value > iso
+  std::vector<Word> crossing[3];      // (rows * words) bit i: edge from point i along axis
+  std::vector<Index> vertex_base[3];  // (rows * words) id of the word's first crossing
+};
+
+// Everything the passes share.
 struct Extraction {
-  Extraction(const ScalarGrid& grid, Real iso_value)
+  Extraction(const ScalarGrid& grid, Real iso_value, Planes& bit_planes)
       : field(grid),
         iso(iso_value),
         nx(grid.geometry.points[0]),
         ny(grid.geometry.points[1]),
         nz(grid.geometry.points[2]),
-        words((nx + word_bits - 1) / word_bits) {}
+        words((nx + word_bits - 1) / word_bits),
+        planes(bit_planes) {}
 
   const ScalarGrid& field;
   Real iso;
   Index nx, ny, nz, words;
-  std::vector<Word> inside;           // (rows * words) bit set: value > iso
-  std::vector<Word> crossing[3];      // (rows * words) bit i: edge from point i along axis
-  std::vector<Index> vertex_base[3];  // (rows * words) id of the word's first crossing
+  Planes& planes;
 
   Index row(Index j, Index k) const { return j + ny * k; }
+  Index rows() const { return ny * nz; }
+  std::size_t slot(Index r, Index w) const {
+    return std::size_t(r) * std::size_t(words) + std::size_t(w);
+  }
 
   Index vertex_id(int axis, Index i, Index j, Index k) const {
-    const std::size_t slot = static_cast<std::size_t>(row(j, k) * words + (i / word_bits));
-    const Word below = crossing[axis][slot] & low_bits(i % word_bits);
-    return vertex_base[axis][slot] + count_bits(below);
+    const std::size_t at = slot(row(j, k), i / word_bits);
+    const Word below = planes.crossing[axis][at] & low_bits(i % word_bits);
+    return planes.vertex_base[axis][at] + count_bits(below);
   }
 
   Real value(Index i, Index j, Index k) const {
@@ -179,30 +191,64 @@ bool classify_row(const Real* line, Index n, Real iso, Word* bits) {
   return finite;
 }
 
-// Sets the inside bits; returns false when a value is not finite.
+// Sets the inside bits of every row; returns false when a value is not finite.
 bool classify_points(Extraction& x) {
-  const Index rows = x.ny * x.nz;
-  x.inside.assign(static_cast<std::size_t>(rows * x.words), 0);
+  const Index rows = x.rows();
+  x.planes.inside.resize(static_cast<std::size_t>(rows * x.words));
   const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
   int finite = 1;
 #pragma omp parallel for schedule(static) reduction(min : finite) if (parallel)
   for (Index r = 0; r < rows; ++r) {
-    const bool row_finite =
-        classify_row(x.field.values.data() + std::size_t(r) * std::size_t(x.nx), x.nx, x.iso,
-                     x.inside.data() + std::size_t(r) * std::size_t(x.words));
+    const bool row_finite = classify_row(x.field.values.data() + std::size_t(r) * std::size_t(x.nx),
+                                         x.nx, x.iso, x.planes.inside.data() + x.slot(r, 0));
     if (!row_finite) finite = 0;
   }
+  return finite != 0;
+}
+
+// The inside bits from the previous ones, reclassifying only the words of the rows that
+// hold a changed point; returns false when one of those values is not finite.
+bool classify_changed_points(Extraction& x, const std::vector<Word>& previous_inside,
+                             const GridChanges& changes, Index& rows_classified) {
+  x.planes.inside = previous_inside;
+  const Index rows = x.rows();
+  int finite = 1;
+  Index classified = 0;
+  const bool parallel = std::int64_t{rows} * x.words >= parallel_point_threshold / word_bits;
+#pragma omp parallel for schedule(static) reduction(min : finite) reduction(+ : classified) \
+    if (parallel)
+  for (Index r = 0; r < rows; ++r) {
+    const Real* line = x.field.values.data() + std::size_t(r) * std::size_t(x.nx);
+    bool any = false;
+    for (Index w = 0; w < x.words; ++w) {
+      const Word changed = changes.bits[x.slot(r, w)];
+      if (changed == 0) continue;
+      any = true;
+      // Only the span of the word's changed bits.
+      const int low = std::countr_zero(changed), high = word_bits - 1 - std::countl_zero(changed);
+      const Index first = w * word_bits + low;
+      const Index count = std::min(Index(high - low + 1), x.nx - first);
+      Word span = 0;
+      if (!classify_row(line + first, count, x.iso, &span)) finite = 0;
+      const Word in_span = low_bits(int(count)) << low;
+      Word& word = x.planes.inside[x.slot(r, w)];
+      word = (word & ~in_span) | (span << low);
+    }
+    classified += any;
+  }
+  rows_classified = classified;
   return finite != 0;
 }
 
 // Crossing masks per row and axis, then vertex ids by a prefix sum over rows and words.
 // Returns the vertex count.
 Index number_vertices(Extraction& x) {
-  const Index rows = x.ny * x.nz, words = x.words;
+  const Index rows = x.rows(), words = x.words;
   const std::size_t slots = static_cast<std::size_t>(rows * words);
+  Planes& p = x.planes;
   for (int axis = 0; axis < 3; ++axis) {
-    x.crossing[axis].assign(slots, 0);
-    x.vertex_base[axis].assign(slots, 0);
+    p.crossing[axis].resize(slots);
+    p.vertex_base[axis].resize(slots);
   }
   const Word last_x_word_mask = low_bits((x.nx - 1) % word_bits);  // edges i < nx - 1
   const Index last_x_word = (x.nx - 1) / word_bits;
@@ -210,16 +256,16 @@ Index number_vertices(Extraction& x) {
 #pragma omp parallel for schedule(static) if (parallel)
   for (Index r = 0; r < rows; ++r) {
     const Index j = r % x.ny, k = r / x.ny;
-    const Word* here = x.inside.data() + std::size_t(r) * std::size_t(words);
+    const Word* here = p.inside.data() + x.slot(r, 0);
     const Word* up_y = j + 1 < x.ny ? here + words : nullptr;
     const Word* up_z = k + 1 < x.nz ? here + std::size_t(x.ny) * std::size_t(words) : nullptr;
     for (Index w = 0; w < words; ++w) {
-      const std::size_t slot = std::size_t(r) * std::size_t(words) + std::size_t(w);
+      const std::size_t at = x.slot(r, w);
       Word along_x = here[w] ^ next_point_bits(here, w, words);
       if (w == last_x_word) along_x &= last_x_word_mask;
-      x.crossing[0][slot] = along_x;
-      x.crossing[1][slot] = up_y ? here[w] ^ up_y[w] : 0;
-      x.crossing[2][slot] = up_z ? here[w] ^ up_z[w] : 0;
+      p.crossing[0][at] = along_x;
+      p.crossing[1][at] = up_y ? here[w] ^ up_y[w] : 0;
+      p.crossing[2][at] = up_z ? here[w] ^ up_z[w] : 0;
     }
   }
   // Serial: one add per word, far cheaper than a parallel region's start.
@@ -227,55 +273,152 @@ Index number_vertices(Extraction& x) {
   for (Index r = 0; r < rows; ++r)
     for (int axis = 0; axis < 3; ++axis)
       for (Index w = 0; w < words; ++w) {
-        const std::size_t slot = std::size_t(r) * std::size_t(words) + std::size_t(w);
-        x.vertex_base[axis][slot] = next;
-        next += count_bits(x.crossing[axis][slot]);
+        const std::size_t at = x.slot(r, w);
+        p.vertex_base[axis][at] = next;
+        next += count_bits(p.crossing[axis][at]);
       }
   return next;
 }
 
-// Positions and normals of the vertices of row r; a vertex whose interpolated gradient
-// vanishes gets its edge direction (towards the outside end) and a flag for the
-// face-normal pass. Returns whether any vertex was flagged.
-bool place_row_vertices(const Extraction& x, Index r, TriangleMesh& mesh,
-                        std::vector<std::uint8_t>& flagged) {
+// Bit i of row r of `dilated`: a point within one step in each axis of point i of row r
+// is marked in `changes` (a 3 x 3 x 3 box).
+void dilate_changes(const Extraction& x, const GridChanges& changes, std::vector<Word>& dilated,
+                    std::vector<Word>& scratch) {
+  const Index rows = x.rows(), words = x.words;
+  const std::size_t slots = static_cast<std::size_t>(rows * words);
+  scratch.resize(slots);
+  dilated.resize(slots);
+  for (Index r = 0; r < rows; ++r) {  // along x, with the carries between words
+    const Word* c = changes.bits.data() + x.slot(r, 0);
+    for (Index w = 0; w < words; ++w) {
+      const Word from_below = (c[w] << 1) | (w > 0 ? c[w - 1] >> (word_bits - 1) : 0);
+      scratch[x.slot(r, w)] = c[w] | from_below | next_point_bits(c, w, words);
+    }
+  }
+  for (Index r = 0; r < rows; ++r) {  // along y
+    const Index j = r % x.ny;
+    for (Index w = 0; w < words; ++w) {
+      Word d = scratch[x.slot(r, w)];
+      if (j > 0) d |= scratch[x.slot(r - 1, w)];
+      if (j + 1 < x.ny) d |= scratch[x.slot(r + 1, w)];
+      dilated[x.slot(r, w)] = d;
+    }
+  }
+  std::swap(dilated, scratch);
+  for (Index r = 0; r < rows; ++r) {  // along z
+    const Index k = r / x.ny;
+    for (Index w = 0; w < words; ++w) {
+      Word d = scratch[x.slot(r, w)];
+      if (k > 0) d |= scratch[x.slot(r - x.ny, w)];
+      if (k + 1 < x.nz) d |= scratch[x.slot(r + x.ny, w)];
+      dilated[x.slot(r, w)] = d;
+    }
+  }
+}
+
+// What an update may copy from: the previous extraction of the same geometry and iso,
+// and which vertices are near a changed point.
+struct Reuse {
+  const Planes& planes;
+  const TriangleMesh& mesh;
+  const std::vector<std::uint8_t>& flagged;
+  const std::vector<Word>& dilated;  // dilate_changes
+};
+
+// Where the vertices go; flagged[v]: v's gradient vanished (its normal is the face normal
+// pass's, and its offset comes after that).
+struct VertexOutput {
+  TriangleMesh& mesh;
+  std::vector<std::uint8_t>& flagged;
+  Real offset;
+};
+
+// Computes vertex `id` on the edge from point (i, j, k) along axis; returns whether its
+// gradient vanished (it then gets the edge direction towards the outside end as normal
+// and no offset yet).
+bool compute_vertex(const Extraction& x, int axis, Index i, Index j, Index k, Index id,
+                    const VertexOutput& out) {
   const GridGeometry& g = x.field.geometry;
-  const Index j = r % x.ny, k = r / x.ny;
+  Int3 end{i, j, k};
+  ++end[static_cast<std::size_t>(axis)];
+  const Real a = x.value(i, j, k), b = x.value(end[0], end[1], end[2]);
+  // The ends lie on different sides of iso, so b != a and t is in [0, 1).
+  const Real t = (x.iso - a) / (b - a);
+  Vec3 position = g.point(i, j, k);
+  position[axis] += t * g.spacing;
+  const Vec3 gradient = (1 - t) * x.gradient(i, j, k) + t * x.gradient(end[0], end[1], end[2]);
+  const Real length = gradient.norm();
+  Vec3 normal;
+  bool vanished = false;
+  if (length > std::numeric_limits<Real>::min() && std::isfinite(length)) {
+    normal = -gradient / length;
+    if (out.offset != 0) position += out.offset * normal;
+  } else {
+    normal = Vec3::Zero();
+    normal[axis] = a > x.iso ? 1 : -1;  // from the inside end to the outside end
+    vanished = true;
+  }
+  out.mesh.vertices[static_cast<std::size_t>(id)] = position;
+  out.mesh.normals[static_cast<std::size_t>(id)] = normal;
+  out.flagged[static_cast<std::size_t>(id)] = vanished ? 1 : 0;
+  return vanished;
+}
+
+struct RowResult {
   bool any_flagged = false;
+  Index computed = 0;
+};
+
+// The vertices of row r: computed, or copied from `reuse` where no point they depend on
+// changed (and their gradient did not vanish).
+RowResult place_row_vertices(const Extraction& x, Index r, const VertexOutput& out,
+                             const Reuse* reuse) {
+  const Index j = r % x.ny, k = r / x.ny;
+  RowResult result;
   for (int axis = 0; axis < 3; ++axis) {
     for (Index w = 0; w < x.words; ++w) {
-      const std::size_t slot = std::size_t(r) * std::size_t(x.words) + std::size_t(w);
-      Word bits = x.crossing[axis][slot];
-      Index id = x.vertex_base[axis][slot];
+      const std::size_t at = x.slot(r, w);
+      Word bits = x.planes.crossing[axis][at];
+      if (bits == 0) continue;
+      // Vertices near a change: those whose start or end point is within one step of one.
+      Word dirty = ~Word{0};
+      if (reuse != nullptr) {
+        const Word* d = reuse->dilated.data();
+        dirty = d[at];
+        if (axis == 0) dirty |= next_point_bits(d + x.slot(r, 0), w, x.words);
+        if (axis == 1 && j + 1 < x.ny) dirty |= d[x.slot(r + 1, w)];
+        if (axis == 2 && k + 1 < x.nz) dirty |= d[x.slot(r + x.ny, w)];
+      }
+      Index id = x.planes.vertex_base[axis][at];
       while (bits != 0) {
-        const Index i = w * word_bits + std::countr_zero(bits);
+        const int b = std::countr_zero(bits);
         bits &= bits - 1;
-        Int3 end{i, j, k};
-        ++end[static_cast<std::size_t>(axis)];
-        const Real a = x.value(i, j, k), b = x.value(end[0], end[1], end[2]);
-        // The ends lie on different sides of iso, so b != a and t is in [0, 1).
-        const Real t = (x.iso - a) / (b - a);
-        Vec3 position = g.point(i, j, k);
-        position[axis] += t * g.spacing;
-        const Vec3 gradient =
-            (1 - t) * x.gradient(i, j, k) + t * x.gradient(end[0], end[1], end[2]);
-        const Real length = gradient.norm();
-        Vec3 normal;
-        if (length > std::numeric_limits<Real>::min() && std::isfinite(length)) {
-          normal = -gradient / length;
-        } else {
-          normal = Vec3::Zero();
-          normal[axis] = a > x.iso ? 1 : -1;  // from the inside end to the outside end
-          flagged[static_cast<std::size_t>(id)] = 1;
-          any_flagged = true;
+        bool copied = false;
+        if (((dirty >> b) & 1) == 0) {
+          // Unchanged values on both sides: the edge crossed before as well.
+          const Word before = reuse->planes.crossing[axis][at];
+          if ((before >> b) & 1) {
+            const Index old =
+                reuse->planes.vertex_base[axis][at] + count_bits(before & low_bits(b));
+            if (!reuse->flagged[static_cast<std::size_t>(old)]) {
+              out.mesh.vertices[static_cast<std::size_t>(id)] =
+                  reuse->mesh.vertices[static_cast<std::size_t>(old)];
+              out.mesh.normals[static_cast<std::size_t>(id)] =
+                  reuse->mesh.normals[static_cast<std::size_t>(old)];
+              out.flagged[static_cast<std::size_t>(id)] = 0;
+              copied = true;
+            }
+          }
         }
-        mesh.vertices[static_cast<std::size_t>(id)] = position;
-        mesh.normals[static_cast<std::size_t>(id)] = normal;
+        if (!copied) {
+          ++result.computed;
+          if (compute_vertex(x, axis, w * word_bits + b, j, k, id, out)) result.any_flagged = true;
+        }
         ++id;
       }
     }
   }
-  return any_flagged;
+  return result;
 }
 
 // The triangles of the cells of layer k (between point layers k and k + 1), row by row.
@@ -286,10 +429,11 @@ void triangulate_layer(const Extraction& x, Index k, std::vector<std::array<Inde
   const Index last_cell_word = (x.nx - 1) / word_bits;
   for (Index j = 0; j + 1 < x.ny; ++j) {
     // The four rows of points that bound this row of cells: (dy, dz) = 00, 10, 01, 11.
-    const Word* rows[4] = {x.inside.data() + std::size_t(x.row(j, k)) * std::size_t(words),
-                           x.inside.data() + std::size_t(x.row(j + 1, k)) * std::size_t(words),
-                           x.inside.data() + std::size_t(x.row(j, k + 1)) * std::size_t(words),
-                           x.inside.data() + std::size_t(x.row(j + 1, k + 1)) * std::size_t(words)};
+    const Word* rows[4] = {
+        x.planes.inside.data() + std::size_t(x.row(j, k)) * std::size_t(words),
+        x.planes.inside.data() + std::size_t(x.row(j + 1, k)) * std::size_t(words),
+        x.planes.inside.data() + std::size_t(x.row(j, k + 1)) * std::size_t(words),
+        x.planes.inside.data() + std::size_t(x.row(j + 1, k + 1)) * std::size_t(words)};
     for (Index w = 0; w < words; ++w) {
       Word corner[8];  // bit b: corner c of cell i = 64 w + b is inside
       for (int q = 0; q < 4; ++q) {
@@ -331,8 +475,10 @@ void triangulate_layer(const Extraction& x, Index k, std::vector<std::array<Inde
   }
 }
 
-// Area-weighted face normals for the flagged vertices, in triangle order (deterministic).
-void fall_back_to_face_normals(TriangleMesh& mesh, const std::vector<std::uint8_t>& flagged) {
+// Area-weighted face normals for the flagged vertices, in triangle order (deterministic),
+// then their offset along it.
+void fall_back_to_face_normals(TriangleMesh& mesh, const std::vector<std::uint8_t>& flagged,
+                               Real offset) {
   std::vector<Vec3> sum(mesh.vertices.size(), Vec3::Zero());
   for (const auto& tri : mesh.triangles) {
     const Vec3& a = mesh.vertices[static_cast<std::size_t>(tri[0])];
@@ -343,10 +489,89 @@ void fall_back_to_face_normals(TriangleMesh& mesh, const std::vector<std::uint8_
         sum[static_cast<std::size_t>(v)] += twice_area_normal;
   }
   for (std::size_t v = 0; v < flagged.size(); ++v) {
+    if (!flagged[v]) continue;
     const Real length = sum[v].norm();
-    if (flagged[v] && length > std::numeric_limits<Real>::min() && std::isfinite(length))
+    if (length > std::numeric_limits<Real>::min() && std::isfinite(length))
       mesh.normals[v] = sum[v] / length;
   }
+  if (offset != 0)
+    for (std::size_t v = 0; v < flagged.size(); ++v)
+      if (flagged[v]) mesh.vertices[v] += offset * mesh.normals[v];
+}
+
+using LayerTriangles = std::vector<std::vector<std::array<Index, 3>>>;
+
+// One extraction into `out` (and `planes`), reusing `reuse` when given. The field has
+// been validated and has at least 2 points per axis. Throws for a non-finite value.
+MarchingCubesStatistics extract(const ScalarGrid& field, Real iso, Planes& planes,
+                                const Planes* previous, const GridChanges* changes,
+                                const TriangleMesh* previous_mesh,
+                                const std::vector<std::uint8_t>* previous_flagged,
+                                std::vector<Word>& dilated, std::vector<Word>& scratch,
+                                const VertexOutput& out, LayerTriangles& layer_triangles) {
+  MarchingCubesStatistics stats;
+  Extraction x(field, iso, planes);
+  const bool incremental = previous != nullptr;
+  stats.full = !incremental;
+  bool finite;
+  if (incremental) {
+    finite = classify_changed_points(x, previous->inside, *changes, stats.rows_classified);
+  } else {
+    finite = classify_points(x);
+    stats.rows_classified = x.rows();
+  }
+  if (!finite) throw_non_finite(field);
+
+  const Index vertex_count = number_vertices(x);
+  TriangleMesh& mesh = out.mesh;
+  mesh.vertices.resize(static_cast<std::size_t>(vertex_count));
+  mesh.normals.resize(static_cast<std::size_t>(vertex_count));
+  out.flagged.resize(static_cast<std::size_t>(vertex_count));
+  std::optional<Reuse> reuse;
+  if (incremental) {
+    dilate_changes(x, *changes, dilated, scratch);
+    reuse.emplace(Reuse{*previous, *previous_mesh, *previous_flagged, dilated});
+  }
+  const Reuse* from = reuse ? &*reuse : nullptr;
+
+  // Vertices by row and triangles by layer of cells in one parallel region: the
+  // triangles need only the vertex ids, so no barrier between. One triangle list per
+  // layer, joined in layer order: the same mesh for any number of threads.
+  const Index rows = x.rows(), layers = x.nz - 1;
+  layer_triangles.resize(static_cast<std::size_t>(layers));
+  const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
+  int any_flagged = 0;
+  Index computed = 0;
+#pragma omp parallel if (parallel)
+  {
+#pragma omp for schedule(static) nowait reduction(max : any_flagged) reduction(+ : computed)
+    for (Index r = 0; r < rows; ++r) {
+      const RowResult row = place_row_vertices(x, r, out, from);
+      if (row.any_flagged) any_flagged = 1;
+      computed += row.computed;
+    }
+#pragma omp for schedule(static)
+    for (Index k = 0; k < layers; ++k) {
+      auto& layer = layer_triangles[static_cast<std::size_t>(k)];
+      layer.clear();
+      triangulate_layer(x, k, layer);
+    }
+  }
+  std::size_t triangle_count = 0;
+  for (const auto& layer : layer_triangles) triangle_count += layer.size();
+  mesh.triangles.resize(triangle_count);
+  std::size_t next = 0;
+  for (const auto& layer : layer_triangles) {
+    std::copy(layer.begin(), layer.end(), mesh.triangles.begin() + std::ptrdiff_t(next));
+    next += layer.size();
+  }
+  stats.vertices_computed = computed;
+  if (any_flagged != 0) fall_back_to_face_normals(mesh, out.flagged, out.offset);
+  return stats;
+}
+
+bool same_geometry(const GridGeometry& a, const GridGeometry& b) {
+  return a.points == b.points && a.spacing == b.spacing && a.origin == b.origin;
 }
 
 }  // namespace
@@ -360,38 +585,75 @@ TriangleMesh marching_cubes(const ScalarGrid& field, Real iso) {
       if (!std::isfinite(v)) throw_non_finite(field);
     return mesh;
   }
-  Extraction x(field, iso);
-  if (!classify_points(x)) throw_non_finite(field);
-
-  const Index vertex_count = number_vertices(x);
-  mesh.vertices.resize(static_cast<std::size_t>(vertex_count));
-  mesh.normals.resize(static_cast<std::size_t>(vertex_count));
-  std::vector<std::uint8_t> flagged(static_cast<std::size_t>(vertex_count), 0);
-
-  // Vertices by row and triangles by layer of cells in one parallel region: the
-  // triangles need only the vertex ids, so no barrier between. One triangle list per
-  // layer, joined in layer order: the same mesh for any number of threads.
-  const Index rows = x.ny * x.nz, layers = x.nz - 1;
-  std::vector<std::vector<std::array<Index, 3>>> layer_triangles(static_cast<std::size_t>(layers));
-  const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
-  int any_flagged = 0;
-#pragma omp parallel if (parallel)
-  {
-#pragma omp for schedule(static) nowait reduction(max : any_flagged)
-    for (Index r = 0; r < rows; ++r)
-      if (place_row_vertices(x, r, mesh, flagged)) any_flagged = 1;
-#pragma omp for schedule(static)
-    for (Index k = 0; k < layers; ++k)
-      triangulate_layer(x, k, layer_triangles[static_cast<std::size_t>(k)]);
-  }
-  std::size_t triangle_count = 0;
-  for (const auto& layer : layer_triangles) triangle_count += layer.size();
-  mesh.triangles.reserve(triangle_count);
-  for (const auto& layer : layer_triangles)
-    mesh.triangles.insert(mesh.triangles.end(), layer.begin(), layer.end());
-
-  if (any_flagged != 0) fall_back_to_face_normals(mesh, flagged);
+  Planes planes;
+  std::vector<std::uint8_t> flagged;
+  std::vector<Word> unused_dilated, unused_scratch;
+  LayerTriangles layers;
+  extract(field, iso, planes, nullptr, nullptr, nullptr, nullptr, unused_dilated, unused_scratch,
+          VertexOutput{mesh, flagged, 0.0}, layers);
   return mesh;
+}
+
+struct MarchingCubes::Workspace {
+  Real offset = 0;
+  bool valid = false;  // planes[current], meshes[current] are the extraction of these:
+  GridGeometry geometry;
+  Real iso = 0;
+  int current = 0;
+  Planes planes[2];
+  TriangleMesh meshes[2];
+  std::vector<std::uint8_t> flagged[2];
+  std::vector<Word> dilated, scratch;
+  LayerTriangles layer_triangles;
+  MarchingCubesStatistics last;
+};
+
+MarchingCubes::MarchingCubes(Real normal_offset) : work_(std::make_unique<Workspace>()) {
+  if (!std::isfinite(normal_offset))
+    throw std::invalid_argument("MarchingCubes: normal_offset is " + std::to_string(normal_offset) +
+                                " (must be finite)");
+  work_->offset = normal_offset;
+}
+MarchingCubes::~MarchingCubes() = default;
+MarchingCubes::MarchingCubes(MarchingCubes&&) noexcept = default;
+MarchingCubes& MarchingCubes::operator=(MarchingCubes&&) noexcept = default;
+
+const TriangleMesh& MarchingCubes::mesh() const { return work_->meshes[work_->current]; }
+const MarchingCubesStatistics& MarchingCubes::last_update() const { return work_->last; }
+
+const TriangleMesh& MarchingCubes::update(const ScalarGrid& field, Real iso,
+                                          const GridChanges& changes) {
+  Workspace& w = *work_;
+  validate_input(field, iso);
+  const Int3& points = field.geometry.points;
+  const int next = 1 - w.current;
+  if (points[0] < 2 || points[1] < 2 || points[2] < 2) {
+    for (const Real v : field.values)
+      if (!std::isfinite(v)) {
+        w.valid = false;
+        throw_non_finite(field);
+      }
+    w.meshes[next] = TriangleMesh{};
+    w.current = next;
+    w.valid = false;
+    w.last = MarchingCubesStatistics{};
+    return w.meshes[w.current];
+  }
+  const Index words = (points[0] + word_bits - 1) / word_bits;
+  const bool incremental =
+      w.valid && !changes.all && same_geometry(w.geometry, field.geometry) && w.iso == iso &&
+      changes.words_per_line == words &&
+      changes.bits.size() == static_cast<std::size_t>(words * points[1] * points[2]);
+  const int previous = w.current;
+  w.valid = false;  // until this extraction is complete
+  w.last = extract(field, iso, w.planes[next], incremental ? &w.planes[previous] : nullptr,
+                   &changes, &w.meshes[previous], &w.flagged[previous], w.dilated, w.scratch,
+                   VertexOutput{w.meshes[next], w.flagged[next], w.offset}, w.layer_triangles);
+  w.current = next;
+  w.valid = true;
+  w.geometry = field.geometry;
+  w.iso = iso;
+  return w.meshes[w.current];
 }
 
 }  // namespace sphcut

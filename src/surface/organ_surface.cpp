@@ -40,7 +40,8 @@ OrganSurface::OrganSurface(const SurfaceSettings& settings, Real dx)
       offset_(settings.face_offset
                   ? planar_face_offset(settings.density.kernel, settings.density.support_ratio, dx,
                                        settings.density.iso)
-                  : 0.0) {}
+                  : 0.0),
+      extractor_(offset_) {}
 
 const TriangleMesh& OrganSurface::update(const std::vector<Vec3>& positions,
                                          const std::vector<std::uint8_t>& contributes,
@@ -50,15 +51,13 @@ const TriangleMesh& OrganSurface::update(const std::vector<Vec3>& positions,
   last_.density = field_.last_update();
   last_.density_seconds = seconds_since(start);
   const auto mc_start = Clock::now();
-  mesh_ = marching_cubes(grid, field_.iso_value());
-  if (offset_ != 0)
-    for (std::size_t v = 0; v < mesh_.vertices.size(); ++v)
-      mesh_.vertices[v] += offset_ * mesh_.normals[v];
+  const TriangleMesh& mesh = extractor_.update(grid, field_.iso_value(), field_.changes());
+  last_.marching_cubes = extractor_.last_update();
   last_.marching_cubes_seconds = seconds_since(mc_start);
   last_.seconds = seconds_since(start);
   total_seconds_ += last_.seconds;
   ++updates_;
-  return mesh_;
+  return mesh;
 }
 
 const TriangleMesh& OrganSurface::update(const Model& model, const State& state) {

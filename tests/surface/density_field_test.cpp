@@ -11,7 +11,6 @@
 #include <string>
 #include <vector>
 
-
 namespace sphcut {
 namespace {
 
@@ -280,22 +279,28 @@ TEST(DensityField, IncrementalModesAgreeWithFull) {
   std::vector<double> drift_since_full(x.size(), 0.0);
   for (int update = 2; update < 10; ++update) {
     const std::vector<double> near_before = near.grid().values;
-    // Small random motions (up to 0.02 dx per axis, so some particles stay below the
-    // 0.01 dx tolerance and some do not); update 6 displaces half the body by 0.3 dx.
-    for (Vec3& p : x) p += 0.02 * dx * Vec3(jitter(rng), jitter(rng), jitter(rng));
+    // Small random motions of a third of the particles (up to 0.02 dx per axis, so some
+    // stay below the 0.01 dx tolerance and some do not); update 6 also displaces half the
+    // body by 0.3 dx, which moves more particles than mode b updates by differences.
+    for (std::size_t b = 0; b < x.size(); b += 3)
+      x[b] += 0.02 * dx * Vec3(jitter(rng), jitter(rng), jitter(rng));
     if (update == 6)
       for (Vec3& p : x)
         if (p.x() > 2.4 * dx) p.z() += 0.3 * dx;
     update_all();
     ASSERT_FALSE(full.last_update().refitted) << "the test wants a fixed grid";
-    EXPECT_FALSE(moved.last_update().full);
     EXPECT_GT(moved.last_update().particles_moved, 0);
-    EXPECT_LT(moved.last_update().points_recomputed, full.last_update().points_recomputed);
     const std::vector<double>& exact = full.grid().values;
-    // Mode b: every particle within move_tolerance of where it was last recorded.
-    expect_within_drift_bound(moved, x, mask, exact,
-                              std::vector<double>(x.size(), moved_settings.move_tolerance * dx),
-                              "MovedParticles");
+    EXPECT_EQ(moved.last_update().full, update == 6) << update;
+    if (moved.last_update().full) {
+      EXPECT_EQ(moved.grid().values, exact) << update;
+    } else {
+      EXPECT_LT(moved.last_update().points_recomputed, full.last_update().points_recomputed);
+      // Mode b: every particle within move_tolerance of where it was last recorded.
+      expect_within_drift_bound(moved, x, mask, exact,
+                                std::vector<double>(x.size(), moved_settings.move_tolerance * dx),
+                                "MovedParticles");
+    }
     // Mode c: full passes at updates 4 and 8 are exact; points whose previous value lay in
     // the band are recomputed from the same cells as Full's, so bit-identical; the others
     // hold a particle from some update since the last full pass, within 2 D_b of where it

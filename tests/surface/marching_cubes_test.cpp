@@ -414,5 +414,126 @@ TEST(MarchingCubes, OneAndTwoThreadsGiveBitIdenticalMeshes) {
   expect_closed_oriented(serial, analyse_mesh(serial), "lumpy");
 }
 
+// The changes of a box of points [lo, hi] (inclusive) of `grid`.
+GridChanges box_changes(const GridGeometry& g, Int3 lo, Int3 hi) {
+  GridChanges changes;
+  changes.reset(g, false);
+  for (Index k = lo[2]; k <= hi[2]; ++k)
+    for (Index j = lo[1]; j <= hi[1]; ++j) changes.mark(j + g.points[1] * k, lo[0], hi[0]);
+  return changes;
+}
+
+void expect_same_mesh(const TriangleMesh& incremental, const TriangleMesh& full, Real offset,
+                      const std::string& label) {
+  ASSERT_EQ(incremental.vertices.size(), full.vertices.size()) << label;
+  EXPECT_TRUE(incremental.normals == full.normals) << label;
+  EXPECT_TRUE(incremental.triangles == full.triangles) << label;
+  for (std::size_t v = 0; v < full.vertices.size(); ++v) {
+    // The same expression as MarchingCubes applies: bit-identical.
+    const Vec3 expected =
+        offset == 0 ? full.vertices[v] : Vec3(full.vertices[v] + offset * full.normals[v]);
+    ASSERT_TRUE(incremental.vertices[v] == expected) << label << " vertex " << v;
+  }
+}
+
+TEST(MarchingCubes, IncrementalUpdatesGiveExactlyTheFullExtraction) {
+  // A lumpy field changed in boxes: bumps added, a box set to a checkerboard along x
+  // (there the gradient vanishes and the normals come from the faces), a box restored.
+  // After every update the mesh must be bit-identical to a fresh extraction, with fewer
+  // vertices computed than the mesh has.
+  auto density = [](Vec3 x) {
+    return std::exp(-(x - Vec3(0.1, 0.05, 0)).squaredNorm() / 0.35) +
+           0.6 * std::exp(-(x - Vec3(-0.4, 0.3, 0.2)).squaredNorm() / 0.08) +
+           0.04 * std::sin(11 * x.x()) * std::cos(7 * x.y() + 3 * x.z());
+  };
+  ScalarGrid grid = sample_cube(72, 1.0, density);
+  const GridGeometry& g = grid.geometry;
+  const Real iso = 0.45;
+  for (const Real offset : {0.0, 0.013}) {
+    ScalarGrid field = grid;
+    MarchingCubes incremental(offset);
+    GridChanges all;
+    all.reset(g, true);
+    incremental.update(field, iso, all);
+    EXPECT_TRUE(incremental.last_update().full);
+    expect_same_mesh(incremental.mesh(), marching_cubes(field, iso), offset, "first");
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<Index> corner(0, 71 - 14);
+    for (int update = 0; update < 8; ++update) {
+      const Int3 lo{corner(rng), corner(rng), corner(rng)};
+      const Int3 hi{lo[0] + 13, lo[1] + 9, lo[2] + 11};
+      for (Index k = lo[2]; k <= hi[2]; ++k)
+        for (Index j = lo[1]; j <= hi[1]; ++j)
+          for (Index i = lo[0]; i <= hi[0]; ++i) {
+            Real& v = field.values[static_cast<std::size_t>(g.index(i, j, k))];
+            if (update == 3) {
+              v = (i % 2 == 0) ? 0.0 : 1.0;  // checkerboard along x: zero gradient
+            } else if (update == 5) {
+              v = grid.values[static_cast<std::size_t>(g.index(i, j, k))];
+            } else {
+              v += 0.3 * std::exp(-0.02 * Real((i - lo[0] - 6) * (i - lo[0] - 6) +
+                                               (j - lo[1] - 4) * (j - lo[1] - 4) +
+                                               (k - lo[2] - 5) * (k - lo[2] - 5)));
+            }
+          }
+      const std::string label =
+          "offset " + std::to_string(offset) + " update " + std::to_string(update);
+      const TriangleMesh& mesh = incremental.update(field, iso, box_changes(g, lo, hi));
+      EXPECT_FALSE(incremental.last_update().full) << label;
+      EXPECT_LT(incremental.last_update().vertices_computed, Index(mesh.vertices.size()) / 2)
+          << label;
+      expect_same_mesh(mesh, marching_cubes(field, iso), offset, label);
+    }
+    // A change of iso or geometry, or changes.all, is a full extraction.
+    incremental.update(field, iso + 0.01, box_changes(g, {0, 0, 0}, {0, 0, 0}));
+    EXPECT_TRUE(incremental.last_update().full);
+    expect_same_mesh(incremental.mesh(), marching_cubes(field, iso + 0.01), offset, "new iso");
+  }
+}
+
+TEST(MarchingCubes, IncrementalUpdatesAreTheSameForOneAndTwoThreads) {
+  const ScalarGrid start =
+      sample_cube(64, 1.0, [](Vec3 x) { return 1 - x.squaredNorm() + 0.05 * std::sin(9 * x.x()); });
+  const GridGeometry& g = start.geometry;
+  const int threads_before = omp_get_max_threads();
+  std::vector<TriangleMesh> meshes;
+  for (const int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    ScalarGrid field = start;
+    MarchingCubes incremental(0.01);
+    GridChanges all;
+    all.reset(g, true);
+    incremental.update(field, 0.3, all);
+    for (Index k = 20; k < 44; ++k)
+      for (Index j = 0; j < 64; ++j)
+        for (Index i = 30; i < 40; ++i)
+          field.values[static_cast<std::size_t>(g.index(i, j, k))] *= 1.1;
+    meshes.push_back(incremental.update(field, 0.3, box_changes(g, {30, 0, 20}, {39, 63, 43})));
+    EXPECT_FALSE(incremental.last_update().full);
+  }
+  omp_set_num_threads(threads_before);
+  EXPECT_TRUE(meshes[0].vertices == meshes[1].vertices);
+  EXPECT_TRUE(meshes[0].normals == meshes[1].normals);
+  EXPECT_TRUE(meshes[0].triangles == meshes[1].triangles);
+}
+
+TEST(MarchingCubes, IncrementalUpdateRefusesBadInputAndThenStartsAfresh) {
+  ScalarGrid field = sample_cube(20, 1.0, [](Vec3 x) { return 1 - x.squaredNorm(); });
+  const GridGeometry& g = field.geometry;
+  MarchingCubes incremental;
+  GridChanges all;
+  all.reset(g, true);
+  const std::size_t vertices = incremental.update(field, 0.5, all).vertices.size();
+  field.values[static_cast<std::size_t>(g.index(3, 4, 5))] = std::nan("");
+  EXPECT_THROW(incremental.update(field, 0.5, box_changes(g, {3, 4, 5}, {3, 4, 5})),
+               std::invalid_argument);
+  EXPECT_EQ(incremental.mesh().vertices.size(), vertices);  // the last good mesh
+  field.values[static_cast<std::size_t>(g.index(3, 4, 5))] = 0.0;
+  incremental.update(field, 0.5, box_changes(g, {3, 4, 5}, {3, 4, 5}));
+  EXPECT_TRUE(incremental.last_update().full);
+  expect_same_mesh(incremental.mesh(), marching_cubes(field, 0.5), 0.0, "after the error");
+  EXPECT_THROW(MarchingCubes(std::numeric_limits<Real>::infinity()), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace sphcut

@@ -16,9 +16,11 @@
 // z-slabs, each owned by one thread, and every thread visits the particles in index order:
 // each point sums its particles in index order, whatever the thread count and whichever
 // other points are computed with it, so a recomputed point equals what Full gives with the
-// same positions (and weights) bit for bit. The incremental modes zero the points to
-// recompute and re-scatter only the particles whose footprint meets one of them (found
-// through marked blocks of 8^3 points and marked 4-point segments of each grid line).
+// same positions (and weights) bit for bit. NearIso zeroes the points to recompute and
+// re-scatters only the particles whose footprint meets one of them (found through marked
+// blocks of 8^3 points and marked 4-point segments of each grid line); MovedParticles
+// scatters the moved particles' old terms negated and their new ones, so its cost is that
+// of the moved particles alone (and its values differ from Full's by rounding).
 // Measured (density_field_benchmark, 97k particles, 139^3 points, cone): a full update
 // ~71 ms on 1 thread and ~42 ms on 2, against ~330 ms for the earlier gather from a cell
 // list. A refit may change the spacing (the body's longest side always spans
@@ -29,6 +31,7 @@
 
 #include "sphcut/core/types.hpp"
 #include "sphcut/surface/display_kernel.hpp"
+#include "sphcut/surface/grid_changes.hpp"
 #include "sphcut/surface/scalar_grid.hpp"
 
 namespace sphcut {
@@ -37,11 +40,13 @@ enum class DensityUpdateMode : std::uint8_t {
   // Every update recomputes every grid point.
   Full,
   // Thesis 4.2 (mode b): only particles that moved more than move_tolerance since they
-  // last caused a recompute, whose weight changed by more than move_tolerance (relative)
-  // since then, or whose mask changed, cause one: of the grid points within
-  // R + move_tolerance of where they were then and within R of where they are now. Every
-  // value is then the exact density of the particles displaced by at most move_tolerance
-  // and weighted within move_tolerance (relative) of their current weights.
+  // were last recorded, whose weight changed by more than move_tolerance (relative) since
+  // then, or whose mask changed, are updated: their recorded term is subtracted from the
+  // points within R of where they were recorded and their current term added within R of
+  // where they are. Every value is then the density of the particles displaced by at most
+  // move_tolerance and weighted within move_tolerance (relative) of their current weights,
+  // up to the rounding of those additions (a few ulps of the value per update). When
+  // more terms would change than a full pass adds, the update is a full pass.
   MovedParticles,
   // Thesis 5.2 (mode c): only the points whose previous value lay within iso +- iso_band
   // are recomputed (plus those a mask change touches), with a full pass every full_every
@@ -105,6 +110,8 @@ class DensityField {
                            const std::vector<Real>* weights = nullptr);
 
   const ScalarGrid& grid() const { return grid_; }
+  // The points the last update may have changed (all of them after a full pass or a refit).
+  const GridChanges& changes() const { return changes_; }
   const DensityUpdateStatistics& last_update() const { return last_; }
   Index update_count() const { return updates_; }
   Index refit_count() const { return refits_; }
@@ -126,9 +133,26 @@ class DensityField {
   bool line_has_band_point(Index line) const;
   // Planes [first, last) of thread `thread` of `threads`, balanced by plane_work_.
   std::pair<Index, Index> slab(int thread, int threads) const;
-  // Adds the terms of every member to the points of planes [k_begin, k_end); only to
-  // marked points (and only from members whose footprint meets a marked block) if masked.
-  void scatter(Index k_begin, Index k_end, bool masked);
+  // Particles as the scatter reads them: positions by axis and factor = weight * mass
+  // (times the cone's constant for the cone).
+  struct Sources {
+    std::vector<Real> x, y, z, factor;
+    void clear();
+    void push(const Vec3& position, Real source_factor);
+    Index size() const { return static_cast<Index>(x.size()); }
+  };
+  Real factor_of(Real weight) const;
+  // plane_work_ from the z of `sources`: the work of each plane is about the number of
+  // sources centred on it.
+  void balance_planes(const Sources& sources);
+  // Adds the terms of every source to the points of planes [k_begin, k_end); only to
+  // marked points (and only from sources whose footprint meets a marked block) if masked.
+  // Unmasked, marks the points it adds to in `touched` when given.
+  void scatter(const Sources& sources, Index k_begin, Index k_end, bool masked,
+               GridChanges* touched = nullptr);
+  // MovedParticles between full passes: takes the moved sources' old terms out and adds
+  // their new ones (deltas_, old then new per particle, in particle order).
+  void apply_deltas();
 
   DensityFieldSettings settings_;
   Real dx_;
@@ -137,9 +161,9 @@ class DensityField {
 
   ScalarGrid grid_;
   std::vector<Real> grid_x_, grid_y_, grid_z_;  // (points per axis) point coordinates
-  // The contributing particles in index order (members), current positions and
-  // factor = weight * mass (times the cone's constant for the cone).
-  std::vector<Real> member_x_, member_y_, member_z_, member_factor_;  // (members)
+  Sources members_;  // the contributing particles in index order, current positions
+  Sources deltas_;   // MovedParticles: each moved particle's old term (negative) and new one
+  GridChanges changes_;
   std::vector<Real> weight_;                 // (particles) this update's weights
   std::vector<std::uint8_t> previous_mask_;  // (particles) contributes of the last update
   std::vector<std::uint8_t> current_mask_;   // (particles) scratch: this update's, 0 or 1

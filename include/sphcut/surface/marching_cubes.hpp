@@ -1,7 +1,10 @@
 #pragma once
 // Marching cubes: the iso-surface of a sampled density field as an indexed triangle mesh
 // (the organ surface of issue 4, thesis 2.1.3).
+#include <memory>
+
 #include "sphcut/core/types.hpp"
+#include "sphcut/surface/grid_changes.hpp"
 #include "sphcut/surface/scalar_grid.hpp"
 #include "sphcut/surface/triangle_mesh.hpp"
 
@@ -32,5 +35,41 @@ namespace sphcut {
 // not match the geometry, when the spacing is not positive (or not finite), or when the
 // origin is not finite.
 TriangleMesh marching_cubes(const ScalarGrid& field, Real iso);
+
+struct MarchingCubesStatistics {
+  bool full = true;             // every vertex computed
+  Index vertices_computed = 0;  // the others were copied from the previous mesh
+  Index rows_classified = 0;    // rows of points whose inside bits were recomputed (or all)
+};
+
+// Marching cubes kept up to date with a field that changes in places between updates
+// (the incremental surface of thesis 4.2 and 5.2): the mesh after each update is exactly
+// marching_cubes(field, iso) with every vertex then moved by normal_offset along its
+// normal (OrganSurface's face offset), but only the vertices near changed points are
+// computed; the others are copied from the previous mesh, and the triangles renumbered.
+//
+// A vertex on the edge from point p to point q depends on the values at p, q and their
+// axis neighbours (its position and gradient), so it is recomputed when a point within
+// one step (in each axis) of p or q changed. The first update, a change of geometry or iso
+// and changes.all recompute everything. A vertex whose gradient vanished is always
+// recomputed (its normal comes from the triangles around it).
+class MarchingCubes {
+ public:
+  explicit MarchingCubes(Real normal_offset = 0);
+  ~MarchingCubes();
+  MarchingCubes(MarchingCubes&&) noexcept;
+  MarchingCubes& operator=(MarchingCubes&&) noexcept;
+
+  // changes: the points whose values may differ from the previous update's field; it must
+  // cover every changed point (a superset is fine). Same errors as marching_cubes(); after
+  // an error the next update is full.
+  const TriangleMesh& update(const ScalarGrid& field, Real iso, const GridChanges& changes);
+  const TriangleMesh& mesh() const;
+  const MarchingCubesStatistics& last_update() const;
+
+ private:
+  struct Workspace;
+  std::unique_ptr<Workspace> work_;
+};
 
 }  // namespace sphcut

@@ -18,6 +18,7 @@
 #include "sphcut/core/state.hpp"
 #include "sphcut/io/mesh_files.hpp"
 #include "sphcut/surface/density_field.hpp"
+#include "sphcut/surface/marching_cubes.hpp"
 #include "sphcut/surface/mesh_analysis.hpp"
 #include "sphcut/surface/triangle_mesh.hpp"
 
@@ -49,6 +50,7 @@ void validate(const SurfaceSettings& settings);
 
 struct SurfaceUpdateStatistics {
   DensityUpdateStatistics density;
+  MarchingCubesStatistics marching_cubes;
   Real density_seconds = 0;
   Real marching_cubes_seconds = 0;
   Real seconds = 0;  // the whole update
@@ -69,7 +71,7 @@ class OrganSurface {
   // settings.field says; ghosts never.
   const TriangleMesh& update(const Model& model, const State& state);
 
-  const TriangleMesh& mesh() const { return mesh_; }
+  const TriangleMesh& mesh() const { return extractor_.mesh(); }
   bool has_mesh() const { return updates_ > 0; }
   const DensityField& field() const { return field_; }
   const SurfaceSettings& settings() const { return settings_; }
@@ -82,7 +84,7 @@ class OrganSurface {
   SurfaceSettings settings_;
   DensityField field_;
   Real offset_;
-  TriangleMesh mesh_;
+  MarchingCubes extractor_;  // redoes only the vertices near the points the field changed
   SurfaceUpdateStatistics last_;
   std::int64_t updates_ = 0;
   Real total_seconds_ = 0;
