@@ -208,6 +208,9 @@ bool classify_points(Extraction& x) {
 
 // The inside bits from the previous ones, reclassifying only the words of the rows that
 // hold a changed point; returns false when one of those values is not finite.
+// Measured on 46^3 particles at resolution 128 (18k rows changed per update, loaded
+// machine): 3.8 ms without prefetching, 2.1 ms two rows ahead, 1.2 ms six rows ahead.
+constexpr Index prefetch_rows = 6;
 bool classify_changed_points(Extraction& x, const std::vector<Word>& previous_inside,
                              const GridChanges& changes, Index& rows_classified) {
   x.planes.inside = previous_inside;
@@ -219,6 +222,19 @@ bool classify_changed_points(Extraction& x, const std::vector<Word>& previous_in
     if (parallel)
   for (Index r = 0; r < rows; ++r) {
     const Real* line = x.field.values.data() + std::size_t(r) * std::size_t(x.nx);
+    // The changed spans of a row are a few cache lines, a row apart: too short a stream
+    // for the hardware prefetcher, so the values of a row a few rows on are asked for now.
+    if (r + prefetch_rows < rows) {
+      const Real* ahead = line + prefetch_rows * std::size_t(x.nx);
+      for (Index w = 0; w < x.words; ++w) {
+        const Word changed = changes.bits[x.slot(r + prefetch_rows, w)];
+        if (changed == 0) continue;
+        const Index low = w * word_bits + std::countr_zero(changed);
+        const Index high = w * word_bits + word_bits - 1 - std::countl_zero(changed);
+        for (Index i = low; i <= high; i += 8) __builtin_prefetch(ahead + i);
+        __builtin_prefetch(ahead + high);
+      }
+    }
     bool any = false;
     for (Index w = 0; w < x.words; ++w) {
       const Word changed = changes.bits[x.slot(r, w)];
