@@ -13,6 +13,9 @@ option(SPHCUT_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(SPHCUT_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
 option(SPHCUT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SPHCUT_FUZZ "Build the libFuzzer targets in fuzz/ (Clang only; implies ASan and UBSan)" OFF)
+# The Python module `sphcut` (pybind11, python/). The sanitized and fuzz builds turn it off:
+# an ASan-instrumented extension cannot be loaded by a plain python3 (docs/python.md).
+option(SPHCUT_BUILD_PYTHON "Build the Python module sphcut (pybind11 + NumPy)" ON)
 
 # Sanitizers and fuzzing instrument every target of this tree (library, CLI, tests, fuzz
 # targets), so they are set before any target exists. They are directory options, not usage
@@ -83,6 +86,9 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sphcutConfigVersion
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sphcutConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/sphcutConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sphcut)
 
+if(SPHCUT_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 if(SPHCUT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -7,3 +7,6 @@ target_compile_definitions(sphcut_tests PRIVATE SPHCUT_SOURCE_DIR="${PROJECT_SOU
                                                 SPHCUT_CLI="$<TARGET_FILE:sphcut_cli>")
 gtest_discover_tests(sphcut_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 add_subdirectory(install)
+if(TARGET sphcut_python)
+  add_subdirectory(python)
+endif()

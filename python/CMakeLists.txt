@@ -1,0 +1,29 @@
+# The Python module `sphcut` (docs/python.md): a thin pybind11 layer over the static library
+# (built position-independent for this), one source file per concept.
+#
+# Debian's python3 (/usr/bin/python3) by default: Debian's python3-numpy, python3-pytest and
+# python3-matplotlib are installed for it, while a python3 first on PATH (pyenv, a venv) may
+# lack them. Pass -DPython_EXECUTABLE=... to build for another interpreter.
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter the module is built for")
+endif()
+find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(pybind11 2.10 REQUIRED CONFIG)
+
+# NO_EXTRAS: no link-time optimisation and no stripping (pybind11's defaults for Release);
+# the library it links is built without LTO, and 2 cores build faster without it.
+pybind11_add_module(sphcut_python MODULE NO_EXTRAS
+  sphcut_module.cpp
+  errors.cpp
+  scene.cpp
+  model_state.cpp
+  cutting.cpp
+  surface.cpp
+  io.cpp
+  driver.cpp)
+set_target_properties(sphcut_python PROPERTIES OUTPUT_NAME sphcut
+                                               LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(sphcut_python PRIVATE sphcut sphcut_warnings)
+
+# Installed beside Debian's own Python modules under the prefix.
+install(TARGETS sphcut_python LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages)
