@@ -60,7 +60,7 @@ jobs="${SPHCUT_JOBS:-$(nproc)}"
 # -O1 -g without NDEBUG: readable stacks, and assert() and Eigen's bounds checks stay on.
 cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DSPHCUT_FUZZ=ON -DSPHCUT_WARNINGS_AS_ERRORS=ON \
-  -DSPHCUT_BUILD_TESTS=OFF -DSPHCUT_BUILD_BENCHMARKS=OFF
+  -DSPHCUT_BUILD_TESTS=OFF -DSPHCUT_BUILD_BENCHMARKS=OFF -DSPHCUT_BUILD_PYTHON=OFF
 cmake --build build-fuzz -j"${jobs}" --target sphcut_fuzzers
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/sphcut-fuzz.XXXXXX")"

@@ -7,7 +7,9 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
-# OpenMP comes with g++ (libgomp), so libomp-dev (LLVM's runtime) is not needed.
+# OpenMP comes with g++ (libgomp), so libomp-dev (LLVM's runtime) is not needed. The Python
+# module (python/, docs/python.md) needs python3-dev and pybind11-dev; its tests need
+# python3-numpy and python3-pytest, its example python3-matplotlib.
 packages=(
   build-essential
   cmake
@@ -19,6 +21,11 @@ packages=(
   libbenchmark-dev
   python3-vtk9
   clang-format
+  python3-dev
+  pybind11-dev
+  python3-numpy
+  python3-pytest
+  python3-matplotlib
 )
 
 is_installed() {
@@ -67,7 +74,8 @@ else
 fi
 
 jobs="${SPHCUT_JOBS:-$(nproc)}"
-# Tests and benchmarks are named explicitly so that a stale cache cannot switch them off.
+# Tests, benchmarks and the Python module are named explicitly so that a stale cache cannot
+# switch them off.
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSPHCUT_WARNINGS_AS_ERRORS=ON \
-  -DSPHCUT_BUILD_TESTS=ON -DSPHCUT_BUILD_BENCHMARKS=ON
+  -DSPHCUT_BUILD_TESTS=ON -DSPHCUT_BUILD_BENCHMARKS=ON -DSPHCUT_BUILD_PYTHON=ON
 cmake --build build -j"${jobs}"

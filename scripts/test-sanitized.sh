@@ -15,9 +15,13 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 jobs="${SPHCUT_JOBS:-$(nproc)}"
 # RelWithDebInfo at -O1 -g: readable stacks at about half the cost of -O0. NDEBUG is left
 # out on purpose, so that assert() and Eigen's bounds checks run as well.
+# The Python module is off: an ASan-instrumented extension cannot be loaded by a plain
+# python3 (the ASan runtime must come first, LD_PRELOAD), and the Release run of
+# scripts/test.sh runs its tests. What it calls is the library the suite tests here.
 cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DSPHCUT_SANITIZE=ON \
-  -DSPHCUT_WARNINGS_AS_ERRORS=ON -DSPHCUT_BUILD_TESTS=ON -DSPHCUT_BUILD_BENCHMARKS=OFF
+  -DSPHCUT_WARNINGS_AS_ERRORS=ON -DSPHCUT_BUILD_TESTS=ON -DSPHCUT_BUILD_BENCHMARKS=OFF \
+  -DSPHCUT_BUILD_PYTHON=OFF
 cmake --build build-sanitize -j"${jobs}"
 
 # Stop at the first report of either sanitizer (abort, so ctest counts it as a failure);
