@@ -25,5 +25,9 @@ set_target_properties(sphcut_python PROPERTIES OUTPUT_NAME sphcut
                                                LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(sphcut_python PRIVATE sphcut sphcut_warnings)
 
-# Installed beside Debian's own Python modules under the prefix.
-install(TARGETS sphcut_python LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages)
+# Installed where Debian's python3 looks under the prefix: /usr/local/lib/python3.11/
+# dist-packages for the default prefix /usr/local (and /usr/lib/python3.11/dist-packages
+# for /usr).
+set(SPHCUT_PYTHON_INSTALL_DIR lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages
+    CACHE STRING "Where cmake --install puts the Python module (relative to the prefix)")
+install(TARGETS sphcut_python LIBRARY DESTINATION ${SPHCUT_PYTHON_INSTALL_DIR})

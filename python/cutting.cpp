@@ -180,11 +180,6 @@ edge and sweep are orthogonal unit vectors.)")
       .def_readonly("side_b", &SplitResult::side_b, "On the positive side (or the plane).")
       .def_readonly("edge_links", &SplitResult::edge_links, "Pairs severed by the edge pass.")
       .def_readonly("edit", &SplitResult::edit, "The EditResult.");
-  py::class_<ConvertResult>(m, "ConvertResult", "What converting under a blade did.")
-      .def_readonly("converted", &ConvertResult::converted, "Particles converted.")
-      .def_readonly("volume_lost", &ConvertResult::volume_lost, "Their volume.")
-      .def_readonly("edit", &ConvertResult::edit, "The EditResult.");
-
   py::class_<CuttingSession>(m, "CuttingSession", R"(A scalpel cutting a body while it is simulated.
 
 Report each pose of the blade with move_to (after each step, as `sphcut run` does); while
