@@ -189,8 +189,9 @@ for the topology change. finish() ends the motion.)")
              validate(settings);
              return CuttingSession(mo, settings);
            }),
-           py::arg("model"), py::arg("settings"), py::keep_alive<1, 2>(),
-           "A session for `model` (keeps it alive) with the given CuttingSettings.")
+           py::arg("model"), py::arg("settings"),
+           "A session for `model` with the given CuttingSettings (raises ValueError for a bad "
+           "blade).")
       .def(
           "move_to",
           [](CuttingSession& c, Model& mo, State& s, const BladePose& pose) {

@@ -119,3 +119,16 @@ def test_refused_runs_raise_the_cli_message(cli, small_scene_dict, tmp_path):
     assert done.returncode == 2 and done.stderr.endswith(f"sphcut: {e.value}\n")
     with pytest.raises(ValueError, match="steps = -1"):
         sphcut.run(sphcut.load_scene(file), tmp_path / "py", steps=-1)
+
+
+def test_an_exception_in_progress_stops_the_run(small_scene_dict, tmp_path):
+    scene = sphcut.Scene.from_dict(small_scene_dict)
+
+    def stop(step, total):
+        if step == 3:
+            raise KeyboardInterrupt  # what Ctrl-C raises in the callback's signal check
+
+    with pytest.raises(KeyboardInterrupt):
+        sphcut.run(scene, tmp_path, progress=stop)
+    # The run stopped before its end: no summary was written.
+    assert not (tmp_path / "summary.json").exists()
