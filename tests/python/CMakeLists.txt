@@ -1,7 +1,7 @@
 # The pytest suite of the Python module (docs/python.md), one CTest test per test file so
 # that ctest -j runs them in parallel. Each runs Debian's python3 with the module's build
 # directory first on PYTHONPATH; the tests find the CLI and the source tree through the
-# environment.
+# environment. No bytecode is written into the source tree.
 file(GLOB SPHCUT_PYTEST_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
 foreach(file ${SPHCUT_PYTEST_FILES})
   get_filename_component(name ${file} NAME_WE)
@@ -11,5 +11,5 @@ foreach(file ${SPHCUT_PYTEST_FILES})
   set_tests_properties(
     python.${name}
     PROPERTIES LABELS python TIMEOUT 300
-               ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:sphcut_python>;SPHCUT_CLI=$<TARGET_FILE:sphcut_cli>;SPHCUT_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg")
+               ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:sphcut_python>;PYTHONDONTWRITEBYTECODE=1;SPHCUT_CLI=$<TARGET_FILE:sphcut_cli>;SPHCUT_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg")
 endforeach()
