@@ -13,3 +13,6 @@ file(MAKE_DIRECTORY ${SPHCUT_TEST_TMPDIR})
 gtest_discover_tests(sphcut_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 600 ENVIRONMENT "TMPDIR=${SPHCUT_TEST_TMPDIR}")
 add_subdirectory(install)
+if(TARGET sphcut_python)
+  add_subdirectory(python)
+endif()
