@@ -1,7 +1,9 @@
 #include "sphcut/core/integrator.hpp"
 
+#include <stdexcept>
 #include <utility>
 
+#include "sphcut/core/implicit_integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/parallel.hpp"
 
@@ -75,6 +77,9 @@ void extrapolate_history(const AccelerationFunction& acceleration, const std::ve
 
 void integrate_step(const AccelerationFunction& acceleration, const std::vector<Index>& active,
                     State& state, Real dt, const IntegratorSettings& settings) {
+  if (is_implicit(settings.kind))
+    throw std::invalid_argument(
+        "integrate_step: an implicit integrator needs the compiled operator (use step)");
   if (!state.acceleration_valid) {
     acceleration(state.displacement, state.velocity, state.acceleration);
     state.acceleration_valid = true;
@@ -112,6 +117,10 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
 }
 
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
+  if (is_implicit(settings.kind)) {
+    implicit_step(model, state, dt, settings);
+    return;
+  }
   // A reference to the model, not a capture by value: the step allocates nothing.
   std::vector<Vec3>& work = state.work;
   const AccelerationFunction acceleration =

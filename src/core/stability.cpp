@@ -81,7 +81,7 @@ Real largest_operator_eigenvalue(const Model& model, int max_iterations, Real to
 }
 
 Real stable_time_step(IntegratorKind kind, Real kappa_max, Real relaxation_time) {
-  if (!(kappa_max > 0)) return std::numeric_limits<Real>::infinity();
+  if (!(kappa_max > 0) || is_implicit(kind)) return std::numeric_limits<Real>::infinity();
   Real lo = 0, hi = 2.0 / std::sqrt(kappa_max);  // the undamped limit bounds both schemes
   if (stable(kind, kappa_max, relaxation_time, hi)) return hi;
   for (int i = 0; i < 60; ++i) {

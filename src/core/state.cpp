@@ -17,6 +17,7 @@ State make_state(const Model& model) {
 void mark_topology_change(State& state) {
   state.acceleration_valid = false;
   state.history = 0;
+  state.solver_work.valid = false;
 }
 
 }  // namespace sphcut

@@ -24,7 +24,29 @@ namespace sphcut {
 namespace {
 
 const char* integrator_name(IntegratorKind k) {
-  return k == IntegratorKind::Beeman ? "beeman" : "euler_cromer";
+  switch (k) {
+    case IntegratorKind::Beeman:
+      return "beeman";
+    case IntegratorKind::EulerCromer:
+      return "euler_cromer";
+    case IntegratorKind::BackwardEuler:
+      return "backward_euler";
+    case IntegratorKind::Newmark:
+      return "newmark";
+  }
+  return "unknown";
+}
+
+const char* method_name(KrylovMethod m) {
+  switch (m) {
+    case KrylovMethod::Automatic:
+      return "auto";
+    case KrylovMethod::ConjugateGradient:
+      return "cg";
+    case KrylovMethod::BiCgStab:
+      return "bicgstab";
+  }
+  return "unknown";
 }
 
 std::string cut_frame_name(std::int64_t step) {
@@ -63,11 +85,13 @@ std::string describe_particle(const Model& model, Index p) {
 // whole so that a checkpoint can store it and a resumed run continue it.
 class ProbeRecorder {
  public:
-  // `particles`: the particle each probe snapped to.
-  ProbeRecorder(const std::vector<Probe>& probes, std::vector<Index> particles)
-      : particles_(std::move(particles)) {
+  // `particles`: the particle each probe snapped to. `solver`: add the implicit solve's
+  // iterations and relative residual of each step (0 on the initial row).
+  ProbeRecorder(const std::vector<Probe>& probes, std::vector<Index> particles, bool solver)
+      : particles_(std::move(particles)), solver_(solver) {
     csv_ = "step,time";
     for (const Probe& p : probes) csv_ += ',' + p.name + "_dx," + p.name + "_dy," + p.name + "_dz";
+    if (solver_) csv_ += ",solver_iterations,solver_residual";
     csv_ += '\n';
   }
   // %.17g: the text an ostream with precision 17 writes, enough to round-trip.
@@ -76,6 +100,10 @@ class ProbeRecorder {
     append(",%.17g", s.time);
     for (Index p : particles_)
       for (int k = 0; k < 3; ++k) append(",%.17g", s.displacement[p][k]);
+    if (solver_) {
+      append(",%d", s.step == 0 ? 0 : s.solve.iterations);
+      append(",%.17g", s.step == 0 ? 0.0 : s.solve.residual);
+    }
     csv_ += '\n';
   }
   const std::string& text() const { return csv_; }
@@ -100,6 +128,7 @@ class ProbeRecorder {
     csv_.append(buffer, static_cast<std::size_t>(n));
   }
   std::vector<Index> particles_;
+  bool solver_ = false;
   std::string csv_;
 };
 
@@ -129,6 +158,24 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
                     {"dt_limit_beeman", r.stability.dt_beeman},
                     {"dt_limit_euler_cromer", r.stability.dt_euler_cromer},
                     {"growth_rate", r.stability.growth_rate}};
+  if (r.solver) {
+    const SolverSummary& v = *r.solver;
+    const SolverSettings& set = scene.integrator.solver;
+    j["solver"] = {
+        {"method", method_name(v.method)},
+        {"requested_method", method_name(set.method)},
+        {"operator_symmetric", v.symmetric},
+        {"operator_asymmetry", v.asymmetry},
+        {"tolerance", set.tolerance},
+        {"max_iterations", set.max_iterations},
+        {"solves", v.solves},
+        {"iterations_total", v.iterations_total},
+        {"iterations_per_step",
+         v.solves > 0 ? static_cast<Real>(v.iterations_total) / static_cast<Real>(v.solves) : 0.0},
+        {"iterations_max", v.iterations_max},
+        {"residual_max", v.residual_max},
+        {"unconverged_steps", v.unconverged}};
+  }
   j["energy_bound"] = r.energy_bound;
   j["frames"] = r.frames;
   if (r.cutting) {
@@ -340,7 +387,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     throw RunError("cannot create output directory '" + dir.string() + "': " + ec.message());
 
   State& state = start.state;
-  ProbeRecorder probes(scene.probes, baseline.probe_particles);
+  ProbeRecorder probes(scene.probes, baseline.probe_particles, is_implicit(scene.integrator.kind));
+  if (is_implicit(scene.integrator.kind)) r.solver.emplace();
   if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
     throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +
                           std::to_string(state.step));
@@ -442,6 +490,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   const std::int64_t every = start.checkpoint_every;
   while (state.step < total) {
     step(model, state, scene.dt, scene.integrator);
+    if (r.solver) r.solver->add(state.solve, state.solver_work);
     const std::int64_t n = state.step;
     if (cutter && !cut_finished) {
       // The blade where the path has it at the new time; the cut applies from the next

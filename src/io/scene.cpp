@@ -244,8 +244,29 @@ void parse_boundaries(const json& v, BoxBoundaries& b) {
   }
 }
 
+// time.solver: the linear solver of the implicit integrators.
+void parse_solver(const json& v, const std::string& path, SolverSettings& solver) {
+  const Object o(v, path, {"method", "tolerance", "max_iterations"});
+  if (const json* x = o.find("method"))
+    solver.method = choice<KrylovMethod>(*x, o.path("method"),
+                                         {{"auto", KrylovMethod::Automatic},
+                                          {"cg", KrylovMethod::ConjugateGradient},
+                                          {"bicgstab", KrylovMethod::BiCgStab}});
+  if (const json* x = o.find("tolerance")) {
+    solver.tolerance = number(*x, o.path("tolerance"));
+    // Below 1e-14 the residual cannot get: round-off of |b| is about 1e-16 per entry.
+    if (!(solver.tolerance >= 1e-14 && solver.tolerance < 1))
+      fail(o.path("tolerance"), *x, "must lie in [1e-14, 1) (relative residual)");
+  }
+  if (const json* x = o.find("max_iterations")) {
+    const std::int64_t n = integer(*x, o.path("max_iterations"));
+    if (n < 1 || n > 100000) fail(o.path("max_iterations"), *x, "must lie in [1, 100000]");
+    solver.max_iterations = static_cast<int>(n);
+  }
+}
+
 void parse_time(const json& v, Scene& s) {
-  const Object o(v, "time", {"dt", "steps", "integrator", "startup"});
+  const Object o(v, "time", {"dt", "steps", "integrator", "startup", "solver"});
   if (const json* x = o.find("dt")) {
     s.dt = number(*x, o.path("dt"));
     if (!(s.dt > 0)) fail(o.path("dt"), *x, "must be > 0");
@@ -255,13 +276,21 @@ void parse_time(const json& v, Scene& s) {
     if (s.steps < 0) fail(o.path("steps"), *x, "must be >= 0");
   }
   if (const json* x = o.find("integrator"))
-    s.integrator.kind = choice<IntegratorKind>(
-        *x, o.path("integrator"),
-        {{"beeman", IntegratorKind::Beeman}, {"euler_cromer", IntegratorKind::EulerCromer}});
+    s.integrator.kind = choice<IntegratorKind>(*x, o.path("integrator"),
+                                               {{"beeman", IntegratorKind::Beeman},
+                                                {"euler_cromer", IntegratorKind::EulerCromer},
+                                                {"backward_euler", IntegratorKind::BackwardEuler},
+                                                {"newmark", IntegratorKind::Newmark}});
   if (const json* x = o.find("startup"))
     s.integrator.startup = choice<StartupKind>(
         *x, o.path("startup"),
         {{"euler_cromer", StartupKind::EulerCromer}, {"extrapolated", StartupKind::Extrapolated}});
+  if (const json* x = o.find("solver")) {
+    if (!is_implicit(s.integrator.kind))
+      fail(o.path("solver"), *x,
+           "only the implicit integrators (\"backward_euler\", \"newmark\") take a solver");
+    parse_solver(*x, o.path("solver"), s.integrator.solver);
+  }
 }
 
 void parse_probes(const json& v, std::vector<Probe>& probes) {

@@ -53,17 +53,18 @@ double observed_order(const IntegratorSettings& settings) {
 // the next error term shifts it by less than 0.1 (measured 2.99 Beeman, 1.01 Euler-Cromer,
 // 2.02 Beeman with the Euler-Cromer start-up).
 TEST(Integrator, BeemanIsThirdOrder) {
-  EXPECT_NEAR(observed_order({IntegratorKind::Beeman, StartupKind::Extrapolated}), 3.0, 0.15);
+  EXPECT_NEAR(observed_order({IntegratorKind::Beeman, StartupKind::Extrapolated, {}}), 3.0, 0.15);
 }
 
 TEST(Integrator, EulerCromerIsFirstOrder) {
-  EXPECT_NEAR(observed_order({IntegratorKind::EulerCromer, StartupKind::EulerCromer}), 1.0, 0.15);
+  EXPECT_NEAR(observed_order({IntegratorKind::EulerCromer, StartupKind::EulerCromer, {}}), 1.0,
+              0.15);
 }
 
 // Characterisation: the thesis start-up (one Euler-Cromer step, local error O(dt^2))
 // caps Beeman's global error at second order.
 TEST(Integrator, EulerCromerStartupMakesBeemanSecondOrder) {
-  EXPECT_NEAR(observed_order({IntegratorKind::Beeman, StartupKind::EulerCromer}), 2.0, 0.15);
+  EXPECT_NEAR(observed_order({IntegratorKind::Beeman, StartupKind::EulerCromer, {}}), 2.0, 0.15);
 }
 
 TEST(Integrator, TopologyChangeFallsBackToEulerCromerForOneStep) {
@@ -78,7 +79,7 @@ TEST(Integrator, TopologyChangeFallsBackToEulerCromerForOneStep) {
     ++evaluations;
     a[0] = -d[0];
   };
-  const IntegratorSettings beeman{IntegratorKind::Beeman, StartupKind::EulerCromer};
+  const IntegratorSettings beeman{IntegratorKind::Beeman, StartupKind::EulerCromer, {}};
   integrate_step(accel, {0}, s, 0.1, beeman);  // a(0) plus one Euler-Cromer step
   EXPECT_EQ(evaluations, 2);
   EXPECT_EQ(s.history, 1);

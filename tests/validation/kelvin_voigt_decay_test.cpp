@@ -40,7 +40,7 @@ Decay measure(StressFreeRule rule, OperatorKind op, double relaxation_time) {
   const Index probe = m.lattice.index_of({12, 2, 2});
 
   const double dt = 0.5 * estimate_stability(m).dt_beeman;
-  const IntegratorSettings beeman{IntegratorKind::Beeman, StartupKind::Extrapolated};
+  const IntegratorSettings beeman{IntegratorKind::Beeman, StartupKind::Extrapolated, {}};
   std::vector<double> crossings, extremum_times, extremum_values;
   double q_prev = s.displacement[probe].x(), q_prev2 = q_prev;
   const int steps = static_cast<int>(160.0 / dt);  // about three periods

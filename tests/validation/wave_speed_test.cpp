@@ -54,7 +54,7 @@ double measured_speed(OperatorKind op, double nu, double w = 4.0) {
   ModelSpec small = spec;
   small.body.counts = {8, 8, 8};
   const double dt = 0.2 * estimate_stability(build_model(small)).dt_beeman;
-  const IntegratorSettings beeman{IntegratorKind::Beeman, StartupKind::Extrapolated};
+  const IntegratorSettings beeman{IntegratorKind::Beeman, StartupKind::Extrapolated, {}};
   const double t1 = 0.2 * t_clear, t2 = 0.9 * t_clear;
   double x1 = 0;
   while (s.time < t1 - 1e-12) step(m, s, std::min(dt, t1 - s.time), beeman);

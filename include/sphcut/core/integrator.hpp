@@ -2,9 +2,12 @@
 // Time integration (thesis 2.2.1). Beeman: positions from a(t), a(t - dt); velocity
 // predicted (Adams-Bashforth) for the damping term, then corrected with the third-order
 // Adams-Moulton weights 5/12, 8/12, -1/12; one force evaluation per step. Euler-Cromer
-// (Eqs. 2.21-2.22) at start-up and after topology changes.
+// (Eqs. 2.21-2.22) at start-up and after topology changes. Backward Euler and Newmark
+// (average acceleration) are implicit: each step solves a linear system on the compiled
+// operator (implicit_integrator.hpp, docs/implicit.md).
 #include <functional>
 
+#include "sphcut/core/krylov_solver.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/core/types.hpp"
 
@@ -12,7 +15,17 @@ namespace sphcut {
 
 struct Model;
 
-enum class IntegratorKind : std::uint8_t { Beeman, EulerCromer };
+enum class IntegratorKind : std::uint8_t {
+  Beeman,
+  EulerCromer,
+  BackwardEuler,  // implicit, first order, L-stable (numerically damped)
+  Newmark,        // implicit, average acceleration (trapezoidal): second order, no damping
+};
+
+// Whether the scheme solves a linear system per step (unconditionally stable).
+constexpr bool is_implicit(IntegratorKind kind) {
+  return kind == IntegratorKind::BackwardEuler || kind == IntegratorKind::Newmark;
+}
 
 enum class StartupKind : std::uint8_t {
   EulerCromer,  // thesis: one Euler-Cromer step builds the history (global order 2)
@@ -23,7 +36,8 @@ enum class StartupKind : std::uint8_t {
 
 struct IntegratorSettings {
   IntegratorKind kind = IntegratorKind::Beeman;
-  StartupKind startup = StartupKind::EulerCromer;
+  StartupKind startup = StartupKind::EulerCromer;  // Beeman only
+  SolverSettings solver;                           // implicit integrators only
 };
 
 // acceleration(d, u, out): writes the acceleration of every simulated particle.
@@ -32,6 +46,8 @@ using AccelerationFunction =
                        std::vector<Vec3>& acceleration)>;
 
 // One step of any system given by its acceleration, over the entries listed in `active`.
+// Explicit integrators only (throws std::invalid_argument for an implicit one: those
+// need the operator itself, see step).
 void integrate_step(const AccelerationFunction& acceleration, const std::vector<Index>& active,
                     State& state, Real dt, const IntegratorSettings& settings);
 
@@ -40,7 +56,8 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
                            const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
                            std::vector<Vec3>& acceleration);
 
-// Advances the model by one step. Allocates nothing.
+// Advances the model by one step. Allocates nothing (an implicit step sizes its solver
+// workspace on its first step and when the particle count changes).
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings);
 
 }  // namespace sphcut

@@ -2,6 +2,8 @@
 // Explicit stability limits (DESIGN.md section 2): kappa_max of -K by power iteration,
 // then the largest dt for which every mode q'' + T k q' + k q = 0 with k in (0, kappa_max]
 // stays bounded under the chosen integrator.
+#include <limits>
+
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/types.hpp"
@@ -18,7 +20,10 @@ struct StabilityEstimate {
   // Largest growth exponent of a mode of a probe body, relative to sqrt(kappa_max):
   // > 0 means a mode that grows at any dt (see boundary_growth_rate).
   Real growth_rate = 0;
+  // Infinite for the implicit integrators (unconditionally stable on the variational
+  // operator; a growing mode of a strong-form one is flagged by growth_rate instead).
   Real dt_limit(IntegratorKind kind) const {
+    if (is_implicit(kind)) return std::numeric_limits<Real>::infinity();
     return kind == IntegratorKind::Beeman ? dt_beeman : dt_euler_cromer;
   }
 };
@@ -28,7 +33,7 @@ Real largest_operator_eigenvalue(const Model& model, int max_iterations = 2000,
                                  Real tolerance = 1e-7, int* iterations_used = nullptr);
 
 // Largest dt for which the integrator is stable on all modes k in (0, kappa_max] of an
-// oscillator with Kelvin-Voigt damping T k.
+// oscillator with Kelvin-Voigt damping T k (infinite for the implicit integrators).
 Real stable_time_step(IntegratorKind kind, Real kappa_max, Real relaxation_time);
 
 // The strong-form operator with traction-free ghosts is not symmetric, and for thin

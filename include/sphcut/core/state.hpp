@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "sphcut/core/krylov_solver.hpp"
 #include "sphcut/core/types.hpp"
 
 namespace sphcut {
@@ -24,13 +25,18 @@ struct State {
   bool acceleration_valid = false;
   // How many steps of acceleration history are valid (Beeman needs 1).
   int history = 0;
+  // Implicit integrators: the solver's scratch and preconditioner (rebuilt after a
+  // topology change; not part of a checkpoint) and what the latest step's solve did.
+  KrylovWorkspace solver_work;
+  SolveReport solve;
 };
 
 // A state at rest: d = u = 0.
 State make_state(const Model& model);
 
 // Call after any edit of the model's operator (a cut, a clamp): the next step
-// recomputes a(t) and uses Euler-Cromer until Beeman's history is rebuilt.
+// recomputes a(t) and uses Euler-Cromer until Beeman's history is rebuilt; an implicit
+// step measures the operator's symmetry again and rebuilds its preconditioner.
 void mark_topology_change(State& state);
 
 }  // namespace sphcut

@@ -3,6 +3,7 @@
 // (particles_NNNNNN.vtu + particles.pvd, probes.csv, summary.json, checkpoint.bin), all
 // written atomically. A run stopped by a blow-up keeps its last good state as
 // last_good_checkpoint.bin.
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -50,6 +51,28 @@ struct SurfaceSummary {
   Real face_offset = 0;      // how far the iso-surface was moved out onto the material face
 };
 
+// The implicit integrators' solves of a run (this call's steps).
+struct SolverSummary {
+  KrylovMethod method = KrylovMethod::Automatic;  // the latest step's
+  bool symmetric = false;                         // the latest operator measured symmetric
+  Real asymmetry = 0;                             // its relative asymmetry
+  std::int64_t solves = 0;
+  std::int64_t iterations_total = 0;
+  int iterations_max = 0;
+  Real residual_max = 0;         // largest relative residual a step ended with
+  std::int64_t unconverged = 0;  // steps whose solve stopped at max_iterations (or broke down)
+  void add(const SolveReport& report, const KrylovWorkspace& work) {
+    method = report.method;
+    symmetric = work.symmetric;
+    asymmetry = work.asymmetry;
+    ++solves;
+    iterations_total += report.iterations;
+    iterations_max = std::max(iterations_max, report.iterations);
+    residual_max = std::max(residual_max, report.residual);
+    if (!report.converged) ++unconverged;
+  }
+};
+
 struct RunSummary {
   RunStatus status = RunStatus::Completed;
   std::string message;     // why it diverged
@@ -64,6 +87,7 @@ struct RunSummary {
   // What the scalpel did (scenes with "cutting"); unset otherwise.
   std::optional<CutStatistics> cutting;
   std::optional<SurfaceSummary> surface;
+  std::optional<SolverSummary> solver;  // implicit integrators only
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;
