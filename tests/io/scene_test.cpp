@@ -244,6 +244,39 @@ TEST(SceneParse, EveryEnumValueAndIntegralFloats) {
   ASSERT_EQ(s.probes.size(), 2u);  // probes on the body's surface are inside
 }
 
+TEST(SceneParse, ImplicitIntegratorsAndTheirSolver) {
+  const Scene be = parse_patched(R"({"time": {"integrator": "backward_euler"}})");
+  EXPECT_EQ(be.integrator.kind, IntegratorKind::BackwardEuler);
+  EXPECT_EQ(be.integrator.solver.method, KrylovMethod::Automatic);  // the defaults
+  EXPECT_EQ(be.integrator.solver.tolerance, 1e-8);
+  EXPECT_EQ(be.integrator.solver.max_iterations, 500);
+  const Scene nm = parse_patched(R"({"time": {"integrator": "newmark", "solver":
+      {"method": "bicgstab", "tolerance": 1e-6, "max_iterations": 40}}})");
+  EXPECT_EQ(nm.integrator.kind, IntegratorKind::Newmark);
+  EXPECT_EQ(nm.integrator.solver.method, KrylovMethod::BiCgStab);
+  EXPECT_EQ(nm.integrator.solver.tolerance, 1e-6);
+  EXPECT_EQ(nm.integrator.solver.max_iterations, 40);
+  EXPECT_EQ(parse_patched(R"({"time": {"integrator": "newmark", "solver": {"method": "cg"}}})")
+                .integrator.solver.method,
+            KrylovMethod::ConjugateGradient);
+}
+
+TEST(SceneReject, ImplicitSolver) {
+  EXPECT_TRUE(rejected(R"({"time": {"solver": {"tolerance": 1e-6}}})",
+                       {"time.solver", "only the implicit integrators"}));
+  EXPECT_TRUE(rejected(R"({"time": {"integrator": "newmark", "solver": {"tolerance": 0}}})",
+                       {"time.solver.tolerance = 0", "[1e-14, 1)"}));
+  EXPECT_TRUE(rejected(R"({"time": {"integrator": "newmark", "solver": {"tolerance": 2}}})",
+                       {"time.solver.tolerance = 2"}));
+  EXPECT_TRUE(
+      rejected(R"({"time": {"integrator": "backward_euler", "solver": {"max_iterations": 0}}})",
+               {"time.solver.max_iterations = 0", "[1, 100000]"}));
+  EXPECT_TRUE(rejected(R"({"time": {"integrator": "newmark", "solver": {"method": "gmres"}}})",
+                       {"time.solver.method = \"gmres\"", "\"auto\", \"cg\", \"bicgstab\""}));
+  EXPECT_TRUE(
+      rejected(R"({"time": {"integrator": "newmark", "solver": {"restart": 3}}})", {"restart"}));
+}
+
 TEST(SceneParse, SiUnitsAreAccepted) {
   const Scene s = parse_patched(R"({"material": {"youngs_modulus": 3e4, "poisson_ratio": 0.45,
                                                  "relaxation_time": 0.001, "density": 1060},
@@ -338,7 +371,8 @@ TEST(SceneReject, EnumStrings) {
   EXPECT_TRUE(rejected(R"({"stress_free_rule": "mirror"})",
                        {"stress_free_rule = \"mirror\"", "\"traction_free\", \"copy\""}));
   EXPECT_TRUE(rejected(R"({"time": {"integrator": "verlet"}})",
-                       {"time.integrator = \"verlet\"", "\"beeman\", \"euler_cromer\""}));
+                       {"time.integrator = \"verlet\"",
+                        "\"beeman\", \"euler_cromer\", \"backward_euler\", \"newmark\""}));
   EXPECT_TRUE(rejected(R"({"time": {"startup": "none"}})",
                        {"time.startup = \"none\"", "\"euler_cromer\", \"extrapolated\""}));
   EXPECT_TRUE(rejected(R"({"operator": 1})", {"operator = 1", "expected one of"}));
