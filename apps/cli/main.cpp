@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -95,6 +96,15 @@ int run(const std::string& scene_path, const std::string& resume,
   std::printf("%s: %lld steps, t = %g, %.1f steps/s (%.3g particle-steps/s), max |d| = %.6g\n",
               name.c_str(), static_cast<long long>(r.steps), r.simulated_time, sps,
               sps * r.material_particles, r.max_displacement);
+  if (r.solver && r.solver->solves > 0)
+    std::printf(
+        "solver: %s, %.1f iterations/step (max %d), largest residual %.3g%s\n",
+        r.solver->method == sphcut::KrylovMethod::ConjugateGradient ? "cg" : "bicgstab",
+        static_cast<double>(r.solver->iterations_total) / static_cast<double>(r.solver->solves),
+        r.solver->iterations_max, r.solver->residual_max,
+        r.solver->unconverged > 0
+            ? (", " + std::to_string(r.solver->unconverged) + " steps NOT converged").c_str()
+            : "");
   std::printf("output: %s (%d frames, particles.pvd, %s%sprobes.csv, summary.json%s%s)\n",
               opts.output_directory.string().c_str(), r.frames,
               r.cutting ? "cut_surfaces.pvd, " : "", r.surface ? "surface meshes, " : "",
@@ -127,8 +137,12 @@ int info(const std::string& scene_path) {
         i.stability.growth_rate);
   else
     std::printf("growing modes:      none\n");
-  std::printf("scene dt:           %g (%s)\n", scene.dt,
-              scene.dt <= i.stability.dt_limit(scene.integrator.kind) ? "stable" : "UNSTABLE");
+  if (sphcut::is_implicit(scene.integrator.kind))
+    std::printf("scene dt:           %g (implicit: %.3gx the explicit limit)\n", scene.dt,
+                scene.dt / std::min(i.stability.dt_beeman, i.stability.dt_euler_cromer));
+  else
+    std::printf("scene dt:           %g (%s)\n", scene.dt,
+                scene.dt <= i.stability.dt_limit(scene.integrator.kind) ? "stable" : "UNSTABLE");
   return 0;
 }
 
