@@ -3,7 +3,9 @@
 // clamped at its base, sagging under gravity) scaled up to ~10k and ~100k material
 // particles: 6.4 x 4 x 3.2 cm at 2 mm spacing (32x20x16 = 10,240) and 6.4 x 4 x 4 cm at
 // 1 mm (64x40x40 = 102,400). The organ scene of issue 7 replaces it once it lands.
-// Variational operator, 2 OpenMP threads, solver tolerance 1e-6. docs/performance.md.
+// Variational operator, 2 OpenMP threads, solver tolerance 1e-3 (on the 10k block the
+// probe error of Newmark at 4 ms was the same, 2.8 %, with 1e-3 and 1e-6: the solve error
+// is far below the time error). docs/performance.md.
 //
 // Arguments: range(0) case (0: 10k, 1: 100k); range(1) integrator (0 Beeman, 2 backward
 // Euler, 3 Newmark); range(2) dt in microseconds (0: Beeman's stable limit x 0.9).
@@ -51,7 +53,7 @@ void BM_TissueRealTime(benchmark::State& bench) {
   const sphcut::Model& m = *c.model;
   sphcut::IntegratorSettings settings;
   settings.kind = static_cast<sphcut::IntegratorKind>(bench.range(1));
-  settings.solver.tolerance = 1e-6;
+  settings.solver.tolerance = 1e-3;
   const double dt =
       bench.range(2) > 0 ? 1e-6 * static_cast<double>(bench.range(2)) : 0.9 * c.dt_beeman;
   sphcut::State s = sphcut::make_state(m);
