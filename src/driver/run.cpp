@@ -638,6 +638,10 @@ SceneInfo describe(const Scene& scene) {
   info.pairs = model.pairs.neighbor.size();
   info.model_bytes = model.memory_bytes();
   info.state_bytes = 7 * sizeof(Vec3) * static_cast<std::size_t>(model.particle_count());
+  // The implicit solver's nine vectors (KrylovWorkspace) and its 3x3 block per row.
+  if (is_implicit(scene.integrator.kind))
+    info.state_bytes += 9 * sizeof(Vec3) * static_cast<std::size_t>(model.particle_count()) +
+                        sizeof(Mat3) * static_cast<std::size_t>(model.op.row_count());
   info.stability = estimate_stability(model);
   return info;
 }

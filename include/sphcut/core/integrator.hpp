@@ -56,8 +56,9 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
                            const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
                            std::vector<Vec3>& acceleration);
 
-// Advances the model by one step. Allocates nothing (an implicit step sizes its solver
-// workspace on its first step and when the particle count changes).
+// Advances the model by one step. Allocates nothing, except that an implicit step sizes
+// its solver workspace on its first step and measures the operator's symmetry (one
+// index array) on the first step after a topology change.
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings);
 
 }  // namespace sphcut
