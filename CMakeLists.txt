@@ -12,6 +12,7 @@ option(SPHCUT_BUILD_TESTS "Build the test suite" ON)
 option(SPHCUT_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(SPHCUT_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
 option(SPHCUT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SPHCUT_BUILD_VIEWER "Build sphcut view and sphcut render (GLFW, OpenGL, Dear ImGui)" ON)
 option(SPHCUT_FUZZ "Build the libFuzzer targets in fuzz/ (Clang only; implies ASan and UBSan)" OFF)
 
 # Sanitizers and fuzzing instrument every target of this tree (library, CLI, tests, fuzz
@@ -67,6 +68,31 @@ set_target_properties(sphcut PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(sphcut_cli apps/cli/main.cpp)
 set_target_properties(sphcut_cli PROPERTIES OUTPUT_NAME sphcut)
 target_link_libraries(sphcut_cli PRIVATE sphcut CLI11::CLI11 nlohmann_json::nlohmann_json sphcut_warnings)
+
+# The viewer (`sphcut view`, `sphcut render`): built when its Debian packages are there
+# (scripts/setup.sh installs them), skipped with a message otherwise; the CLI then says
+# that these commands are not built in.
+set(SPHCUT_HAVE_VIEWER OFF)
+if(SPHCUT_BUILD_VIEWER)
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(SPHCUT_GL QUIET IMPORTED_TARGET glfw3 epoxy egl imgui)
+  endif()
+  find_path(SPHCUT_IMGUI_BACKENDS imgui_impl_glfw.cpp
+            PATHS /usr/share/doc/libimgui-dev/examples/backends NO_DEFAULT_PATH)
+  find_path(SPHCUT_IMGUI_BACKENDS_INCLUDE imgui_impl_glfw.h PATH_SUFFIXES imgui/backends)
+  find_path(SPHCUT_STB_INCLUDE stb/stb_image_write.h)
+  if(SPHCUT_GL_FOUND AND SPHCUT_IMGUI_BACKENDS AND SPHCUT_IMGUI_BACKENDS_INCLUDE AND SPHCUT_STB_INCLUDE)
+    set(SPHCUT_HAVE_VIEWER ON)
+    add_subdirectory(apps/viewer)
+    target_link_libraries(sphcut_cli PRIVATE sphcut_render)
+    target_compile_definitions(sphcut_cli PRIVATE SPHCUT_HAVE_VIEWER=1)
+  else()
+    message(STATUS "sphcut: the viewer (sphcut view, sphcut render) is skipped: it needs "
+                   "libglfw3-dev, libepoxy-dev, libegl-dev, libimgui-dev and libstb-dev "
+                   "(scripts/setup.sh installs them)")
+  endif()
+endif()
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)

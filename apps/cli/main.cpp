@@ -1,5 +1,7 @@
-// sphcut command line: `sphcut run [SCENE]`, `sphcut run --resume FILE` and
-// `sphcut info [SCENE]`. Thin: everything it does is a library call.
+// sphcut command line: `sphcut run [SCENE]`, `sphcut run --resume FILE`,
+// `sphcut run --replay FILE`, `sphcut info [SCENE]`, and with the viewer built
+// `sphcut view [SCENE|REPLAY]` and `sphcut render SCENE|REPLAY --out DIR`. Thin: everything it does
+// is a library call.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -8,13 +10,18 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 #include <string>
 
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/checkpoint.hpp"
 #include "sphcut/io/default_scene.hpp"
+#include "sphcut/io/replay.hpp"
 #include "sphcut/io/scene.hpp"
+#ifdef SPHCUT_HAVE_VIEWER
+#include "viewer.hpp"
+#endif
 
 namespace {
 
@@ -75,15 +82,20 @@ class Progress {
   int last_ = -1;
 };
 
-// `resume` empty: a new run of the scene at `scene_path`; otherwise the checkpoint to continue.
-int run(const std::string& scene_path, const std::string& resume,
+// `resume` and `replay` empty: a new run of the scene at `scene_path`; otherwise the
+// checkpoint to continue or the replay to play.
+int run(const std::string& scene_path, const std::string& resume, const std::string& replay,
         const sphcut::RunOptions& options) {
   sphcut::RunOptions opts = options;
   Progress progress;
   opts.progress = [&progress](std::int64_t s, std::int64_t t) { progress(s, t); };
   std::string name;
   sphcut::RunSummary r;
-  if (resume.empty()) {
+  if (!replay.empty()) {
+    const sphcut::Replay loaded = sphcut::load_replay(replay);
+    name = loaded.scene.name + " (replay " + replay + ")";
+    r = sphcut::run_replay(loaded, opts);
+  } else if (resume.empty()) {
     const SceneSource source = scene_from(scene_path);
     name = source.scene.name;
     r = sphcut::run_scene(source.scene, source.text, opts);
@@ -172,13 +184,107 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
 
+  std::string replay;
+  CLI::Option* replay_opt =
+      run_cmd
+          ->add_option("--replay", replay,
+                       "Play a replay file headless (its scene, scalpel and events; see "
+                       "docs/viewer.md)")
+          ->check(CLI::ExistingFile)
+          ->excludes(resume_opt);
+
   std::string info_path;
   CLI::App* info_cmd = app.add_subcommand("info", "Particle counts, memory and stable dt");
   info_cmd->add_option("scene", info_path, "Scene file")->check(CLI::ExistingFile);
 
+  // The viewer's commands: the GL code lives in apps/viewer/ (sphcut_render).
+  std::string view_source;
+  CLI::App* view_cmd = app.add_subcommand(
+      "view", "Open the interactive viewer on a scene or a replay (default: the thesis scene)");
+  view_cmd->add_option("source", view_source, "Scene or replay file (JSON)")
+      ->check(CLI::ExistingFile);
+  std::string render_source;
+  CLI::App* render_cmd = app.add_subcommand(
+      "render", "Play a scene or a replay headless and write PNG frames drawn offscreen");
+  render_cmd->add_option("source", render_source, "Scene or replay file (JSON)")
+      ->check(CLI::ExistingFile);
+#ifdef SPHCUT_HAVE_VIEWER
+  sphcut::viewer::ViewOptions view;
+  sphcut::viewer::RenderOptions render;
+  std::string view_body = "surface", render_body = "surface", view_colour = "speed",
+              render_colour = "speed";
+  const std::map<std::string, sphcut::viewer::BodyStyle> bodies = {
+      {"surface", sphcut::viewer::BodyStyle::Surface},
+      {"splats", sphcut::viewer::BodyStyle::Splats},
+      {"none", sphcut::viewer::BodyStyle::None}};
+  const std::map<std::string, sphcut::viewer::ParticleColour> colours = {
+      {"speed", sphcut::viewer::ParticleColour::Speed},
+      {"kind", sphcut::viewer::ParticleColour::Kind}};
+  auto style_options = [&](CLI::App* cmd, std::string& body, std::string& colour,
+                           sphcut::viewer::RenderStyle& style, sphcut::viewer::CameraAngles& cam,
+                           int& width, int& height, int& threads, bool& force) {
+    cmd->add_option("--body", body, "How the body is drawn: surface, splats or none")
+        ->check(CLI::IsMember({"surface", "splats", "none"}))
+        ->capture_default_str();
+    cmd->add_flag("--particles", style.particles, "Draw the particles as spheres");
+    cmd->add_flag("--ghosts", style.ghosts, "With --particles: the ghost particles too");
+    cmd->add_option("--colour", colour, "Particle colour: speed (|u|) or kind")
+        ->check(CLI::IsMember({"speed", "kind"}))
+        ->capture_default_str();
+    cmd->add_option("--azimuth", cam.azimuth, "Camera azimuth about +z (radians)")
+        ->capture_default_str();
+    cmd->add_option("--elevation", cam.elevation, "Camera elevation (radians)")
+        ->capture_default_str();
+    cmd->add_option("--zoom", cam.zoom, "Camera distance factor (< 1: closer)")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+    cmd->add_option("--width", width, "Image width in pixels")
+        ->check(CLI::Range(16, 8192))
+        ->capture_default_str();
+    cmd->add_option("--height", height, "Image height in pixels")
+        ->check(CLI::Range(16, 8192))
+        ->capture_default_str();
+    cmd->add_option("--threads", threads, "OpenMP threads (0: default)")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_flag("--force", force, "Run even if dt is above the stability limit");
+  };
+  style_options(view_cmd, view_body, view_colour, view.style, view.camera, view.width, view.height,
+                view.threads, view.force);
+  view_cmd->add_option("--speed", view.speed, "Simulated time per second (0: as fast as possible)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  view_cmd->add_flag("--exit-at-end", view.exit_at_end,
+                     "Quit when the replay (or the scene's steps) has played to its end");
+  view_cmd->add_option("--screenshot", view.screenshot, "Write a PNG of the last frame at exit");
+  view_cmd->add_option("--record", view.record,
+                       "Write the session's replay here at exit (and on F2)");
+  view_cmd->add_option("--movie-dir", view.movie_directory, "Where key M writes its PNG frames")
+      ->capture_default_str();
+  view_cmd->add_flag("--paused", view.paused, "Start paused");
+  style_options(render_cmd, render_body, render_colour, render.style, render.camera, render.width,
+                render.height, render.threads, render.force);
+  render_cmd->add_option("--out", render.output_directory, "Output directory for the frames")
+      ->capture_default_str();
+  render_cmd
+      ->add_option("--every", render.every, "Steps between frames (0: the first and the last only)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  std::int64_t render_steps = -1;
+  render_cmd->add_option("--steps", render_steps, "Number of steps (overrides the replay's)")
+      ->check(CLI::NonNegativeNumber);
+  render_cmd->add_flag("--mp4", render.mp4, "Also make frames.mp4 with ffmpeg, if it is there");
+#endif
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) {
+      if (*replay_opt && !scene_path.empty()) {
+        std::fprintf(stderr,
+                     "sphcut: --replay plays the scene stored in the replay; give no SCENE with "
+                     "it (got '%s')\n",
+                     scene_path.c_str());
+        return static_cast<int>(CLI::ExitCodes::ExcludesError);
+      }
       if (*resume_opt && !scene_path.empty()) {
         std::fprintf(stderr,
                      "sphcut: --resume continues the scene stored in the checkpoint; give no "
@@ -194,10 +300,31 @@ int main(int argc, char** argv) {
       }
       if (steps >= 0) options.steps = steps;
       if (checkpoint_every >= 0) options.checkpoint_every = checkpoint_every;
-      return run(scene_path, resume, options);
+      return run(scene_path, resume, replay, options);
+    }
+    if (*view_cmd || *render_cmd) {
+#ifdef SPHCUT_HAVE_VIEWER
+      if (*view_cmd) {
+        view.style.body = bodies.at(view_body);
+        view.style.colour = colours.at(view_colour);
+        return sphcut::viewer::view(view_source, view);
+      }
+      render.style.body = bodies.at(render_body);
+      render.style.colour = colours.at(render_colour);
+      if (render_steps >= 0) render.steps = render_steps;
+      return sphcut::viewer::render(render_source, render);
+#else
+      std::fprintf(stderr,
+                   "sphcut: this sphcut was built without the viewer (its GL packages were "
+                   "missing at configure time; scripts/setup.sh installs them)\n");
+      return 5;
+#endif
     }
     return info(info_path);
   } catch (const sphcut::SceneError& e) {
+    std::fprintf(stderr, "sphcut: %s\n", e.what());
+    return 2;
+  } catch (const sphcut::ReplayError& e) {
     std::fprintf(stderr, "sphcut: %s\n", e.what());
     return 2;
   } catch (const sphcut::RunError& e) {

@@ -13,6 +13,7 @@
 #include "sphcut/core/diagnostics.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/state.hpp"
+#include "sphcut/driver/live_simulation.hpp"
 #include "sphcut/io/atomic_file.hpp"
 #include "sphcut/io/checkpoint.hpp"
 #include "sphcut/io/mesh_files.hpp"
@@ -275,6 +276,9 @@ struct RunStart {
   // Set when a cut scene is resumed; `model` already has its edits.
   std::optional<CheckpointCutting> cutting;
   std::optional<std::int64_t> resumed_from;
+  // Set for `run --replay`: its events move the scalpel and change parameters instead of
+  // the scene's path (the scene has "cutting" with the replay's scalpel and no path).
+  const Replay* replay = nullptr;
 };
 
 void check_checkpoint_interval(std::int64_t every, bool have_scene_text) {
@@ -440,10 +444,27 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   Real surface_seconds_before = 0;
   const std::int64_t total = start.total;
   const std::int64_t every = start.checkpoint_every;
+  // A replay's events at the current step, in order, as the viewer applied them
+  // (apply_replay_event, the viewer's code).
+  LiveControls controls{scene.dt, baseline.built_rules};
+  std::size_t next_event = 0;
+  auto apply_events = [&] {
+    const std::vector<ReplayEvent>& events = start.replay->events;
+    bool edited = false;
+    for (; next_event < events.size() && events[next_event].step == state.step; ++next_event)
+      edited = apply_replay_event(events[next_event], model, state, *cutter, controls) || edited;
+    if (edited) {
+      last_model_edit_step = state.step;
+      ++model_edits_made;
+    }
+  };
+  if (start.replay) apply_events();
   while (state.step < total) {
-    step(model, state, scene.dt, scene.integrator);
+    step(model, state, controls.dt, scene.integrator);
     const std::int64_t n = state.step;
-    if (cutter && !cut_finished) {
+    if (start.replay) {
+      apply_events();
+    } else if (cutter && !cut_finished) {
       // The blade where the path has it at the new time; the cut applies from the next
       // step on, which starts again with Euler-Cromer (mark_topology_change). After the
       // path's last keyframe the blade rests and is no longer tested (the contact test
@@ -523,6 +544,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     if (options.progress) options.progress(state.step, total);
   }
   r.wall_time = std::chrono::duration<Real>(std::chrono::steady_clock::now() - clock_start).count();
+  if (options.finished) options.finished(model, state);
   r.steps = state.step;
   r.simulated_time = state.time;
   r.frames = static_cast<int>(frames.size());
@@ -622,7 +644,10 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options) {
   return run_scene(scene, std::string_view(), options);
 }
 
-RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options) {
+namespace {
+
+RunSummary run_new(const Scene& scene, std::string_view scene_text, const RunOptions& options,
+                   const Replay* replay) {
   check_checkpoint_interval(options.checkpoint_every.value_or(0), !scene_text.empty());
   const int threads = apply_threads(options);
   Model model = build_model(scene.model);
@@ -653,7 +678,25 @@ RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunO
   start.total = options.steps.value_or(scene.steps);
   start.checkpoint_every = options.checkpoint_every.value_or(0);
   start.state = initial_state(model, scene);
+  start.replay = replay;
   return execute(std::move(start), options, threads);
+}
+
+}  // namespace
+
+RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options) {
+  return run_new(scene, scene_text, options, nullptr);
+}
+
+RunSummary run_replay(const Replay& replay, const RunOptions& options) {
+  if (options.checkpoint_every.value_or(0) > 0)
+    throw RunError("a replay run writes no checkpoints (--checkpoint-every " +
+                   std::to_string(*options.checkpoint_every) +
+                   "): the replay file is what reproduces it");
+  Scene scene = replay.scene;
+  scene.steps = replay.steps;
+  scene.cutting = SceneCutting{replay.scalpel, {}};
+  return run_new(scene, std::string_view(), options, &replay);
 }
 
 RunSummary resume_run(const std::filesystem::path& file, const RunOptions& options) {

@@ -583,7 +583,8 @@ ModelEdits model_edits_of(const Model& model, Index built_rules) {
   return e;
 }
 
-void apply_model_edits(Model& model, const ModelEdits& edits, const std::string& name) {
+void apply_model_edits(Model& model, const ModelEdits& edits, const std::string& name,
+                       bool check_operator) {
   const Index n = model.particle_count();
   const auto pairs = model.pairs.neighbor.size();
   if (edits.kind.size() != static_cast<std::size_t>(n))
@@ -616,6 +617,7 @@ void apply_model_edits(Model& model, const ModelEdits& edits, const std::string&
     model.rules.add(terms, edits.rule_constants[rule]);
   }
   model.op = compile_operator(model);
+  if (!check_operator) return;
   const std::uint64_t checksum = operator_checksum(model.op);
   if (checksum != edits.operator_checksum) {
     std::ostringstream m;

@@ -13,6 +13,7 @@
 
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/stability.hpp"
+#include "sphcut/io/replay.hpp"
 #include "sphcut/io/scene.hpp"
 
 namespace sphcut {
@@ -33,6 +34,9 @@ struct RunOptions {
   std::int64_t energy_check_interval = 50;
   // Called after every step (for progress display); may be empty.
   std::function<void(std::int64_t step, std::int64_t total)> progress;
+  // Called once with the model and state the run ended with (tests compare them); may be
+  // empty.
+  std::function<void(const Model& model, const State& state)> finished;
 };
 
 enum class RunStatus { Completed, Diverged };
@@ -108,6 +112,13 @@ Index nearest_material_particle(const Model& model, const Vec3& point);
 RunSummary run_scene(const Scene& scene, const RunOptions& options);
 // `scene` must be parse_scene(scene_text).
 RunSummary run_scene(const Scene& scene, std::string_view scene_text, const RunOptions& options);
+
+// Plays a replay (io/replay.hpp) headless: its scene from its initial state for
+// replay.steps steps (options.steps overrides), its events applied at their steps as the
+// viewer applied them, with the outputs of run_scene (cut surfaces included). The
+// particles are bit-identical to those of the session it was recorded from. Writes no
+// checkpoints (checkpoint_every > 0 is refused) and keeps no last good state.
+RunSummary run_replay(const Replay& replay, const RunOptions& options);
 
 // Continues the run stored in a checkpoint (the cuts made so far and the scalpel's
 // progress included), with the scene stored in it, up to

@@ -113,7 +113,10 @@ ModelEdits model_edits_of(const Model& model, Index built_rules);
 
 // Applies `edits` to a model just built from the checkpoint's scene and compiles its whole
 // operator. Throws CheckpointError naming the checkpoint `name` when the edits do not fit
-// the model (sizes, indices, number of rules) or the operator's checksum differs.
-void apply_model_edits(Model& model, const ModelEdits& edits, const std::string& name);
+// the model (sizes, indices, number of rules) or the operator's checksum differs. Without
+// `check_operator` the checksum is not compared: for a model rebuilt with other material
+// parameters or gravity, whose operator differs by design (driver/live_simulation.hpp).
+void apply_model_edits(Model& model, const ModelEdits& edits, const std::string& name,
+                       bool check_operator = true);
 
 }  // namespace sphcut

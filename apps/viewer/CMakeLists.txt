@@ -1,0 +1,16 @@
+# The GL side of the CLI (`sphcut view`, `sphcut render`): GLFW, libepoxy (the GL loader,
+# with EGL for the surfaceless offscreen path), Dear ImGui with its GLFW and OpenGL 3
+# backends (Debian ships their sources with libimgui-dev's examples) and stb_image_write.
+# The library `sphcut` never depends on any of it. Configured from the top CMakeLists.txt
+# only when every package is found.
+add_library(sphcut_imgui_backends STATIC ${SPHCUT_IMGUI_BACKENDS}/imgui_impl_glfw.cpp
+                                         ${SPHCUT_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
+target_include_directories(sphcut_imgui_backends SYSTEM PUBLIC ${SPHCUT_IMGUI_BACKENDS_INCLUDE})
+target_link_libraries(sphcut_imgui_backends PUBLIC PkgConfig::SPHCUT_GL ${CMAKE_DL_LIBS})
+
+add_library(sphcut_render STATIC camera.cpp gl_context.cpp renderer.cpp png.cpp load_source.cpp
+                                 render_command.cpp view_command.cpp)
+target_include_directories(sphcut_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(sphcut_render SYSTEM PRIVATE ${SPHCUT_STB_INCLUDE})
+target_link_libraries(sphcut_render PUBLIC sphcut PRIVATE sphcut_imgui_backends PkgConfig::SPHCUT_GL
+                                                          sphcut_warnings)
