@@ -1,0 +1,27 @@
+# The viewer's tests: the CLI's `view` and `render` run as a user runs them, under Xvfb
+# with Mesa's software OpenGL (llvmpipe), or with no display at all. Each test is its own
+# CTest entry wrapped in `xvfb-run -a` (a private X server on a free display number), and
+# labelled "gl" so that a run can leave them out (ctest -LE gl; scripts/test-sanitized.sh
+# does, see there).
+find_program(SPHCUT_XVFB_RUN xvfb-run)
+if(NOT SPHCUT_XVFB_RUN)
+  message(STATUS "sphcut: the viewer's tests are skipped: xvfb-run is missing (package xvfb)")
+  return()
+endif()
+add_executable(sphcut_viewer_tests viewer_test.cpp render_test.cpp)
+target_include_directories(sphcut_viewer_tests SYSTEM PRIVATE ${SPHCUT_STB_INCLUDE})
+target_link_libraries(sphcut_viewer_tests PRIVATE sphcut GTest::gtest GTest::gtest_main sphcut_warnings)
+target_compile_definitions(sphcut_viewer_tests PRIVATE SPHCUT_CLI="$<TARGET_FILE:sphcut_cli>")
+add_dependencies(sphcut_viewer_tests sphcut_cli)
+foreach(test IN ITEMS
+        Viewer.PlaysAReplayToItsEndAndItsScreenshotShowsTheOrganCutInTwo
+        Viewer.ItsRecordingRunsHeadlessBitIdentically
+        Viewer.WithoutADisplayItExitsWithAMessage
+        Viewer.WithoutOpenGL33ItExitsWithAMessage
+        Render.WritesFramesOffscreenWithoutADisplay
+        Render.UnderXvfbAndWithSplatsAndParticles
+        Render.RefusesABadReplayNamingTheField)
+  add_test(NAME ${test} COMMAND ${SPHCUT_XVFB_RUN} -a -s "-screen 0 1280x1024x24"
+                                $<TARGET_FILE:sphcut_viewer_tests> --gtest_filter=${test})
+  set_tests_properties(${test} PROPERTIES LABELS gl TIMEOUT 300)
+endforeach()
