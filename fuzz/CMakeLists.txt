@@ -31,6 +31,7 @@ endfunction()
 
 # ---- Targets -------------------------------------------------------------------------------
 sphcut_add_fuzzer(scene_parser DICT scene.dict)
+sphcut_add_fuzzer(replay DICT replay.dict)
 
 # ---- Manifest for scripts/fuzz.sh: one "name|executable|corpus|dictionary" line per target -
 get_property(manifest GLOBAL PROPERTY SPHCUT_FUZZERS)
