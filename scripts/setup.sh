@@ -19,6 +19,20 @@ packages=(
   libbenchmark-dev
   python3-vtk9
   clang-format
+  # The viewer (sphcut view, sphcut render; docs/viewer.md): GLFW, the libepoxy GL loader,
+  # EGL, Dear ImGui (with its GLFW and OpenGL 3 backend sources), stb_image_write; Mesa's
+  # software OpenGL (llvmpipe) for GLX and EGL, Xvfb and xdotool for the viewer's tests.
+  libglfw3-dev
+  libepoxy-dev
+  libegl-dev
+  libimgui-dev
+  libstb-dev
+  libgl1-mesa-dri
+  libglx-mesa0
+  libegl-mesa0
+  xvfb
+  xauth
+  xdotool
 )
 
 is_installed() {

@@ -290,7 +290,8 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
       pos.insert(pos.end(), {x.x(), x.y(), x.z()});
       other.insert(other.end(), {n.x(), n.y(), n.z()});
     }
-    const Vec3f steel = frame.blade_in_body ? Vec3f(0.95f, 0.35f, 0.3f) : Vec3f(0.8f, 0.82f, 0.86f);
+    // Gold while it is in the body (not red: the tests count red pixels as the organ).
+    const Vec3f steel = frame.blade_in_body ? Vec3f(0.95f, 0.85f, 0.3f) : Vec3f(0.8f, 0.82f, 0.86f);
     r.triangles(pos, other, {0, 1, 2, 0, 2, 3}, steel, 1.0f, 1.0f);
     std::vector<unsigned> handle = {4, 5, 6, 4, 6, 7};
     r.triangles(pos, other, handle, Vec3f(0.25f, 0.3f, 0.5f), 1.0f, 1.0f);

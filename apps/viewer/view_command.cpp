@@ -11,6 +11,7 @@
 #include <omp.h>
 
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <memory>
 
@@ -26,6 +27,10 @@ namespace sphcut::viewer {
 OrbitCamera camera_for(const Scene& scene, const CameraAngles& angles);  // render_command.cpp
 
 namespace {
+
+// SIGINT and SIGTERM close the viewer as Esc does (the replay and screenshot are written).
+volatile std::sig_atomic_t stop_requested = 0;
+extern "C" void on_stop_signal(int) { stop_requested = 1; }
 
 // The mouse and keys between two frames (GLFW callbacks write it).
 struct Input {
@@ -57,7 +62,7 @@ class Viewer {
   // Returns the exit code.
   int run() {
     GLFWwindow* window = context_.glfw();
-    while (!glfwWindowShouldClose(window)) {
+    while (!glfwWindowShouldClose(window) && !stop_requested) {
       glfwPollEvents();
       frame_ = thread_->latest();
       handle_input(window);
@@ -443,6 +448,8 @@ int view(const std::string& source, const ViewOptions& options) {
     return exit_no_display;
   }
   glfwSwapInterval(1);
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();
   ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini in the working directory

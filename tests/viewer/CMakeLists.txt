@@ -11,11 +11,13 @@ endif()
 add_executable(sphcut_viewer_tests viewer_test.cpp render_test.cpp)
 target_include_directories(sphcut_viewer_tests SYSTEM PRIVATE ${SPHCUT_STB_INCLUDE})
 target_link_libraries(sphcut_viewer_tests PRIVATE sphcut GTest::gtest GTest::gtest_main sphcut_warnings)
-target_compile_definitions(sphcut_viewer_tests PRIVATE SPHCUT_CLI="$<TARGET_FILE:sphcut_cli>")
+target_compile_definitions(sphcut_viewer_tests PRIVATE SPHCUT_CLI="$<TARGET_FILE:sphcut_cli>"
+                                                       SPHCUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(sphcut_viewer_tests sphcut_cli)
 foreach(test IN ITEMS
         Viewer.PlaysAReplayToItsEndAndItsScreenshotShowsTheOrganCutInTwo
         Viewer.ItsRecordingRunsHeadlessBitIdentically
+        Viewer.MouseDragsTheBladeThroughTheBody
         Viewer.WithoutADisplayItExitsWithAMessage
         Viewer.WithoutOpenGL33ItExitsWithAMessage
         Render.WritesFramesOffscreenWithoutADisplay

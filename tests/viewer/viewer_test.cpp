@@ -78,6 +78,28 @@ TEST(Viewer, ItsRecordingRunsHeadlessBitIdentically) {
   EXPECT_EQ(read_file(dir / "original" / "probes.csv"), read_file(dir / "recorded" / "probes.csv"));
 }
 
+TEST(Viewer, MouseDragsTheBladeThroughTheBody) {
+  if (run_command("command -v xdotool").status != 0) GTEST_SKIP() << "xdotool is not installed";
+  const fs::path dir = fs::temp_directory_path() / "sphcut_viewer_drag";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  // The uncut thesis cube: the blade is the user's.
+  const std::string scene = std::string(SPHCUT_SOURCE_DIR) + "/scenes/thesis_prestretch.json";
+  const Command c =
+      run_command("timeout 120 " + std::string(SPHCUT_SOURCE_DIR) + "/tests/viewer/drag_blade.sh " +
+                  cli() + " " + scene + " " + dir.string());
+  ASSERT_EQ(c.status, 0) << c.output;
+  const Replay r = load_replay(dir / "drag.replay.json");
+  // One pose per drawn frame while the mouse moved (some 50 at 60 fps); a few at least,
+  // whatever the frame rate under load.
+  std::size_t poses = 0;
+  for (const ReplayEvent& e : r.events) poses += e.kind == ReplayEventKind::Pose;
+  EXPECT_GE(poses, 5u) << c.output;
+  // The blade went into the body and cut it: some particles became hybrids.
+  EXPECT_EQ(c.output.find(" 0 hybrid particles"), std::string::npos) << c.output;
+  EXPECT_EQ(c.output.find(" 0 cut surfaces"), std::string::npos) << c.output;
+}
+
 TEST(Viewer, WithoutADisplayItExitsWithAMessage) {
   const Command c = run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + cli() + " view");
   EXPECT_EQ(c.status, 5) << c.output;
