@@ -25,5 +25,5 @@ foreach(test IN ITEMS
         Render.RefusesABadReplayNamingTheField)
   add_test(NAME ${test} COMMAND ${SPHCUT_XVFB_RUN} -a -s "-screen 0 1280x1024x24"
                                 $<TARGET_FILE:sphcut_viewer_tests> --gtest_filter=${test})
-  set_tests_properties(${test} PROPERTIES LABELS gl TIMEOUT 300)
+  set_tests_properties(${test} PROPERTIES LABELS gl TIMEOUT 300 ENVIRONMENT "TMPDIR=${SPHCUT_TEST_TMPDIR}")
 endforeach()
