@@ -1,6 +1,9 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB_RECURSE SPHCUT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# The viewer's tests need a display and OpenGL: their own executable (viewer/), run under
+# xvfb-run, built only with the viewer.
+list(FILTER SPHCUT_TEST_SOURCES EXCLUDE REGEX "/viewer/")
 add_executable(sphcut_tests ${SPHCUT_TEST_SOURCES})
 target_link_libraries(sphcut_tests PRIVATE sphcut GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json sphcut_warnings)
 target_compile_definitions(sphcut_tests PRIVATE SPHCUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -15,4 +18,7 @@ gtest_discover_tests(sphcut_tests DISCOVERY_TIMEOUT 60
 add_subdirectory(install)
 if(TARGET sphcut_python)
   add_subdirectory(python)
+endif()
+if(SPHCUT_HAVE_VIEWER)
+  add_subdirectory(viewer)
 endif()
