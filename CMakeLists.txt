@@ -39,6 +39,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# OBJ import (src/io/obj_reader.cpp), the double-precision build.
+find_package(tinyobjloader REQUIRED)
 
 # Warnings through an interface target, so that no flag leaks into consumers.
 add_library(sphcut_warnings INTERFACE)
@@ -61,7 +63,8 @@ target_include_directories(sphcut PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURC
                                          $<INSTALL_INTERFACE:include>)
 target_compile_features(sphcut PUBLIC cxx_std_20)
 target_link_libraries(sphcut PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
-                             PRIVATE nlohmann_json::nlohmann_json $<BUILD_INTERFACE:sphcut_warnings>)
+                             PRIVATE nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader_double
+                                     $<BUILD_INTERFACE:sphcut_warnings>)
 set_target_properties(sphcut PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(sphcut_cli apps/cli/main.cpp)

@@ -31,6 +31,9 @@ endfunction()
 
 # ---- Targets -------------------------------------------------------------------------------
 sphcut_add_fuzzer(scene_parser DICT scene.dict)
+sphcut_add_fuzzer(stl_reader DICT stl.dict)
+sphcut_add_fuzzer(obj_reader DICT obj.dict)
+sphcut_add_fuzzer(ply_reader DICT ply.dict)
 
 # ---- Manifest for scripts/fuzz.sh: one "name|executable|corpus|dictionary" line per target -
 get_property(manifest GLOBAL PROPERTY SPHCUT_FUZZERS)

@@ -14,6 +14,7 @@ packages=(
   libeigen3-dev
   nlohmann-json3-dev
   libcli11-dev
+  libtinyobjloader-dev
   libgtest-dev
   libgmock-dev
   libbenchmark-dev

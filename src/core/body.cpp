@@ -1,5 +1,6 @@
 #include "sphcut/core/body.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -24,6 +25,16 @@ void validate(const BoxBody& body) {
     throw std::invalid_argument(m.str());
   }
   if (!body.origin.allFinite()) throw std::invalid_argument("origin: must be finite");
+  if (body.inside.empty()) return;
+  const std::size_t points =
+      static_cast<std::size_t>(body.counts[0]) * body.counts[1] * body.counts[2];
+  if (body.inside.size() != points) {
+    std::ostringstream m;
+    m << "inside: " << body.inside.size() << " flags for " << points << " lattice points";
+    throw std::invalid_argument(m.str());
+  }
+  if (std::none_of(body.inside.begin(), body.inside.end(), [](std::uint8_t f) { return f; }))
+    throw std::invalid_argument("inside: no lattice point is material");
 }
 
 Index ghost_layers_for(Real smoothing_ratio) {
@@ -54,10 +65,20 @@ Vec3 Lattice::position_of(const Int3& c) const {
   return body.origin + body.spacing * Vec3(c[0] + 0.5, c[1] + 0.5, c[2] + 0.5);
 }
 
-bool Lattice::is_material(const Int3& c) const {
+bool Lattice::in_box(const Int3& c) const {
   for (int axis = 0; axis < 3; ++axis)
     if (c[axis] < 0 || c[axis] >= body.counts[axis]) return false;
   return true;
+}
+
+bool Lattice::is_material(const Int3& c) const {
+  if (!in_box(c)) return false;
+  if (body.inside.empty()) return true;
+  const std::size_t k =
+      static_cast<std::size_t>(c[0]) +
+      static_cast<std::size_t>(body.counts[0]) *
+          (static_cast<std::size_t>(c[1]) + static_cast<std::size_t>(body.counts[1]) * c[2]);
+  return body.inside[k] != 0;
 }
 
 }  // namespace sphcut

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <stdexcept>
+#include <tuple>
 
 namespace sphcut {
 namespace {
@@ -163,16 +165,133 @@ void traction_free_fit(const GhostRuleContext& c, const std::vector<OutsideFace>
   terms.push_back({lat.index_of(mirror), Mat3::Identity()});
 }
 
+// sigma(G) n = 0 as 3 rows acting on vec(G) (row-major), scaled by 1 / (lambda + 2 mu).
+Eigen::Matrix<Real, 3, 9> traction_rows(const LameParameters& lame, const Vec3& n) {
+  Eigen::Matrix<Real, 3, 9> rows = Eigen::Matrix<Real, 3, 9>::Zero();
+  const Real modulus = lame.lambda + 2 * lame.mu;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      // sigma_ij n_j = lambda tr(G) n_i + mu (G_ij + G_ji) n_j
+      rows(i, 4 * j) += lame.lambda * n[i] / modulus;
+      rows(i, 3 * i + j) += lame.mu * n[j] / modulus;
+      rows(i, 3 * j + i) += lame.mu * n[j] / modulus;
+    }
+  return rows;
+}
+
+// Ghosts of a shaped body, copy rule (thesis Eq. 2.24 with linkGhost's averaging): the mean
+// of the nearest material particles.
+void shaped_copy(const Lattice& lat, const std::vector<Int3>& nearest,
+                 std::vector<SourceTerm>& terms) {
+  const Real share = 1.0 / static_cast<Real>(nearest.size());
+  for (const Int3& s : nearest) terms.push_back({lat.index_of(s), share * Mat3::Identity()});
+}
+
 }  // namespace
 
+std::vector<Int3> nearest_material_coords(const Lattice& lat, const Int3& ghost) {
+  std::vector<Int3> nearest;
+  if (!lat.shaped()) {
+    nearest.push_back(nearest_material_coord(lat, ghost));
+    return nearest;
+  }
+  if (lat.is_material(ghost)) return {ghost};
+  Index best = std::numeric_limits<Index>::max();  // squared distance in lattice steps
+  for (Index ring = 1; ring <= lat.layers; ++ring) {
+    // A point on ring r is at least r steps away: stop once r^2 exceeds the best.
+    if (ring * ring > best) break;
+    for (Index k = -ring; k <= ring; ++k)
+      for (Index j = -ring; j <= ring; ++j)
+        for (Index i = -ring; i <= ring; ++i) {
+          if (std::max({std::abs(i), std::abs(j), std::abs(k)}) != ring) continue;
+          const Int3 q{ghost[0] + i, ghost[1] + j, ghost[2] + k};
+          if (!lat.is_material(q)) continue;
+          const Index d2 = i * i + j * j + k * k;
+          if (d2 < best) {
+            best = d2;
+            nearest.clear();
+          }
+          if (d2 == best) nearest.push_back(q);
+        }
+  }
+  // Lattice order (z slowest), whatever order the rings visited them in.
+  std::sort(nearest.begin(), nearest.end(), [](const Int3& a, const Int3& b) {
+    return std::tie(a[2], a[1], a[0]) < std::tie(b[2], b[1], b[0]);
+  });
+  return nearest;
+}
+
 Int3 nearest_material_coord(const Lattice& lattice, const Int3& ghost) {
+  if (lattice.shaped()) {
+    const std::vector<Int3> nearest = nearest_material_coords(lattice, ghost);
+    return nearest.empty() ? ghost : nearest.front();
+  }
   Int3 s;
   for (int axis = 0; axis < 3; ++axis)
     s[axis] = std::clamp<Index>(ghost[axis], 0, lattice.body.counts[axis] - 1);
   return s;
 }
 
+Vec3 lattice_normal(const Lattice& lat, const Int3& ghost) {
+  Vec3 towards = Vec3::Zero();
+  for (Index k = -2; k <= 2; ++k)
+    for (Index j = -2; j <= 2; ++j)
+      for (Index i = -2; i <= 2; ++i) {
+        const Int3 q{ghost[0] + i, ghost[1] + j, ghost[2] + k};
+        if ((i || j || k) && lat.is_material(q)) towards += Vec3(i, j, k).normalized();
+      }
+  const Real length = towards.norm();
+  return length > 0 ? Vec3(-towards / length) : Vec3::Zero();
+}
+
+void traction_free_rule_along(const GhostRuleContext& c, const Int3& ghost, const Vec3& normal,
+                              const std::vector<Int3>& nearest, std::vector<SourceTerm>& terms) {
+  const Lattice& lat = c.lattice;
+  const Real dx = lat.body.spacing;
+  const Eigen::Matrix<Real, 3, 9> conditions = traction_rows(c.lame, normal);
+  const Real share = 1.0 / static_cast<Real>(nearest.size());
+  for (const Int3& s : nearest) {
+    const Vec3 xs = lat.position_of(s);
+    std::vector<Int3> block;
+    for (Index k = -1; k <= 1; ++k)
+      for (Index j = -1; j <= 1; ++j)
+        for (Index i = -1; i <= 1; ++i) {
+          const Int3 q{s[0] + i, s[1] + j, s[2] + k};
+          if ((i || j || k) && lat.is_material(q)) block.push_back(q);
+        }
+    // min |rows theta - (w_j - w_s)|^2 subject to sigma(G) n = 0 (theta = vec(G) dx), by
+    // the KKT system; the pseudo-inverse covers blocks that do not span three dimensions.
+    const int n = static_cast<int>(block.size());
+    Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(3 * n, 9);
+    for (int q = 0; q < n; ++q) {
+      const Vec3 offset = (lat.position_of(block[static_cast<std::size_t>(q)]) - xs) / dx;
+      for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k) rows(3 * q + i, 3 * i + k) = offset[k];
+    }
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(12, 12);
+    kkt.topLeftCorner(9, 9) = rows.transpose() * rows;
+    kkt.topRightCorner(9, 3) = conditions.transpose();
+    kkt.bottomLeftCorner(3, 9) = conditions;
+    const Eigen::MatrixXd from_data =
+        kkt.completeOrthogonalDecomposition().pseudoInverse().topLeftCorner(9, 9) *
+        rows.transpose();  // 9 x 3n
+    const Vec3 step = (lat.position_of(ghost) - xs) / dx;
+    Eigen::Matrix<Real, 3, 9> evaluate = Eigen::Matrix<Real, 3, 9>::Zero();
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) evaluate(i, 3 * i + k) = step[k];
+    const Eigen::MatrixXd per_data = evaluate * from_data;  // 3 x 3n, acts on w_j - w_s
+    Mat3 at_s = Mat3::Identity();
+    for (int q = 0; q < n; ++q) {
+      const Mat3 cq = per_data.block(0, 3 * q, 3, 3);
+      at_s -= cq;
+      terms.push_back({lat.index_of(block[static_cast<std::size_t>(q)]), share * cq});
+    }
+    terms.push_back({lat.index_of(s), share * at_s});
+  }
+}
+
 bool rule_depends_on_consultant(const GhostRuleContext& c, const Int3& ghost) {
+  if (c.lattice.shaped()) return false;
   // Ghosts beyond any fixed face extrapolate linearly (Eq. 2.23), also where they lie
   // beyond a stress-free face too: at such edges the clamp dominates. (Fitting both
   // conditions there was tried: growing modes from nu = 0.3 on.)
@@ -185,6 +304,18 @@ void ghost_rule(const GhostRuleContext& c, const Int3& ghost, const Int3& consul
                 std::vector<SourceTerm>& terms, Vec3& constant) {
   terms.clear();
   constant = Vec3::Zero();
+  if (c.lattice.shaped()) {
+    // A shaped body has no box faces: every ghost is stress-free (validate() refuses fixed
+    // faces), linked to its nearest material particles.
+    const std::vector<Int3> nearest = nearest_material_coords(c.lattice, ghost);
+    if (nearest.empty())
+      throw std::logic_error("ghost_rule: a ghost beyond the ghost layers was consulted");
+    if (c.boundaries.stress_free_rule == StressFreeRule::Copy)
+      shaped_copy(c.lattice, nearest, terms);
+    else
+      traction_free_rule_along(c, ghost, lattice_normal(c.lattice, ghost), nearest, terms);
+    return;
+  }
   const std::vector<OutsideFace> faces = faces_beyond(c.lattice, ghost);
   if (rule_depends_on_consultant(c, ghost)) {
     linear_extrapolation(c, faces, ghost, consultant, terms, constant);

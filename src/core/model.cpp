@@ -72,6 +72,11 @@ void validate(const ModelSpec& spec) {
     }
   }
   if (!spec.gravity.allFinite()) reject("gravity", "must be finite");
+  if (!spec.body.inside.empty())
+    for (int f = 0; f < face_count; ++f)
+      if (spec.boundaries.faces[f].type == FaceType::Fixed)
+        reject(std::string("boundaries.") + face_name(f),
+               "a shaped (mesh) body has no box faces to fix; clamp a region instead");
   for (int f = 0; f < face_count; ++f)
     validate_affine(std::string("boundaries.") + face_name(f) + ".displacement",
                     spec.boundaries.faces[f].displacement);
@@ -115,7 +120,7 @@ Model build_model(const ModelSpec& spec) {
     model.reference_position[p] = lat.position_of(c);
     is_material[p] = lat.is_material(c);
     model.kind[p] = is_material[p] ? ParticleKind::Material : ParticleKind::Ghost;
-    model.nearest_material[p] = lat.index_of(nearest_material_coord(lat, c));
+    model.nearest_material[p] = is_material[p] ? p : lat.index_of(nearest_material_coord(lat, c));
   }
 
   // Neighbours within the kernel support, on reference positions, once.
@@ -131,6 +136,8 @@ Model build_model(const ModelSpec& spec) {
   for (Index p = 0; p < n; ++p) {
     if (is_material[p]) continue;
     const Int3 g = lat.coord_of(p);
+    // A ghost of a shaped body beyond the ghost layers: no kernel reaches it, it has no rule.
+    if (lat.shaped() && model.nearest_material[p] == p) continue;
     ghost_rule(context, g, lat.coord_of(model.nearest_material[p]), terms, constant);
     model.display_rule[p] = model.rules.add(terms, constant);
     if (!rule_depends_on_consultant(context, g)) shared_rule[p] = model.display_rule[p];

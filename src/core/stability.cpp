@@ -98,6 +98,7 @@ Real boundary_growth_rate(const ModelSpec& spec) {
   ModelSpec probe = spec;
   constexpr Index probe_size = 6;
   for (Index& c : probe.body.counts) c = std::min(c, probe_size);
+  probe.body.inside.clear();  // a shaped body is probed by a box of its material and rules
   const Model m = build_model(probe);
   const Eigen::MatrixXd k = dense_matrix(m.op, m.particle_count());
   const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(k, false).eigenvalues();

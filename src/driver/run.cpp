@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "clamp_run.hpp"
 #include "sphcut/core/diagnostics.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/state.hpp"
@@ -131,6 +132,14 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
                     {"growth_rate", r.stability.growth_rate}};
   j["energy_bound"] = r.energy_bound;
   j["frames"] = r.frames;
+  if (!r.clamps.empty()) {
+    nlohmann::json clamps = nlohmann::json::array();
+    for (const ClampSummary& c : r.clamps)
+      clamps.push_back({{"name", c.name},
+                        {"particles", c.particles},
+                        {"reaction", {c.reaction.x(), c.reaction.y(), c.reaction.z()}}});
+    j["clamps"] = clamps;
+  }
   if (r.cutting) {
     const CutStatistics& c = *r.cutting;
     j["cutting"] = {
@@ -341,6 +350,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
 
   State& state = start.state;
   ProbeRecorder probes(scene.probes, baseline.probe_particles);
+  ClampRun clamps(scene, model);  // no clamps: plain steps, as before
+  clamps.start(model, state);
   if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
     throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +
                           std::to_string(state.step));
@@ -433,6 +444,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   const auto clock_start = std::chrono::steady_clock::now();
   if (!start.resumed_from) {
     probes.record(state);
+    clamps.record(model, state);
     write_frame();
   }
   keep_good();
@@ -441,7 +453,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   const std::int64_t total = start.total;
   const std::int64_t every = start.checkpoint_every;
   while (state.step < total) {
-    step(model, state, scene.dt, scene.integrator);
+    clamps.step(model, state, scene.dt, scene.integrator);
     const std::int64_t n = state.step;
     if (cutter && !cut_finished) {
       // The blade where the path has it at the new time; the cut applies from the next
@@ -507,6 +519,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       break;
     }
     probes.record(state);
+    clamps.record(model, state);
     // After the checks: a surface of non-finite positions would be refused.
     if (organ && surface_every > 0 && n % surface_every == 0) organ->update(model, state);
     if (frame) write_frame();
@@ -554,6 +567,14 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     r.max_displacement = r.kinetic_energy = r.elastic_energy = nan;
   }
   write_file_atomically(dir / "probes.csv", probes.text());
+  if (clamps.active()) {
+    // A resumed run's clamps.csv starts at the step it resumed from (docs/shapes.md).
+    write_file_atomically(dir / "clamps.csv", clamps.csv());
+    for (const Clamp& c : clamps.clamps())
+      r.clamps.push_back(
+          {c.name, static_cast<Index>(c.particles.size()),
+           state.acceleration_valid ? clamp_reaction(model, c, state) : Vec3::Zero()});
+  }
   write_file_atomically(dir / "summary.json",
                         summary_json(scene, r, probes.particles(), threads).dump(2) + "\n");
   return r;

@@ -4,6 +4,8 @@
 // shortest form parses back to the identical double, so nothing is lost.
 #include <charconv>
 #include <string>
+#include <string_view>
+#include <system_error>
 
 #include "sphcut/core/types.hpp"
 
@@ -29,6 +31,19 @@ inline void append_tuple(std::string& out, const Vec3& v) {
   out += ' ';
   append(out, v.z());
   out += '\n';
+}
+
+}  // namespace sphcut::number_text
+
+namespace sphcut::number_text {
+
+// Parses a whole token as a double (a leading '+' allowed, as strtod does; "inf" and "nan"
+// parse, so callers check finiteness). False for anything else. Locale-independent.
+inline bool parse(std::string_view token, double& value) {
+  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  const char* end = token.data() + token.size();
+  const auto result = std::from_chars(token.data(), end, value);
+  return result.ec == std::errc() && result.ptr == end;
 }
 
 }  // namespace sphcut::number_text

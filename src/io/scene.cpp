@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "sphcut/io/default_scene.hpp"
+#include "sphcut/shape/mesh_body.hpp"
 
 namespace sphcut {
 namespace {
@@ -180,9 +181,76 @@ void parse_material(const json& v, Material& m) {
   if (const json* x = o.find("density")) m.density = number(*x, o.path("density"));
 }
 
+// Largest mesh file read (a scene names it; fuzzed scenes must not read devices or more).
+constexpr std::uintmax_t max_mesh_file_bytes = 256u << 20;
+
+// A mesh file named at `path`, read relative to `base`, placed by the sibling keys "scale",
+// "rotate_degrees" and "translate" of `o`.
+TriangleMesh scene_mesh(const json& file_value, const std::string& path,
+                        const std::filesystem::path& base, const Object& o,
+                        std::filesystem::path& resolved, MeshPlacement& placement) {
+  const std::filesystem::path file = string(file_value, path);
+  resolved = file.is_absolute() ? file : base / file;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(resolved, ec))
+    fail(path, file_value, "no such mesh file (" + resolved.string() + ")");
+  if (std::filesystem::file_size(resolved, ec) > max_mesh_file_bytes)
+    fail(path, file_value, "mesh file larger than 256 MiB");
+  if (const json* x = o.find("scale")) {
+    placement.scale = number(*x, o.path("scale"));
+    if (!(placement.scale > 0)) fail(o.path("scale"), *x, "must be > 0");
+  }
+  if (const json* x = o.find("rotate_degrees"))
+    placement.rotate_degrees = vec3(*x, o.path("rotate_degrees"));
+  if (const json* x = o.find("translate")) placement.translate = vec3(*x, o.path("translate"));
+  try {
+    return place_mesh(read_mesh_file(resolved), placement);
+  } catch (const std::exception& e) {
+    fail(path, file_value, e.what());
+  }
+}
+
+// A body sampled from a mesh: "mesh", "spacing" and the placement keys.
+void parse_mesh_body(const Object& o, const json& v, const std::filesystem::path& base, Scene& s) {
+  for (const char* key : {"particles", "extent", "origin"})
+    if (o.find(key) != nullptr)
+      fail("body", v, std::string("a body with \"mesh\" takes no \"") + key + "\"");
+  const Real spacing = number(o.require("spacing"), o.path("spacing"));
+  if (!(spacing > 0)) fail(o.path("spacing"), o.require("spacing"), "must be > 0");
+  SceneBodyMesh mesh;
+  const TriangleMesh placed =
+      scene_mesh(*o.find("mesh"), o.path("mesh"), base, o, mesh.file, mesh.placement);
+  // Bounded before sampling: the winding number costs points x triangles.
+  Vec3 lo = Vec3::Constant(std::numeric_limits<Real>::infinity()), hi = -lo;
+  for (const Vec3& x : placed.vertices) {
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  if (!placed.vertices.empty() && ((hi - lo) / spacing).array().ceil().prod() > 2e7)
+    fail(o.path("spacing"), o.require("spacing"),
+         "the mesh's bounding box holds more than 2e7 lattice points at this spacing");
+  try {
+    s.model.body =
+        sample_mesh_body(placed, spacing, o.path("mesh") + " (" + mesh.file.string() + ")");
+  } catch (const std::invalid_argument& e) {
+    fail(std::string("body.mesh: ") + e.what());
+  }
+  s.body_mesh = std::move(mesh);
+}
+
 // Returns the key path the counts came from, for errors found after validation.
-std::string parse_body(const json& v, BoxBody& body) {
-  const Object o(v, "body", {"particles", "extent", "spacing", "origin"});
+std::string parse_body(const json& v, const std::filesystem::path& base, Scene& s) {
+  BoxBody& body = s.model.body;
+  const Object o(
+      v, "body",
+      {"particles", "extent", "spacing", "origin", "mesh", "scale", "rotate_degrees", "translate"});
+  if (o.find("mesh") != nullptr) {
+    parse_mesh_body(o, v, base, s);
+    return "body";
+  }
+  for (const char* key : {"scale", "rotate_degrees", "translate"})
+    if (o.find(key) != nullptr)
+      fail("body", v, std::string("\"") + key + "\" places a mesh; this body has no \"mesh\"");
   const json* particles = o.find("particles");
   const json* extent = o.find("extent");
   if ((particles == nullptr) == (extent == nullptr))
@@ -460,6 +528,102 @@ SceneCutting parse_cutting(const json& v) {
   return c;
 }
 
+Region parse_region(const json& v, const std::string& path, const std::filesystem::path& base) {
+  const Object o(v, path, {"box", "sphere", "half_space", "mesh"});
+  if (v.size() != 1)
+    fail(path, v, "give exactly one of \"box\", \"sphere\", \"half_space\" and \"mesh\"");
+  Region region;
+  if (const json* x = o.find("box")) {
+    const Object b(*x, o.path("box"), {"min", "max"});
+    region =
+        BoxRegion{vec3(b.require("min"), b.path("min")), vec3(b.require("max"), b.path("max"))};
+  } else if (const json* y = o.find("sphere")) {
+    const Object b(*y, o.path("sphere"), {"centre", "radius"});
+    region = SphereRegion{vec3(b.require("centre"), b.path("centre")),
+                          number(b.require("radius"), b.path("radius"))};
+  } else if (const json* z = o.find("half_space")) {
+    const Object b(*z, o.path("half_space"), {"point", "normal"});
+    region = HalfSpaceRegion{vec3(b.require("point"), b.path("point")),
+                             vec3(b.require("normal"), b.path("normal"))};
+  } else {
+    const json& m = *o.find("mesh");
+    const Object b(m, o.path("mesh"), {"file", "scale", "rotate_degrees", "translate"});
+    std::filesystem::path resolved;
+    MeshPlacement placement;
+    MeshRegion mesh;
+    mesh.mesh = scene_mesh(b.require("file"), b.path("file"), base, b, resolved, placement);
+    mesh.name = b.path("file") + " (" + resolved.string() + ")";
+    region = std::move(mesh);
+  }
+  try {
+    validate(region, path);
+  } catch (const std::invalid_argument& e) {
+    fail(path, v, e.what());
+  }
+  return region;
+}
+
+PrescribedMotion parse_motion(const json& v, const std::string& path) {
+  const Object o(v, path, {"constant", "affine", "rigid"});
+  if (v.size() != 1) fail(path, v, "give exactly one of \"constant\", \"affine\" and \"rigid\"");
+  PrescribedMotion m;
+  if (const json* x = o.find("constant")) {
+    m.affine.front().field.offset = vec3(*x, o.path("constant"));
+  } else if (const json* y = o.find("affine")) {
+    const std::string p = o.path("affine");
+    if (!y->is_array() || y->empty())
+      fail(p, *y, "expected an array of keyframes {\"time\", \"displacement\"}");
+    m.affine.clear();
+    for (std::size_t i = 0; i < y->size(); ++i) {
+      const Object k((*y)[i], indexed(p, i), {"time", "displacement"});
+      m.affine.push_back({number(k.require("time"), k.path("time")),
+                          displacement(k.require("displacement"), k.path("displacement"))});
+    }
+  } else {
+    const json& r = *o.find("rigid");
+    const Object b(r, o.path("rigid"), {"pivot", "keyframes"});
+    m.kind = MotionKind::Rigid;
+    if (const json* pv = b.find("pivot")) m.pivot = vec3(*pv, b.path("pivot"));
+    const json& keys = b.require("keyframes");
+    const std::string p = b.path("keyframes");
+    if (!keys.is_array() || keys.empty())
+      fail(p, keys, "expected an array of keyframes {\"time\", \"translate\", \"rotate_degrees\"}");
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      const Object k(keys[i], indexed(p, i), {"time", "translate", "rotate_degrees"});
+      RigidKeyframe key;
+      key.time = number(k.require("time"), k.path("time"));
+      if (const json* t = k.find("translate")) key.translation = vec3(*t, k.path("translate"));
+      if (const json* t = k.find("rotate_degrees"))
+        key.rotation_vector = vec3(*t, k.path("rotate_degrees")) * (3.14159265358979323846 / 180);
+      m.rigid.push_back(key);
+    }
+  }
+  try {
+    validate(m, path);
+  } catch (const std::invalid_argument& e) {
+    fail(path, v, e.what());
+  }
+  return m;
+}
+
+void parse_clamps(const json& v, const std::filesystem::path& base, std::vector<SceneClamp>& out) {
+  if (!v.is_array())
+    fail("clamps", v, "expected an array of clamps {\"name\", \"region\", \"motion\"}");
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string path = indexed("clamps", i);
+    const Object o(v[i], path, {"name", "region", "motion"});
+    SceneClamp c;
+    c.name = "clamp" + std::to_string(i);
+    if (const json* x = o.find("name")) c.name = string(*x, o.path("name"));
+    for (const SceneClamp& earlier : out)
+      if (earlier.name == c.name)
+        fail(o.path("name"), *o.find("name"), "a second clamp of this name");
+    c.region = parse_region(o.require("region"), o.path("region"), base);
+    if (const json* x = o.find("motion")) c.motion = parse_motion(*x, o.path("motion"));
+    out.push_back(std::move(c));
+  }
+}
+
 // Checks that need a valid body: done after validate(), which vouches for it.
 void check_against_body(const Scene& s, const json& root, const std::string& counts_path) {
   const BoxBody& body = s.model.body;
@@ -589,19 +753,21 @@ json parse_json(std::string_view text) {
 
 }  // namespace
 
-Scene parse_scene(std::string_view json_text) {
+Scene parse_scene(std::string_view json_text) { return parse_scene(json_text, "."); }
+
+Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_directory) {
   const json root = parse_json(json_text);
-  const Object o(
-      root, "",
-      {"name", "description", "material", "body", "kernel", "operator", "stress_free_rule",
-       "boundaries", "gravity", "initial", "time", "output", "probes", "cutting", "surface"});
+  const Object o(root, "",
+                 {"name", "description", "material", "body", "kernel", "operator",
+                  "stress_free_rule", "boundaries", "gravity", "initial", "time", "output",
+                  "probes", "cutting", "surface", "clamps"});
   Scene s;
   ModelSpec& m = s.model;
   if (const json* x = o.find("name")) s.name = string(*x, "name");
   if (const json* x = o.find("description")) s.description = string(*x, "description");
   if (const json* x = o.find("material")) parse_material(*x, m.material);
   std::string counts_path = "body";
-  if (const json* x = o.find("body")) counts_path = parse_body(*x, m.body);
+  if (const json* x = o.find("body")) counts_path = parse_body(*x, base_directory, s);
   if (const json* x = o.find("kernel")) {
     const Object k(*x, "kernel", {"smoothing_ratio"});
     if (const json* r = k.find("smoothing_ratio"))
@@ -634,6 +800,7 @@ Scene parse_scene(std::string_view json_text) {
   if (const json* x = o.find("probes")) parse_probes(*x, s.probes);
   if (const json* x = o.find("cutting")) s.cutting = parse_cutting(*x);
   if (const json* x = o.find("surface")) s.surface = parse_surface(*x);
+  if (const json* x = o.find("clamps")) parse_clamps(*x, base_directory, s.clamps);
 
   // Physical ranges are the core's to judge; its field names match our key paths except
   // for the kernel ratio, which the scene nests under "kernel", and the particle counts,
@@ -661,7 +828,7 @@ Scene load_scene(const std::filesystem::path& path) {
   text << file.rdbuf();
   if (file.bad()) throw SceneError(prefix + "cannot read the file (" + std::strerror(errno) + ")");
   try {
-    return parse_scene(text.str());
+    return parse_scene(text.str(), path.parent_path().empty() ? "." : path.parent_path());
   } catch (const SceneError& e) {
     const std::string_view what = e.what();
     throw SceneError(prefix + std::string(what.substr(what.rfind("scene: ", 0) == 0 ? 7 : 0)));

@@ -50,6 +50,13 @@ struct SurfaceSummary {
   Real face_offset = 0;      // how far the iso-surface was moved out onto the material face
 };
 
+// A clamp at the end of a run (scenes with "clamps").
+struct ClampSummary {
+  std::string name;
+  Index particles = 0;           // held particles
+  Vec3 reaction = Vec3::Zero();  // force the tissue exerts on the clamp at the last step
+};
+
 struct RunSummary {
   RunStatus status = RunStatus::Completed;
   std::string message;     // why it diverged
@@ -64,6 +71,7 @@ struct RunSummary {
   // What the scalpel did (scenes with "cutting"); unset otherwise.
   std::optional<CutStatistics> cutting;
   std::optional<SurfaceSummary> surface;
+  std::vector<ClampSummary> clamps;  // scenes with "clamps", in scene order
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;

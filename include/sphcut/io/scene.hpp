@@ -7,9 +7,12 @@
 #include <vector>
 
 #include "sphcut/core/boundary.hpp"
+#include "sphcut/core/clamp.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/cutting/cutting_session.hpp"
+#include "sphcut/io/mesh_import.hpp"
+#include "sphcut/shape/region.hpp"
 #include "sphcut/surface/organ_surface.hpp"
 
 namespace sphcut {
@@ -26,6 +29,19 @@ struct SceneCutting {
   ScalpelPath path;
 };
 
+// A clamp (scene key "clamps"): the particles of a region held to a prescribed motion.
+struct SceneClamp {
+  std::string name;
+  Region region;
+  PrescribedMotion motion;
+};
+
+// Where a mesh body came from (scene key "body.mesh"); the sampled body is model.body.
+struct SceneBodyMesh {
+  std::filesystem::path file;  // as resolved against the scene's directory
+  MeshPlacement placement;
+};
+
 struct Scene {
   std::string name = "scene";
   std::string description;
@@ -39,6 +55,8 @@ struct Scene {
   std::optional<SceneCutting> cutting;  // none: the body is not cut
   // The organ surface written at every output frame (scene key "surface"); none: no surface.
   std::optional<SurfaceSettings> surface;
+  std::optional<SceneBodyMesh> body_mesh;  // none: a box body
+  std::vector<SceneClamp> clamps;
 };
 
 // Thrown for any malformed scene; what() names the key path and the offending value,
@@ -48,7 +66,10 @@ class SceneError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Mesh files named in the scene ("body.mesh", clamp regions) are read relative to
+// base_directory (load_scene: the scene file's directory); an absolute path as it is.
 Scene parse_scene(std::string_view json_text);
+Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_directory);
 Scene load_scene(const std::filesystem::path& path);
 Scene default_scene();
 
