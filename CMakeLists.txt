@@ -71,6 +71,11 @@ add_executable(sphcut_cli apps/cli/main.cpp)
 set_target_properties(sphcut_cli PROPERTIES OUTPUT_NAME sphcut)
 target_link_libraries(sphcut_cli PRIVATE sphcut CLI11::CLI11 nlohmann_json::nlohmann_json sphcut_warnings)
 
+# The generator of the shipped organ mesh (scenes/meshes/liver.obj, docs/shapes.md).
+add_executable(sphcut_organ_mesh apps/organ_mesh/main.cpp)
+set_target_properties(sphcut_organ_mesh PROPERTIES OUTPUT_NAME sphcut-organ-mesh)
+target_link_libraries(sphcut_organ_mesh PRIVATE sphcut sphcut_warnings)
+
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS sphcut EXPORT sphcutTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

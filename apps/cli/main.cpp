@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -42,7 +43,9 @@ SceneSource scene_from(const std::string& path) {
     throw sphcut::SceneError(prefix + "cannot read the file (" + std::strerror(errno) + ")");
   SceneSource s{text.str(), {}};
   try {
-    s.scene = sphcut::parse_scene(s.text);
+    // Mesh files named in the scene are read relative to its directory.
+    const std::filesystem::path directory = std::filesystem::path(path).parent_path();
+    s.scene = sphcut::parse_scene(s.text, directory.empty() ? "." : directory);
   } catch (const sphcut::SceneError& e) {
     const std::string_view what = e.what();
     throw sphcut::SceneError(prefix +

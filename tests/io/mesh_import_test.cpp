@@ -5,7 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <sstream>
 
+#include "../../fuzz/mesh_reader_check.hpp"
 #include "../shape/test_meshes.hpp"
 #include "sphcut/io/mesh_files.hpp"
 
@@ -159,6 +161,31 @@ TEST(MeshImport, ReadsFilesByExtensionAndPlacesThem) {
   EXPECT_NEAR((placed.normals[0] - Vec3(0, 1, 0)).norm(), 0, 1e-15);
   p.scale = 0;
   EXPECT_THROW(place_mesh(one, p), std::invalid_argument);
+}
+
+// The seed corpora of the mesh reader fuzz targets (fuzz/corpus/*_reader/) through the fuzz
+// targets' own check: each is read into a consistent mesh or refused with a message.
+TEST(MeshImport, FuzzSeedCorporaPassTheFuzzCheck) {
+  const std::filesystem::path fuzz = std::filesystem::path(SPHCUT_SOURCE_DIR) / "fuzz" / "corpus";
+  const std::pair<const char*, MeshFileFormat> targets[] = {{"stl_reader", MeshFileFormat::Stl},
+                                                            {"obj_reader", MeshFileFormat::Obj},
+                                                            {"ply_reader", MeshFileFormat::Ply}};
+  for (const auto& [name, format] : targets) {
+    int files = 0;
+    for (const auto& e : std::filesystem::directory_iterator(fuzz / name)) {
+      std::ifstream in(e.path(), std::ios::binary);
+      std::ostringstream bytes;
+      bytes << in.rdbuf();
+      SCOPED_TRACE(e.path().string());
+      fuzz::check_mesh_input(bytes.str(), format);  // aborts on a finding
+      ++files;
+    }
+    EXPECT_GT(files, 0) << name;
+  }
+  // The shipped seeds that are meshes read as the tetrahedron they are.
+  EXPECT_EQ(
+      read_mesh_file(fuzz / "ply_reader" / "tetrahedron_binary_big_endian.ply").triangles.size(),
+      4u);
 }
 
 }  // namespace

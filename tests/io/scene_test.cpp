@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "sphcut/cutting/scalpel.hpp"
@@ -786,6 +787,78 @@ TEST(SceneReject, SurfaceSettings) {
   EXPECT_TRUE(
       rejected(R"({"surface": {"update": {"full_every": 0}}})", {"surface.update.full_every = 0"}));
   EXPECT_TRUE(rejected(R"({"surface": {"colour": "red"}})", {"unknown key \"colour\" in surface"}));
+}
+
+// --- Mesh bodies and clamps (docs/shapes.md) ---
+
+const char* mesh_scene = R"({
+  "body": {"mesh": "meshes/liver.obj", "spacing": 0.012, "scale": 1.0,
+           "rotate_degrees": [0, 0, 90], "translate": [1, 2, 3]},
+  "material": {"youngs_modulus": 3000, "poisson_ratio": 0.45, "density": 1000},
+  "clamps": [
+    {"name": "bed", "region": {"half_space": {"point": [0, 0, 2.99], "normal": [0, 0, 1]}}},
+    {"region": {"sphere": {"centre": [1, 2, 3], "radius": 0.02}},
+     "motion": {"rigid": {"pivot": [1, 2, 3], "keyframes": [
+        {"time": 0}, {"time": 1, "translate": [0, 0, 0.01], "rotate_degrees": [0, 0, 10]}]}}},
+    {"name": "box", "region": {"box": {"min": [0, 0, 0], "max": [2, 2, 2.97]}},
+     "motion": {"affine": [{"time": 0, "displacement": [0, 0, 0]},
+                           {"time": 2, "displacement": {"gradient": [[0.1, 0, 0], [0, 0, 0], [0, 0, 0]]}}]}}
+  ]
+})";
+
+TEST(SceneParse, MeshBodyIsSampledRelativeToTheSceneDirectoryAndPlaced) {
+  const Scene s = parse_scene(mesh_scene, scenes_dir);
+  ASSERT_TRUE(s.body_mesh.has_value());
+  EXPECT_EQ(s.body_mesh->file, scenes_dir / "meshes/liver.obj");
+  EXPECT_FALSE(s.model.body.inside.empty());
+  // Turned 90 degrees about z: the organ's 17 cm length now lies along y.
+  EXPECT_GT(s.model.body.extent().y(), s.model.body.extent().x());
+  EXPECT_NEAR(s.model.body.origin.x() + 0.5 * s.model.body.extent().x(), 1.0, 0.05);
+  ASSERT_EQ(s.clamps.size(), 3u);
+  EXPECT_EQ(s.clamps[0].name, "bed");
+  EXPECT_EQ(s.clamps[1].name, "clamp1");
+  EXPECT_EQ(s.clamps[1].motion.kind, MotionKind::Rigid);
+  EXPECT_NEAR(s.clamps[1].motion.rigid[1].rotation_vector.z(), 10 * 3.14159265358979 / 180, 1e-12);
+  EXPECT_EQ(s.clamps[2].motion.affine.size(), 2u);
+  EXPECT_TRUE(std::holds_alternative<BoxRegion>(s.clamps[2].region));
+}
+
+TEST(SceneReject, MeshBodiesAndClamps) {
+  auto rejected_here = [](const std::string& text, const std::string& needle) {
+    try {
+      parse_scene(text, scenes_dir);
+    } catch (const SceneError& e) {
+      return std::string(e.what()).find(needle) != std::string::npos
+                 ? ::testing::AssertionSuccess()
+                 : ::testing::AssertionFailure() << e.what();
+    }
+    return ::testing::AssertionFailure() << "accepted";
+  };
+  EXPECT_TRUE(rejected_here(R"({"body": {"mesh": "meshes/none.stl", "spacing": 0.01}})",
+                            "body.mesh = \"meshes/none.stl\": no such mesh file"));
+  EXPECT_TRUE(rejected_here(R"({"body": {"mesh": "meshes/liver.obj", "spacing": 0.01,
+                                         "particles": [2, 2, 2]}})",
+                            "a body with \"mesh\" takes no \"particles\""));
+  EXPECT_TRUE(rejected_here(R"({"body": {"particles": [2, 2, 2], "spacing": 1, "scale": 2}})",
+                            "\"scale\" places a mesh"));
+  EXPECT_TRUE(rejected_here(R"({"body": {"mesh": "meshes/liver.obj", "spacing": 0.01},
+                                "boundaries": {"-z": {"type": "fixed"}}})",
+                            "boundaries.-z: a shaped (mesh) body has no box faces"));
+  EXPECT_TRUE(
+      rejected_here(R"({"clamps": [{"region": {"sphere": {"centre": [0, 0, 0], "radius": -1}}}]})",
+                    "clamps[0].region"));
+  EXPECT_TRUE(rejected_here(R"({"clamps": [{"region": {"box": {"min": [0, 0, 0], "max": [1, 1, 1]},
+                                                       "sphere": {"centre": [0, 0, 0], "radius": 1}}}]})",
+                            "give exactly one of"));
+  EXPECT_TRUE(rejected_here(
+      R"({"clamps": [{"region": {"half_space": {"point": [0, 0, 0], "normal": [0, 0, 1]}},
+                                  "motion": {"affine": [{"time": 1, "displacement": [0, 0, 0]},
+                                                        {"time": 0, "displacement": [0, 0, 0]}]}}]})",
+      "keyframe 1 time does not increase"));
+  EXPECT_TRUE(rejected_here(
+      R"({"clamps": [{"name": "a", "region": {"half_space": {"point": [0, 0, 0], "normal": [0, 0, 1]}}},
+                                           {"name": "a", "region": {"half_space": {"point": [0, 0, 0], "normal": [0, 0, 1]}}}]})",
+      "a second clamp of this name"));
 }
 
 }  // namespace

@@ -1,0 +1,98 @@
+// The run loop with clamps (scene key "clamps"): clamps.csv and the summary's reactions,
+// thread-count independence, and a cut through a clamped region.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "sphcut/driver/run.hpp"
+#include "sphcut/io/scene.hpp"
+
+namespace sphcut {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A 6 x 4 x 4 block of spacing 0.25 with its -x end clamped by a half-space and the +x
+// end lifted by a clamp moving between keyframes, under gravity.
+nlohmann::json block_scene() {
+  return nlohmann::json::parse(R"({
+    "name": "clamped_block",
+    "material": {"youngs_modulus": 1.0, "poisson_ratio": 0.3, "relaxation_time": 0.2, "density": 1.0},
+    "body": {"particles": [6, 4, 4], "spacing": 0.25},
+    "gravity": [0, 0, -0.1],
+    "time": {"dt": 0.01, "steps": 60},
+    "output": {"interval": 0},
+    "clamps": [
+      {"name": "root", "region": {"half_space": {"point": [0.3, 0, 0], "normal": [1, 0, 0]}}},
+      {"name": "lift", "region": {"box": {"min": [1.2, 0, 0], "max": [1.5, 1, 1]}},
+       "motion": {"affine": [{"time": 0, "displacement": [0, 0, 0]},
+                             {"time": 0.5, "displacement": [0, 0, 0.05]}]}}
+    ]
+  })");
+}
+
+RunSummary run_text(const std::string& text, const fs::path& dir, int threads) {
+  fs::remove_all(dir);
+  RunOptions o;
+  o.output_directory = dir;
+  o.threads = threads;
+  return run_scene(parse_scene(text), text, o);
+}
+
+TEST(RunClamps, WritesReactionsPerStepAndIsThreadCountIndependent) {
+  const std::string text = block_scene().dump();
+  const fs::path one = fs::temp_directory_path() / "sphcut_run_clamps_1";
+  const fs::path two = fs::temp_directory_path() / "sphcut_run_clamps_2";
+  const RunSummary a = run_text(text, one, 1);
+  const RunSummary b = run_text(text, two, 2);
+  ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
+  ASSERT_EQ(a.clamps.size(), 2u);
+  EXPECT_EQ(a.clamps[0].name, "root");
+  EXPECT_EQ(a.clamps[0].particles, 4 * 4);  // the layer x = 0.125, behind the plane x = 0.3
+  const std::string csv = read(one / "clamps.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "step,time,root_fx,root_fy,root_fz,lift_fx,lift_fy,lift_fz");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 62);  // header, step 0, 60 steps
+  EXPECT_EQ(csv, read(two / "clamps.csv"));                 // bit-identical for 1 and 2 threads
+  EXPECT_EQ(read(one / "probes.csv"), read(two / "probes.csv"));
+  const auto summary = nlohmann::json::parse(read(one / "summary.json"));
+  EXPECT_EQ(summary["clamps"][1]["name"], "lift");
+  // The lifted end pulls the block up: the tissue pulls the lift clamp down.
+  EXPECT_LT(a.clamps[1].reaction.z(), 0);
+  fs::remove_all(one);
+  fs::remove_all(two);
+}
+
+// A scalpel through the clamped root and the free part next to it: the run stays finite and
+// the clamped particles keep the clamp's motion (thesis Future Work: cuts at fixed boundaries).
+TEST(RunClamps, CutThroughAClampedRegionRunsAndKeepsTheClamp) {
+  nlohmann::json j = block_scene();
+  j["cutting"] = nlohmann::json::parse(R"({
+    "method": "split", "positions": "reference", "blade": {"length": 2.0},
+    "path": [{"time": 0.0, "tip": [-0.3, 0.5, -0.5], "edge": [0, 0, 1]},
+             {"time": 0.4, "tip": [1.8, 0.5, -0.5], "edge": [0, 0, 1]}]})");
+  const fs::path dir = fs::temp_directory_path() / "sphcut_run_clamps_cut";
+  const RunSummary r = run_text(j.dump(), dir, 0);
+  ASSERT_EQ(r.status, RunStatus::Completed) << r.message;
+  ASSERT_TRUE(r.cutting.has_value());
+  EXPECT_GT(r.cutting->pairs_severed, 0);
+  EXPECT_TRUE(std::isfinite(r.max_displacement));
+  EXPECT_TRUE(std::isfinite(r.clamps[0].reaction.z()));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace sphcut
