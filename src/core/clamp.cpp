@@ -100,10 +100,12 @@ void validate(const PrescribedMotion& m, const std::string& field) {
 
 void apply_clamps(const Model& model, const std::vector<Clamp>& clamps, Real t, State& state) {
   for (const Clamp& c : clamps)
-    for (Index p : c.particles) {
+    for (std::size_t k = 0; k < c.particles.size(); ++k) {
+      const Index p = c.particles[k];
       if (!has_state(model.kind[p])) continue;  // converted by a cut
       const Vec3& xi = model.reference_position[p];
       state.displacement[p] = c.motion.displacement(xi, t);
+      if (!c.offset.empty()) state.displacement[p] += c.offset[k];
       state.velocity[p] = c.motion.velocity(xi, t);
       // The integrator's scratch copies: the force evaluation of a step reads the predicted
       // velocity (Beeman) and the extrapolated start-up reads both.

@@ -57,6 +57,9 @@ struct Clamp {
   std::string name;
   std::vector<Index> particles;  // material particles, increasing
   PrescribedMotion motion;
+  // (particles) added to the motion's displacement of each particle; empty: none. An
+  // instrument holding particles where it found them (a grasper, a probe) uses it.
+  std::vector<Vec3> offset;
 };
 
 // What the clamped step keeps between steps.

@@ -1,0 +1,73 @@
+#pragma once
+// Instruments beyond the scalpel (thesis 7.3, docs/shapes.md): a blunt probe that pushes
+// tissue by contact and a grasper that holds the particles it closes on and drags them. Both
+// hold particles as a Clamp (core/clamp.hpp) that moves with the instrument, so the force the
+// tissue exerts on an instrument is the clamp's reaction: the sum over the particles it holds
+// of m (K w + c). Usage per step:
+//   instrument.update(model, state, t + dt);        // contacts at the end of the step
+//   step_with_clamps(model, {instrument.held()}, state, dt, settings, workspace);
+//   instrument.after_step(model, state);            // releases; reaction()
+// with workspace.valid = false whenever changed() says the held set changed.
+#include <vector>
+
+#include "sphcut/core/clamp.hpp"
+#include "sphcut/core/types.hpp"
+
+namespace sphcut {
+
+struct Model;
+
+// A capsule: the points within `radius` of the segment a-b (a == b: a sphere), at the
+// instrument's rest placement; the instrument's path translates it.
+struct Capsule {
+  Vec3 a = Vec3::Zero(), b = Vec3::Zero();
+  Real radius = 0;
+};
+
+// The translation of an instrument over time: affine keyframes whose offsets are the
+// translation (their gradients must be zero).
+using InstrumentPath = PrescribedMotion;
+Vec3 translation_at(const InstrumentPath& path, Real t);
+
+// Blunt contact that sticks (no sliding) but does not adhere: a particle whose current position
+// enters the capsule is put on its surface and then moves with the probe; it is released when the
+// tissue pulls it away from the probe (its reaction points out of the probe).
+class Probe {
+ public:
+  Probe(const Capsule& shape, InstrumentPath path);
+  void update(const Model& model, const State& state, Real t_next);
+  void after_step(const Model& model, const State& state);
+  const Clamp& held() const { return held_; }
+  bool changed() const { return changed_; }
+  Vec3 reaction(const Model& model, const State& state) const;
+  // Deepest penetration of the undisturbed tissue found at the last update (0 out of contact).
+  Real indentation() const { return indentation_; }
+
+ private:
+  Capsule shape_;
+  Clamp held_;
+  bool changed_ = false;
+  Real indentation_ = 0;
+  // Nearest point of the capsule's axis to x at time t, and the outward normal there.
+  Vec3 axis_point(const Vec3& x, Real t) const;
+};
+
+// Closes at `close_time` on the particles with state whose current position lies within the
+// capsule then, and from then on moves them with its path (their displacement at closing
+// plus the path's translation since). Holds them until open_time.
+class Grasper {
+ public:
+  Grasper(const Capsule& jaws, InstrumentPath path, Real close_time, Real open_time);
+  void update(const Model& model, const State& state, Real t_next);
+  const Clamp& held() const { return held_; }
+  bool changed() const { return changed_; }
+  Vec3 reaction(const Model& model, const State& state) const;
+
+ private:
+  Capsule jaws_;
+  Real close_time_, open_time_;
+  Clamp held_;
+  bool closed_ = false, opened_ = false, changed_ = false;
+};
+
+}  // namespace sphcut

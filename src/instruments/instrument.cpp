@@ -1,0 +1,124 @@
+#include "sphcut/instruments/instrument.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "sphcut/core/model.hpp"
+
+namespace sphcut {
+namespace {
+
+Vec3 closest_on_segment(const Vec3& a, const Vec3& b, const Vec3& x) {
+  const Vec3 ab = b - a;
+  const Real length2 = ab.squaredNorm();
+  const Real s = length2 > 0 ? std::clamp((x - a).dot(ab) / length2, 0.0, 1.0) : 0.0;
+  return a + s * ab;
+}
+
+void check(const Capsule& c, const InstrumentPath& path) {
+  if (!c.a.allFinite() || !c.b.allFinite() || !(c.radius > 0))
+    throw std::invalid_argument("instrument: the capsule needs finite ends and a radius > 0");
+  validate(path, "instrument.path");
+  if (path.kind != MotionKind::Affine)
+    throw std::invalid_argument("instrument.path: keyframes of a translation (affine offsets)");
+  for (const AffineKeyframe& k : path.affine)
+    if (!k.field.gradient.isZero())
+      throw std::invalid_argument("instrument.path: a translation has zero gradients");
+}
+
+}  // namespace
+
+Vec3 translation_at(const InstrumentPath& path, Real t) {
+  return path.displacement(Vec3::Zero(), t);
+}
+
+Probe::Probe(const Capsule& shape, InstrumentPath path) : shape_(shape) {
+  check(shape, path);
+  held_.name = "probe";
+  held_.motion = std::move(path);
+}
+
+Vec3 Probe::axis_point(const Vec3& x, Real t) const {
+  const Vec3 move = translation_at(held_.motion, t);
+  return closest_on_segment(shape_.a + move, shape_.b + move, x);
+}
+
+void Probe::update(const Model& model, const State& state, Real t_next) {
+  changed_ = false;
+  indentation_ = 0;
+  const Vec3 move = translation_at(held_.motion, t_next);
+  for (Index p : model.op.rows) {
+    const bool held = std::binary_search(held_.particles.begin(), held_.particles.end(), p);
+    if (held) continue;
+    // Where the particle would be without the probe (first order over the step).
+    const Vec3 x = model.reference_position[p] + state.displacement[p];
+    const Vec3 c = axis_point(x, t_next);
+    const Real distance = (x - c).norm();
+    if (distance >= shape_.radius) continue;
+    indentation_ = std::max(indentation_, shape_.radius - distance);
+    const Vec3 n = distance > 0 ? Vec3((x - c) / distance) : Vec3::UnitZ();
+    const Vec3 surface = c + shape_.radius * n;
+    const auto at = std::lower_bound(held_.particles.begin(), held_.particles.end(), p);
+    const std::size_t k = static_cast<std::size_t>(at - held_.particles.begin());
+    held_.particles.insert(at, p);
+    held_.offset.insert(held_.offset.begin() + static_cast<std::ptrdiff_t>(k),
+                        surface - model.reference_position[p] - move);
+    changed_ = true;
+  }
+}
+
+void Probe::after_step(const Model& model, const State& state) {
+  std::vector<Index> particles;
+  std::vector<Vec3> offset;
+  for (std::size_t k = 0; k < held_.particles.size(); ++k) {
+    const Index p = held_.particles[k];
+    if (!has_state(model.kind[p])) continue;
+    const Vec3 x = model.reference_position[p] + state.displacement[p];
+    const Vec3 outward = x - axis_point(x, state.time);
+    // The tissue pulls the particle off the probe: no adhesion, let it go.
+    if (state.acceleration[p].dot(outward) > 0) continue;
+    particles.push_back(p);
+    offset.push_back(held_.offset[k]);
+  }
+  if (particles.size() != held_.particles.size()) changed_ = true;
+  held_.particles = std::move(particles);
+  held_.offset = std::move(offset);
+}
+
+Vec3 Probe::reaction(const Model& model, const State& state) const {
+  return clamp_reaction(model, held_, state);
+}
+
+Grasper::Grasper(const Capsule& jaws, InstrumentPath path, Real close_time, Real open_time)
+    : jaws_(jaws), close_time_(close_time), open_time_(open_time) {
+  check(jaws, path);
+  if (!(open_time > close_time)) throw std::invalid_argument("grasper: opens before it closes");
+  held_.name = "grasper";
+  held_.motion = std::move(path);
+}
+
+void Grasper::update(const Model& model, const State& state, Real t_next) {
+  changed_ = false;
+  if (!closed_ && t_next >= close_time_) {
+    closed_ = changed_ = true;
+    const Vec3 move = translation_at(held_.motion, state.time);
+    for (Index p : model.op.rows) {
+      const Vec3 x = model.reference_position[p] + state.displacement[p];
+      if ((x - closest_on_segment(jaws_.a + move, jaws_.b + move, x)).norm() > jaws_.radius)
+        continue;
+      held_.particles.push_back(p);
+      held_.offset.push_back(state.displacement[p] - move);
+    }
+  }
+  if (closed_ && !opened_ && t_next >= open_time_) {
+    opened_ = changed_ = true;
+    held_.particles.clear();
+    held_.offset.clear();
+  }
+}
+
+Vec3 Grasper::reaction(const Model& model, const State& state) const {
+  return clamp_reaction(model, held_, state);
+}
+
+}  // namespace sphcut
