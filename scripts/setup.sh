@@ -16,6 +16,7 @@ packages=(
   libeigen3-dev
   nlohmann-json3-dev
   libcli11-dev
+  libtinyobjloader-dev
   libgtest-dev
   libgmock-dev
   libbenchmark-dev

@@ -77,6 +77,13 @@ struct SolverSummary {
   }
 };
 
+// A clamp at the end of a run (scenes with "clamps").
+struct ClampSummary {
+  std::string name;
+  Index particles = 0;           // held particles
+  Vec3 reaction = Vec3::Zero();  // force the tissue exerts on the clamp at the last step
+};
+
 struct RunSummary {
   RunStatus status = RunStatus::Completed;
   std::string message;     // why it diverged
@@ -92,6 +99,7 @@ struct RunSummary {
   std::optional<CutStatistics> cutting;
   std::optional<SurfaceSummary> surface;
   std::optional<SolverSummary> solver;  // implicit integrators only
+  std::vector<ClampSummary> clamps;  // scenes with "clamps", in scene order
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;
