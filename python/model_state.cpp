@@ -116,14 +116,19 @@ void bind_model_state(py::module_& m) {
       .value("VARIATIONAL", OperatorKind::Variational);
   py::enum_<IntegratorKind>(m, "IntegratorKind", "Time integrator (scene key time.integrator).")
       .value("BEEMAN", IntegratorKind::Beeman)
-      .value("EULER_CROMER", IntegratorKind::EulerCromer);
+      .value("EULER_CROMER", IntegratorKind::EulerCromer)
+      .value("BACKWARD_EULER", IntegratorKind::BackwardEuler)
+      .value("NEWMARK", IntegratorKind::Newmark);
   py::enum_<StartupKind>(m, "StartupKind", "How Beeman's history is started (time.startup).")
       .value("EULER_CROMER", StartupKind::EulerCromer)
       .value("EXTRAPOLATED", StartupKind::Extrapolated);
 
   py::class_<IntegratorSettings>(m, "IntegratorSettings", "Integrator and its start-up.")
       .def(py::init([](IntegratorKind kind, StartupKind startup) {
-             return IntegratorSettings{kind, startup};
+             IntegratorSettings settings;
+             settings.kind = kind;
+             settings.startup = startup;
+             return settings;
            }),
            py::arg("kind") = IntegratorKind::Beeman, py::arg("startup") = StartupKind::EulerCromer,
            "Integrator settings (default: Beeman started with one Euler-Cromer step).")
