@@ -12,6 +12,7 @@
 
 #include "sphcut/core/diagnostics.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/model_edit.hpp"
 #include "sphcut/core/stability.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/cutting/split.hpp"
@@ -176,6 +177,32 @@ TEST(ImplicitIntegrator, NewmarkConservesEnergyWithoutDampingAndLosesTheViscousW
   }
   std::printf("Newmark damped: energy change - viscous work, largest %.3g E0\n", largest_mismatch);
   EXPECT_LT(largest_mismatch, 1e-8);
+}
+
+// Cutting by conversion (thesis 3.2) removes rows from the operator: the next implicit step
+// solves on the new rows at once, and the energy still never grows.
+TEST(ImplicitIntegrator, ConvertingParticlesDuringAnImplicitRunIsStable) {
+  for (IntegratorKind kind : {IntegratorKind::BackwardEuler, IntegratorKind::Newmark}) {
+    Model m = build_model(prestretched(6, 0.45, 0.0));
+    const Real dt = 100 * estimate_stability(m).dt_beeman;
+    State s = stretched_state(m);
+    const Real scale = std::abs(operator_energy(m, s));
+    Real worst = run_checking_energy(m, s, dt, implicit(kind), 5, scale);
+    std::vector<Index> column;  // the lattice column x = 2 in the top half
+    for (Index p : m.op.rows) {
+      const Int3 c = m.lattice.coord_of(p);
+      if (c[0] == m.lattice.coord_of(m.op.rows.front())[0] + 2 && c[2] >= 3) column.push_back(p);
+    }
+    const Index rows_before = m.op.row_count();
+    convert_to_ghosts(m, column);
+    mark_topology_change(s);
+    ASSERT_EQ(m.op.row_count(), rows_before - static_cast<Index>(column.size()));
+    worst = std::max(worst, run_checking_energy(m, s, dt, implicit(kind), 20, scale));
+    std::printf("kind %d: converted %zu particles, asymmetry %.3g, largest energy change %.3g E0\n",
+                int(kind), column.size(), s.solver_work.asymmetry, worst);
+    EXPECT_TRUE(s.solver_work.symmetric);
+    EXPECT_LT(worst, 1e-6);  // as in StableAtHundredTimesTheExplicitLimitWithoutCut
+  }
 }
 
 // A full cut during an implicit run: the operator is decoupled at once, and what one
