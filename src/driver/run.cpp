@@ -651,6 +651,18 @@ std::string likely_blow_up_cause(const Scene& scene, const StabilityEstimate& st
   const Real limit = stability.dt_limit(scene.integrator.kind);
   std::ostringstream m;
   m.precision(6);
+  if (is_implicit(scene.integrator.kind)) {
+    // Unconditionally stable on a symmetric operator: what is left is the solve or the
+    // operator itself.
+    m << "solves that did not converge (raise time.solver.max_iterations = "
+      << scene.integrator.solver.max_iterations
+      << " or time.solver.tolerance = " << scene.integrator.solver.tolerance
+      << "; summary.json counts unconverged_steps)";
+    if (stability.growth_rate > 0)
+      m << ", or a growing boundary mode of the operator (growth exponent / sqrt(kappa_max) = "
+        << stability.growth_rate << "), which grows at any dt; use \"operator\": \"variational\"";
+    return m.str();
+  }
   if (last_model_edit_step) {
     // A cut frees particles and changes the operator; its limit was estimated before.
     m << "too little damping after a cut (the model was edited at step " << *last_model_edit_step

@@ -136,3 +136,25 @@ TEST(RunImplicit, LargeStepIsNotRefused) {
 
 }  // namespace
 }  // namespace sphcut
+
+namespace sphcut {
+namespace {
+
+// The explicit causes (dt limit, too little damping after a cut) do not apply.
+TEST(RunImplicit, LikelyCauseNamesTheSolverOrAGrowingMode) {
+  Scene scene = parse_scene(default_scene_json());
+  scene.integrator.kind = IntegratorKind::Newmark;
+  StabilityEstimate stability;
+  stability.dt_beeman = 0.05;
+  scene.dt = 0.1;
+  const std::string cause = likely_blow_up_cause(scene, stability, 120);
+  EXPECT_NE(cause.find("solves that did not converge"), std::string::npos) << cause;
+  EXPECT_NE(cause.find("time.solver.max_iterations = 500"), std::string::npos) << cause;
+  EXPECT_EQ(cause.find("damping after a cut"), std::string::npos) << cause;
+  stability.growth_rate = 0.01;
+  EXPECT_NE(likely_blow_up_cause(scene, stability, std::nullopt).find("growing boundary mode"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace sphcut
