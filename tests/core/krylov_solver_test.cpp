@@ -149,7 +149,7 @@ TEST(KrylovSolver, OneAndTwoThreadsAreBitIdentical) {
     for (int t = 0; t < 2; ++t) {
       omp_set_num_threads(t + 1);
       KrylovWorkspace w;
-      prepare_workspace(m.op, m.particle_count(), 400, w);
+      prepare_workspace(m.op, m.particle_count(), 50, w);
       fill_random(m, w.b);
       iterations[t] =
           solve_implicit_system(m.op, {KrylovMethod::Automatic, 1e-6, 500}, w).iterations;

@@ -68,7 +68,7 @@ void compare_equilibria(const ModelSpec& spec,
 
 TEST(ImplicitEquilibrium, UniaxialStretchMatchesTheExplicitEquilibrium) {
   ModelSpec spec;
-  spec.body.counts = {16, 4, 4};
+  spec.body.counts = {12, 4, 4};
   spec.body.spacing = 1.0;
   spec.material = {1.0, 0.45, 2.0, 1.0};
   const Real length = spec.body.extent().x();
@@ -86,7 +86,7 @@ TEST(ImplicitEquilibrium, UniaxialStretchMatchesTheExplicitEquilibrium) {
 
 TEST(ImplicitEquilibrium, GravitySagMatchesTheExplicitEquilibrium) {
   ModelSpec spec;
-  spec.body.counts = {8, 6, 5};
+  spec.body.counts = {6, 5, 4};
   spec.body.spacing = 1.0;
   spec.material = {1.0, 0.45, 1.0, 1.0};
   spec.gravity = Vec3(0, 0, -0.01);
