@@ -14,6 +14,7 @@
 #include <csignal>
 #include <cstdio>
 #include <memory>
+#include <vector>
 
 #include "gl_context.hpp"
 #include "png.hpp"
@@ -35,12 +36,18 @@ extern "C" void on_stop_signal(int) { stop_requested = 1; }
 // The mouse and keys between two frames (GLFW callbacks write it).
 struct Input {
   double wheel = 0;
+  std::vector<int> pressed;  // keys pressed since the last frame (a tap can fall between two)
 };
 Input input;
 
 void on_scroll(GLFWwindow* w, double dx, double dy) {
   ImGui_ImplGlfw_ScrollCallback(w, dx, dy);
   if (!ImGui::GetIO().WantCaptureMouse) input.wheel += dy;
+}
+
+void on_key(GLFWwindow* w, int key, int scancode, int action, int mods) {
+  ImGui_ImplGlfw_KeyCallback(w, key, scancode, action, mods);
+  if (action == GLFW_PRESS && !ImGui::GetIO().WantCaptureKeyboard) input.pressed.push_back(key);
 }
 
 const char* const surface_modes[] = {"full", "every k", "changed only", "iso band"};
@@ -103,6 +110,7 @@ class Viewer {
     SimulationThreadOptions o;
     o.speed = options_.speed;
     o.playback = replay_.events;
+    playback_ = replay_.events;
     o.end_step = is_replay_ || options_.exit_at_end ? replay_.steps : -1;
     o.surface = replay_.scene.surface.value_or(SurfaceSettings{});
     surface_settings_ = *o.surface;
@@ -188,22 +196,36 @@ class Viewer {
         pose_.edge = Eigen::AngleAxisd(-turn, forward) * pose_.edge, moved = true;
       if (key(GLFW_KEY_Z)) pose_.edge = Eigen::AngleAxisd(turn, side) * pose_.edge, moved = true;
       if (key(GLFW_KEY_X)) pose_.edge = Eigen::AngleAxisd(-turn, side) * pose_.edge, moved = true;
-      pressed(window, GLFW_KEY_SPACE, [&] { toggle_pause(); });
-      pressed(window, GLFW_KEY_N, [&] { thread_->single_step(); });
-      pressed(window, GLFW_KEY_R, [&] { camera_ = camera_for(replay_.scene, options_.camera); });
-      pressed(window, GLFW_KEY_P, [&] { screenshot_requested_ = true; });
-      pressed(window, GLFW_KEY_M, [&] { movie_ = !movie_; });
-      pressed(window, GLFW_KEY_F2, [&] { save_replay(); });
-      pressed(window, GLFW_KEY_ESCAPE, [&] { glfwSetWindowShouldClose(window, GLFW_TRUE); });
     }
+    for (const int k : input.pressed) {
+      switch (k) {
+        case GLFW_KEY_SPACE:
+          toggle_pause();
+          break;
+        case GLFW_KEY_N:
+          thread_->single_step();
+          break;
+        case GLFW_KEY_R:
+          camera_ = camera_for(replay_.scene, options_.camera);
+          break;
+        case GLFW_KEY_P:
+          screenshot_requested_ = true;
+          break;
+        case GLFW_KEY_M:
+          movie_ = !movie_;
+          break;
+        case GLFW_KEY_F2:
+          save_replay();
+          break;
+        case GLFW_KEY_ESCAPE:
+          glfwSetWindowShouldClose(window, GLFW_TRUE);
+          break;
+        default:
+          break;
+      }
+    }
+    input.pressed.clear();
     if (moved) push_pose();
-  }
-
-  template <class F>
-  void pressed(GLFWwindow* window, int key, F action) {
-    const bool down = glfwGetKey(window, key) == GLFW_PRESS;
-    if (down && !keys_down_[key]) action();
-    keys_down_[key] = down;
   }
 
   void toggle_pause() {
@@ -344,6 +366,9 @@ class Viewer {
   void save_replay() {
     // Stops the thread for a moment: the recording is the simulation's own.
     std::unique_ptr<LiveSimulation> sim = thread_->stop();
+    // What the thread had not played yet goes to the next one.
+    playback_.erase(playback_.begin(),
+                    playback_.begin() + static_cast<std::ptrdiff_t>(thread_->playback_applied()));
     const Replay r = sim->recording();
     try {
       write_replay(record_path(), r);
@@ -360,9 +385,7 @@ class Viewer {
     SimulationThreadOptions o;
     o.speed = options_.speed;
     o.end_step = is_replay_ || options_.exit_at_end ? replay_.steps : -1;
-    for (const ReplayEvent& e : replay_.events)
-      if (e.step > sim->state().step) o.playback.push_back(e);
-    // Events of the playback at the current step were applied already.
+    o.playback = playback_;
     o.surface = surface_settings_;
     o.start_paused = paused_;
     thread_ = std::make_unique<SimulationThread>(std::move(sim), o);
@@ -417,6 +440,7 @@ class Viewer {
   std::unique_ptr<SimulationThread> thread_;
   std::shared_ptr<const SimulationFrame> frame_;
   SurfaceSettings surface_settings_;
+  std::vector<ReplayEvent> playback_;  // the replay's events the thread has not played yet
   BladePose pose_;
   bool user_moved_blade_ = false;
   bool paused_ = false;
@@ -426,7 +450,6 @@ class Viewer {
   double last_x_ = 0, last_y_ = 0;
   double fps_ = 0, fps_start_ = 0;
   int frames_since_ = 0;
-  bool keys_down_[GLFW_KEY_LAST + 1] = {};
   float youngs_ = 0, poisson_ = 0, relaxation_ = 0, density_ = 0, dt_ = 0;
   float gravity_[3] = {0, 0, 0};
   int method_ = 0;
@@ -456,6 +479,7 @@ int view(const std::string& source, const ViewOptions& options) {
   ImGui::StyleColorsDark();
   ImGui_ImplGlfw_InitForOpenGL(context->glfw(), true);
   glfwSetScrollCallback(context->glfw(), on_scroll);
+  glfwSetKeyCallback(context->glfw(), on_key);
   ImGui_ImplOpenGL3_Init("#version 330 core");
   int code = 0;
   {

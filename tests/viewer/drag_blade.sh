@@ -31,13 +31,18 @@ xdotool mousemove --window "${window}" 600 300 mousedown 1 mousemove --window "$
   mouseup 1
 sleep 0.5
 xdotool windowfocus --sync "${window}" 2>/dev/null || true
-xdotool key --window "${window}" Escape
-# Esc needs the keyboard focus, which an X server without a window manager may not give:
-# then SIGTERM, on which the viewer closes as on Esc (writing its replay and screenshot).
+xdotool key Escape
+# Esc goes to the focused window (XTEST); should it not arrive, SIGTERM, on which the viewer
+# closes as on Esc (writing its replay and screenshot).
 for _ in $(seq 30); do
   kill -0 "${pid}" 2>/dev/null || break
   sleep 0.1
 done
-kill -TERM "${pid}" 2>/dev/null || true
+if kill -0 "${pid}" 2>/dev/null; then
+  echo "drag_blade: Esc did not close the viewer; SIGTERM"
+  kill -TERM "${pid}" 2>/dev/null || true
+else
+  echo "drag_blade: Esc closed the viewer"
+fi
 wait "${pid}"
 cat "${out}/view.log"

@@ -98,6 +98,8 @@ TEST(Viewer, MouseDragsTheBladeThroughTheBody) {
   // The blade went into the body and cut it: some particles became hybrids.
   EXPECT_EQ(c.output.find(" 0 hybrid particles"), std::string::npos) << c.output;
   EXPECT_EQ(c.output.find(" 0 cut surfaces"), std::string::npos) << c.output;
+  // The key reached the viewer (a callback, so that a tap between two frames counts).
+  EXPECT_NE(c.output.find("drag_blade: Esc closed the viewer"), std::string::npos) << c.output;
 }
 
 TEST(Viewer, WithoutADisplayItExitsWithAMessage) {

@@ -88,6 +88,8 @@ class SimulationThread {
   std::shared_ptr<const SimulationFrame> wait_for_step(std::int64_t step);
   // Stops the thread and hands back the simulation (its recording, its state).
   std::unique_ptr<LiveSimulation> stop();
+  // How many of the playback events have been applied (final once stopped).
+  std::size_t playback_applied() const { return next_playback_; }
 
  private:
   void run();
