@@ -247,7 +247,9 @@ TriangleMesh parse_ply(std::string_view bytes, const std::string& name) {
           continue;
         }
         const double n = body.read(p.count, what);
-        if (n < 0) fail(name, what + ": a list of negative length");
+        // ASCII counts are any number: a cast of one beyond uint64 would be undefined.
+        if (!(n >= 0 && n <= 4e9) || std::trunc(n) != n)
+          fail(name, what + ": a list length that is not a whole number in [0, 4e9]");
         const bool wanted = faces && indices_of == static_cast<int>(k);
         if (wanted && n < 3)
           fail(name, what + ": a face with " + std::to_string(static_cast<long long>(n)) +
