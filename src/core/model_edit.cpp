@@ -204,6 +204,10 @@ EditResult convert_to_ghosts(Model& model, const std::vector<Index>& particles) 
     if (has_state(model.kind[g])) continue;
     const Index rule = model.display_rule[g];
     if (rule >= 0 && !references_ghost(model, rule)) continue;
+    // A ghost of a shaped body that no kernel reaches (no rule, linked to itself) stays so.
+    if (rule < 0 && model.lattice.shaped() && model.nearest_material[g] == g &&
+        !std::binary_search(converted.begin(), converted.end(), g))
+      continue;
     if (links_of(g).empty()) continue;  // nothing with state is left in the body
     model.display_rule[g] = copy_rule(model, links_of(g));
     model.nearest_material[g] = links_of(g).front();

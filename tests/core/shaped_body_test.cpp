@@ -5,6 +5,7 @@
 #include "sphcut/core/ghost_rules.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/model_edit.hpp"
 
 namespace sphcut {
 namespace {
@@ -129,6 +130,29 @@ TEST(ShapedBody, StrongFormGhostsOfABallKeepRigidMotionsForceFree) {
     // Forces of order E |G| / dx = 2 * 0.05 / 0.1 = 1 cancel to round-off.
     EXPECT_LT(largest, 1e-11) << (rule == StressFreeRule::Copy ? "copy" : "traction_free");
   }
+}
+
+// Converting (thesis 3.2) works on a shaped body as on a box: the converted particles become
+// ghosts linked to their neighbours, and the ghosts no kernel reaches are left without rule.
+TEST(ShapedBody, ConvertingParticlesOfABallRelinksOnlyReachableGhosts) {
+  ModelSpec s;
+  s.body = ball(10, 0.1);
+  Model m = build_model(s);
+  std::vector<Index> far;
+  for (Index p = 0; p < m.particle_count(); ++p)
+    if (m.kind[p] == ParticleKind::Ghost && m.display_rule[p] < 0) far.push_back(p);
+  ASSERT_FALSE(far.empty());
+  // The column through the ball's centre along z.
+  std::vector<Index> column;
+  for (Index p : m.op.rows) {
+    const Vec3 x = m.reference_position[p];
+    if (std::abs(x.x() - 0.45) < 1e-9 && std::abs(x.y() - 0.45) < 1e-9) column.push_back(p);
+  }
+  const EditResult r = convert_to_ghosts(m, column);
+  EXPECT_EQ(r.particles_converted, static_cast<Index>(column.size()));
+  for (Index p : column) EXPECT_GE(m.display_rule[p], 0);
+  for (Index p : far) EXPECT_LT(m.display_rule[p], 0);
+  for (const Mat3& b : m.op.blocks) ASSERT_TRUE(b.allFinite());
 }
 
 }  // namespace
