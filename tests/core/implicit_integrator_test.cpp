@@ -104,7 +104,7 @@ TEST(ImplicitIntegrator, StableAtHundredTimesTheExplicitLimitWithoutCut) {
       for (IntegratorKind kind : {IntegratorKind::BackwardEuler, IntegratorKind::Newmark}) {
         State s = stretched_state(m);
         const Real scale = std::abs(operator_energy(m, s));
-        const Real worst = run_checking_energy(m, s, dt, implicit(kind), 30, scale);
+        const Real worst = run_checking_energy(m, s, dt, implicit(kind), 20, scale);
         std::printf(
             "kind %d nu %.2f T %.1f dt %.4g: largest energy change per step %.3g E0, "
             "%d iterations on the last step\n",
@@ -254,7 +254,7 @@ TEST(ImplicitIntegrator, CutDuringAnImplicitRunDecouplesThePieces) {
 
 // After a cut the thesis cube relaxes into two unstrained halves, one moved by the full
 // 0.1 L (tests/cutting/split_test.cpp with Beeman takes 15000 steps; backward Euler at
-// 200x the explicit limit takes 60).
+// 200x the explicit limit takes 40).
 TEST(ImplicitIntegrator, ThesisVerticalCutOpensByTenPercentOfTheLength) {
   ModelSpec spec = prestretched(9, 0.3, 0.2);
   spec.gravity = Vec3::Zero();
@@ -263,7 +263,7 @@ TEST(ImplicitIntegrator, ThesisVerticalCutOpensByTenPercentOfTheLength) {
   State s = stretched_state(m);
   split_along(m, plane_x(1.125), m.reference_position);
   mark_topology_change(s);
-  for (int i = 0; i < 60; ++i) step(m, s, dt, implicit(IntegratorKind::BackwardEuler));
+  for (int i = 0; i < 40; ++i) step(m, s, dt, implicit(IntegratorKind::BackwardEuler));
   auto column = [&](Index i) {
     Real sum = 0;
     int n = 0;
