@@ -107,6 +107,7 @@ struct Planes {
   std::vector<Word> inside;           // (rows * words) bit set: value > iso
   std::vector<Word> crossing[3];      // (rows * words) bit i: edge from point i along axis
   std::vector<Index> vertex_base[3];  // (rows * words) id of the word's first crossing
+  std::vector<Index> row_base;        // (rows + 1) id of each row's first crossing
 };
 
 // Everything the passes share.
@@ -284,16 +285,31 @@ Index number_vertices(Extraction& x) {
       p.crossing[2][at] = up_z ? here[w] ^ up_z[w] : 0;
     }
   }
-  // Serial: one add per word, far cheaper than a parallel region's start.
-  Index next = 0;
+  // Each row's crossings (in parallel), the rows' first ids (a serial prefix sum of one
+  // add per row), then every word's first id (in parallel).
+  std::vector<Index>& row_base = p.row_base;
+  row_base.resize(static_cast<std::size_t>(rows) + 1);
+#pragma omp parallel for schedule(static) if (parallel)
+  for (Index r = 0; r < rows; ++r) {
+    Index count = 0;
+    for (int axis = 0; axis < 3; ++axis)
+      for (Index w = 0; w < words; ++w) count += count_bits(p.crossing[axis][x.slot(r, w)]);
+    row_base[static_cast<std::size_t>(r) + 1] = count;
+  }
+  row_base[0] = 0;
   for (Index r = 0; r < rows; ++r)
+    row_base[static_cast<std::size_t>(r) + 1] += row_base[static_cast<std::size_t>(r)];
+#pragma omp parallel for schedule(static) if (parallel)
+  for (Index r = 0; r < rows; ++r) {
+    Index next = row_base[static_cast<std::size_t>(r)];
     for (int axis = 0; axis < 3; ++axis)
       for (Index w = 0; w < words; ++w) {
         const std::size_t at = x.slot(r, w);
         p.vertex_base[axis][at] = next;
         next += count_bits(p.crossing[axis][at]);
       }
-  return next;
+  }
+  return row_base[static_cast<std::size_t>(rows)];
 }
 
 // Bit i of row r of `dilated`: a point within one step in each axis of point i of row r
@@ -304,32 +320,39 @@ void dilate_changes(const Extraction& x, const GridChanges& changes, std::vector
   const std::size_t slots = static_cast<std::size_t>(rows * words);
   scratch.resize(slots);
   dilated.resize(slots);
-  for (Index r = 0; r < rows; ++r) {  // along x, with the carries between words
-    const Word* c = changes.bits.data() + x.slot(r, 0);
-    for (Index w = 0; w < words; ++w) {
-      const Word from_below = (c[w] << 1) | (w > 0 ? c[w - 1] >> (word_bits - 1) : 0);
-      scratch[x.slot(r, w)] = c[w] | from_below | next_point_bits(c, w, words);
+  const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
+#pragma omp parallel if (parallel)
+  {
+#pragma omp for schedule(static)
+    for (Index r = 0; r < rows; ++r) {  // along x, with the carries between words
+      const Word* c = changes.bits.data() + x.slot(r, 0);
+      for (Index w = 0; w < words; ++w) {
+        const Word from_below = (c[w] << 1) | (w > 0 ? c[w - 1] >> (word_bits - 1) : 0);
+        scratch[x.slot(r, w)] = c[w] | from_below | next_point_bits(c, w, words);
+      }
     }
-  }
-  for (Index r = 0; r < rows; ++r) {  // along y
-    const Index j = r % x.ny;
-    for (Index w = 0; w < words; ++w) {
-      Word d = scratch[x.slot(r, w)];
-      if (j > 0) d |= scratch[x.slot(r - 1, w)];
-      if (j + 1 < x.ny) d |= scratch[x.slot(r + 1, w)];
-      dilated[x.slot(r, w)] = d;
+#pragma omp for schedule(static)
+    for (Index r = 0; r < rows; ++r) {  // along y
+      const Index j = r % x.ny;
+      for (Index w = 0; w < words; ++w) {
+        Word d = scratch[x.slot(r, w)];
+        if (j > 0) d |= scratch[x.slot(r - 1, w)];
+        if (j + 1 < x.ny) d |= scratch[x.slot(r + 1, w)];
+        dilated[x.slot(r, w)] = d;
+      }
+    }
+#pragma omp for schedule(static)
+    for (Index r = 0; r < rows; ++r) {  // along z, back into scratch
+      const Index k = r / x.ny;
+      for (Index w = 0; w < words; ++w) {
+        Word d = dilated[x.slot(r, w)];
+        if (k > 0) d |= dilated[x.slot(r - x.ny, w)];
+        if (k + 1 < x.nz) d |= dilated[x.slot(r + x.ny, w)];
+        scratch[x.slot(r, w)] = d;
+      }
     }
   }
   std::swap(dilated, scratch);
-  for (Index r = 0; r < rows; ++r) {  // along z
-    const Index k = r / x.ny;
-    for (Index w = 0; w < words; ++w) {
-      Word d = scratch[x.slot(r, w)];
-      if (k > 0) d |= scratch[x.slot(r - x.ny, w)];
-      if (k + 1 < x.nz) d |= scratch[x.slot(r + x.ny, w)];
-      dilated[x.slot(r, w)] = d;
-    }
-  }
 }
 
 // What an update may copy from: the previous extraction of the same geometry and iso,
@@ -576,10 +599,15 @@ MarchingCubesStatistics extract(const ScalarGrid& field, Real iso, Planes& plane
   std::size_t triangle_count = 0;
   for (const auto& layer : layer_triangles) triangle_count += layer.size();
   mesh.triangles.resize(triangle_count);
-  std::size_t next = 0;
-  for (const auto& layer : layer_triangles) {
-    std::copy(layer.begin(), layer.end(), mesh.triangles.begin() + std::ptrdiff_t(next));
-    next += layer.size();
+  std::vector<std::size_t> layer_first(static_cast<std::size_t>(layers) + 1, 0);
+  for (Index k = 0; k < layers; ++k)
+    layer_first[std::size_t(k) + 1] =
+        layer_first[std::size_t(k)] + layer_triangles[std::size_t(k)].size();
+#pragma omp parallel for schedule(static) if (parallel)
+  for (Index k = 0; k < layers; ++k) {
+    const auto& layer = layer_triangles[static_cast<std::size_t>(k)];
+    std::copy(layer.begin(), layer.end(),
+              mesh.triangles.begin() + std::ptrdiff_t(layer_first[std::size_t(k)]));
   }
   stats.vertices_computed = computed;
   if (any_flagged != 0) fall_back_to_face_normals(mesh, out.flagged, out.offset);
