@@ -9,6 +9,8 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -91,15 +93,16 @@ INSTANTIATE_TEST_SUITE_P(ShippedScenes, ShippedScene, testing::ValuesIn(shipped_
 
 // --- Scenes with "cutting" ---
 
-// The shipped scenes that parse and have a "cutting" section (a scene that does not parse
-// fails LoadsIsStableAndRuns).
+// The shipped scenes with a "cutting" section, judged from their JSON alone: this list is
+// made when the test program starts, for every test it runs, and parsing a scene samples
+// its mesh body (the liver's winding numbers: 1.3 s per start in Release, 17 s under the
+// sanitizers). A scene that does not parse fails LoadsIsStableAndRuns.
 std::vector<fs::path> cut_scenes() {
   std::vector<fs::path> files;
   for (const fs::path& file : shipped_scenes()) {
-    try {
-      if (load_scene(file).cutting) files.push_back(file);
-    } catch (const SceneError&) {
-    }
+    std::ifstream in(file);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+    if (!j.is_discarded() && j.is_object() && j.contains("cutting")) files.push_back(file);
   }
   return files;
 }
