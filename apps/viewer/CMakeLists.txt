@@ -7,6 +7,14 @@ add_library(sphcut_imgui_backends STATIC ${SPHCUT_IMGUI_BACKENDS}/imgui_impl_glf
                                          ${SPHCUT_IMGUI_BACKENDS}/imgui_impl_opengl3.cpp)
 target_include_directories(sphcut_imgui_backends SYSTEM PUBLIC ${SPHCUT_IMGUI_BACKENDS_INCLUDE})
 target_link_libraries(sphcut_imgui_backends PUBLIC PkgConfig::SPHCUT_GL ${CMAKE_DL_LIBS})
+# Debian's ImGui 1.86 GL loader (imgui_impl_opengl3_loader.h) fills a 53-entry array of its
+# union GL3WProcs with 54 function pointers: the last write is out of the array's bounds but
+# inside the union (its struct member has all 54), so memory is safe and only UBSan's bounds
+# check objects. That one check is turned off for these third-party sources; ASan and the
+# rest of UBSan stay on, and our own code keeps every check.
+if(SPHCUT_SANITIZE)
+  target_compile_options(sphcut_imgui_backends PRIVATE -fno-sanitize=bounds)
+endif()
 
 add_library(sphcut_render STATIC camera.cpp gl_context.cpp renderer.cpp png.cpp load_source.cpp
                                  render_command.cpp view_command.cpp)

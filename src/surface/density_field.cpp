@@ -296,7 +296,7 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     }
     gather_members(positions);
     mark_balls();
-    recompute_marked_and_band(true);
+    recompute_marked_and_band();
     ++updates_since_full_;
   }
   std::swap(previous_mask_, current_mask_);
@@ -582,10 +582,10 @@ void DensityField::summarise_marks() {
   marked_count_ = plane_work_[nz];
 }
 
-void DensityField::recompute_marked_and_band(bool use_band) {
+void DensityField::recompute_marked_and_band() {
   const GridGeometry& g = grid_.geometry;
   const Index nx = g.points[0], ny = g.points[1];
-  if (use_band) mark_band();
+  mark_band();
   summarise_marks();
   last_.points_recomputed = marked_count_;
   changes_.reset(g, false);
@@ -613,7 +613,7 @@ void DensityField::recompute_marked_and_band(bool use_band) {
                 std::uint8_t{0});
       line_first_[line] = nx;
       line_last_[line] = -1;
-      if (use_band) line_in_band_[line] = line_has_band_point(line);
+      line_in_band_[line] = line_has_band_point(line);
     }
   }
 }

@@ -126,7 +126,7 @@ class DensityField {
   void fit_grid(const Vec3& lo, const Vec3& hi);
   void gather_members(const std::vector<Vec3>& positions);
   void recompute_all();
-  void recompute_marked_and_band(bool use_band);
+  void recompute_marked_and_band();
   void mark_balls();
   void mark_band();
   void summarise_marks();
