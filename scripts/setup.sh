@@ -41,6 +41,8 @@ packages=(
   xvfb
   xauth
   xdotool
+  # `sphcut render --mp4` and its test (Render.Mp4WritesTheFramesAsAMovie, ffprobe included).
+  ffmpeg
 )
 
 is_installed() {

@@ -9,7 +9,8 @@ target_include_directories(sphcut_imgui_backends SYSTEM PUBLIC ${SPHCUT_IMGUI_BA
 target_link_libraries(sphcut_imgui_backends PUBLIC PkgConfig::SPHCUT_GL ${CMAKE_DL_LIBS})
 
 add_library(sphcut_render STATIC camera.cpp gl_context.cpp renderer.cpp png.cpp load_source.cpp
-                                 render_command.cpp view_command.cpp)
+                                 render_command.cpp view_command.cpp lit_mesh.cpp blade_mesh.cpp
+                                 surfel_splats.cpp viewer_session.cpp)
 target_include_directories(sphcut_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(sphcut_render SYSTEM PRIVATE ${SPHCUT_STB_INCLUDE})
 target_link_libraries(sphcut_render PUBLIC sphcut PRIVATE sphcut_imgui_backends PkgConfig::SPHCUT_GL

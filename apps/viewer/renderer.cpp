@@ -7,6 +7,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "blade_mesh.hpp"
+#include "surfel_splats.hpp"
+
 namespace sphcut::viewer {
 namespace {
 
@@ -42,7 +45,11 @@ void main() {
   result = vec4(mix(colour.rgb, c, lit), colour.a);
 }
 )";
-// Sphere sprites: points of a world-space radius, shaded as spheres.
+// Spheres as point-sprite impostors: each point covers its sphere's projection; the
+// fragment shader finds the sphere's surface under each pixel, lights it by its normal as
+// the meshes are lit, and writes its depth, so that spheres intersect each other and the
+// meshes as solid spheres would. (The sprite is the orthographic silhouette, a fair
+// approximation for spheres far smaller than their distance to the eye.)
 const char* point_vertex = R"(#version 330 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 colour_in;
@@ -51,8 +58,10 @@ uniform mat4 projection;
 uniform float radius;
 uniform float pixels_per_unit;
 out vec3 point_colour;
+out vec3 eye_centre;
 void main() {
   vec4 p = view * vec4(position, 1.0);
+  eye_centre = p.xyz;
   gl_Position = projection * p;
   gl_PointSize = max(2.0 * radius * pixels_per_unit / max(-p.z, 1e-4), 1.0);
   point_colour = colour_in;
@@ -60,14 +69,23 @@ void main() {
 )";
 const char* point_fragment = R"(#version 330 core
 in vec3 point_colour;
+in vec3 eye_centre;
+uniform mat4 projection;
+uniform float radius;
 out vec4 result;
 void main() {
   vec2 d = 2.0 * gl_PointCoord - vec2(1.0);
   float r2 = dot(d, d);
   if (r2 > 1.0) discard;
-  vec3 n = vec3(d.x, -d.y, sqrt(1.0 - r2));
-  float diffuse = max(dot(n, normalize(vec3(0.3, 0.5, 1.0))), 0.0);
-  result = vec4(point_colour * (0.3 + 0.7 * diffuse), 1.0);
+  vec3 n = vec3(d.x, -d.y, sqrt(1.0 - r2));  // eye space (gl_PointCoord's y points down)
+  vec3 eye_position = eye_centre + radius * n;
+  vec4 clip = projection * vec4(eye_position, 1.0);
+  gl_FragDepth = 0.5 * clip.z / clip.w + 0.5;  // the default depth range [0, 1]
+  vec3 v = normalize(-eye_position);
+  vec3 l = normalize(v + vec3(0.3, 0.5, 0.0));
+  float diffuse = max(dot(n, l), 0.0);
+  float specular = pow(max(dot(n, normalize(l + v)), 0.0), 40.0);
+  result = vec4(point_colour * (0.25 + 0.75 * diffuse) + vec3(0.25 * specular), 1.0);
 }
 )";
 
@@ -164,6 +182,14 @@ struct Renderer::Impl {
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(index.size()), GL_UNSIGNED_INT, nullptr);
   }
 
+  void mesh(const LitMesh& m, const Vec3f& colour, float alpha, float lit) {
+    a.clear();
+    b.clear();
+    for (const Vec3f& x : m.positions) a.insert(a.end(), {x.x(), x.y(), x.z()});
+    for (const Vec3f& n : m.normals) b.insert(b.end(), {n.x(), n.y(), n.z()});
+    triangles(a, b, m.indices, colour, alpha, lit);
+  }
+
   void points(const std::vector<float>& pos, const std::vector<float>& colour, float radius,
               float pixels_per_unit) {
     if (pos.empty()) return;
@@ -226,27 +252,27 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
       idx.insert(idx.end(), {unsigned(t[0]), unsigned(t[1]), unsigned(t[2])});
     r.triangles(pos, other, idx, organ_colour, 1.0f, 1.0f);
   }
-  const bool splats = style.body == BodyStyle::Splats;
-  if (splats || style.particles) {
+  if (style.body == BodyStyle::Splats)
+    // Discs of radius 0.75 dx (they overlap: the lattice's gaps close seen at any angle)
+    // in the planes normal to the particles' surface normals.
+    r.mesh(surfel_splats(frame.positions, frame.normals, 0.75f * dx), organ_colour, 1.0f, 1.0f);
+  if (style.particles) {
     pos.clear();
     other.clear();
     Real top = style.speed_scale;
     if (top <= 0)
       for (std::size_t p = 0; p < frame.kind.size(); ++p) top = std::max(top, frame.speed[p]);
     for (std::size_t p = 0; p < frame.kind.size(); ++p) {
-      const bool ghost = frame.kind[p] == ParticleKind::Ghost;
-      if (ghost && !(style.particles && style.ghosts)) continue;
+      if (frame.kind[p] == ParticleKind::Ghost && !style.ghosts) continue;
       const Vec3& x = frame.positions[p];
       pos.insert(pos.end(), {float(x.x()), float(x.y()), float(x.z())});
-      Vec3f c = organ_colour;
-      if (style.particles)
-        c = style.colour == ParticleColour::Kind ? kind_colour(frame.kind[p])
-                                                 : speed_colour(top > 0 ? frame.speed[p] / top : 0);
+      const Vec3f c = style.colour == ParticleColour::Kind
+                          ? kind_colour(frame.kind[p])
+                          : speed_colour(top > 0 ? frame.speed[p] / top : 0);
       other.insert(other.end(), {c.x(), c.y(), c.z()});
     }
-    // Splats overlap (radius 0.75 dx closes the gaps of the lattice seen at any angle);
-    // particles as spheres are smaller, so that they read as separate.
-    r.points(pos, other, (splats ? 0.75f : 0.3f) * dx, pixels_per_unit);
+    // Smaller than the spacing, so that they read as separate spheres.
+    r.points(pos, other, 0.3f * dx, pixels_per_unit);
   }
   // Translucent things last: cut surfaces, then the blade.
   glEnable(GL_BLEND);
@@ -271,30 +297,16 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
   glDepthMask(GL_TRUE);
   glDisable(GL_BLEND);
   if (style.blade && frame.blade) {
-    // The edge as a thin blade: a quad from the tip along the edge, widened away from it in
-    // the direction the camera sees best, and a darker handle beyond it.
-    const Vec3f tip = f3(frame.blade->tip), edge = f3(frame.blade->edge);
-    Vec3f side = edge.cross(camera.forward());
-    if (side.norm() < 1e-3f) side = edge.unitOrthogonal();
-    side.normalize();
-    const float length = static_cast<float>(style.blade_length);
-    const float w = 0.12f * length;
-    const Vec3f end = tip + length * edge;
-    const Vec3f n = edge.cross(side).normalized();
-    pos.clear();
-    other.clear();
-    idx = {0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7};
-    for (const Vec3f& x : {tip, end, Vec3f(end + w * side), Vec3f(tip + 0.3f * w * side), end,
-                           Vec3f(end + 0.4f * length * edge),
-                           Vec3f(end + 0.4f * length * edge + w * side), Vec3f(end + w * side)}) {
-      pos.insert(pos.end(), {x.x(), x.y(), x.z()});
-      other.insert(other.end(), {n.x(), n.y(), n.z()});
-    }
+    // A solid blade whose flat faces the camera (its back away from the edge, across the
+    // view direction) and a darker handle.
+    const Vec3f edge = f3(frame.blade->edge);
+    const BladeMesh blade =
+        blade_mesh(f3(frame.blade->tip), edge, edge.cross(camera.forward()),
+                   static_cast<float>(style.blade_length));
     // Gold while it is in the body (not red: the tests count red pixels as the organ).
     const Vec3f steel = frame.blade_in_body ? Vec3f(0.95f, 0.85f, 0.3f) : Vec3f(0.8f, 0.82f, 0.86f);
-    r.triangles(pos, other, {0, 1, 2, 0, 2, 3}, steel, 1.0f, 1.0f);
-    std::vector<unsigned> handle = {4, 5, 6, 4, 6, 7};
-    r.triangles(pos, other, handle, Vec3f(0.25f, 0.3f, 0.5f), 1.0f, 1.0f);
+    r.mesh(blade.blade, steel, 1.0f, 1.0f);
+    r.mesh(blade.handle, Vec3f(0.25f, 0.3f, 0.5f), 1.0f, 1.0f);
   }
   glBindVertexArray(0);
   glUseProgram(0);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "sphcut/cutting/cutting_session.hpp"
+#include "sphcut/surface/surfel_normals.hpp"
 
 namespace sphcut {
 namespace {
@@ -102,6 +103,7 @@ SimulationFrame frame_of(const LiveSimulation& sim, OrganSurface* surface) {
   f.time = state.time;
   f.positions = current_positions(model, state);
   f.kind = model.kind;
+  f.normals = surfel_normals(model, f.positions);
   f.speed.assign(model.kind.size(), 0);
   for (Index p = 0; p < model.particle_count(); ++p)
     if (has_state(model.kind[p])) f.speed[p] = state.velocity[p].norm();

@@ -5,9 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/checkpoint.hpp"
@@ -152,6 +155,138 @@ TEST(LiveSimulation, ParameterChangeOfAnUncutModelGivesTheModelBuiltWithIt) {
   // The state restarts its integrator on the new operator.
   EXPECT_FALSE(sim.state().acceleration_valid);
 }
+
+// Every source rule of a model, term by term, bit for bit.
+bool same_rules(const Model& a, const Model& b) {
+  if (a.rules.size() != b.rules.size()) return false;
+  for (Index r = 0; r < a.rules.size(); ++r) {
+    if (a.rules.end(r) - a.rules.begin(r) != b.rules.end(r) - b.rules.begin(r)) return false;
+    if (std::memcmp(&a.rules.constant(r), &b.rules.constant(r), sizeof(Vec3)) != 0) return false;
+    for (Index t = a.rules.begin(r), u = b.rules.begin(r); t < a.rules.end(r); ++t, ++u) {
+      const SourceTerm& x = a.rules.term(t);
+      const SourceTerm& y = b.rules.term(u);
+      if (x.particle != y.particle ||
+          std::memcmp(x.coefficient.data(), y.coefficient.data(), sizeof(Mat3)) != 0)
+        return false;
+    }
+  }
+  return true;
+}
+
+struct RebuildCase {
+  OperatorKind operator_kind;
+  CutMethod method;
+};
+
+std::string case_name(const testing::TestParamInfo<RebuildCase>& info) {
+  const char* op = info.param.operator_kind == OperatorKind::Corrected ? "Corrected"
+                   : info.param.operator_kind == OperatorKind::Thesis  ? "Thesis"
+                                                                       : "Variational";
+  return std::string(op) + (info.param.method == CutMethod::Split ? "Split" : "Convert");
+}
+
+class RebuildAfterCut : public testing::TestWithParam<RebuildCase> {
+ protected:
+  // The default scene without its scripted blade, with the case's operator; the
+  // strong-form operators with the copy rule (split refuses traction-free ghosts). As
+  // text, since a replay carries its scene's text.
+  std::string scene_text() const {
+    nlohmann::json j = nlohmann::json::parse(default_scene_json());
+    j.erase("cutting");
+    j["time"]["steps"] = 40;
+    const OperatorKind k = GetParam().operator_kind;
+    j["operator"] = k == OperatorKind::Corrected ? "corrected"
+                    : k == OperatorKind::Thesis  ? "thesis"
+                                                 : "variational";
+    if (k != OperatorKind::Variational) j["stress_free_rule"] = "copy";
+    return j.dump();
+  }
+  Scene scene() const { return parse_scene(scene_text()); }
+  CuttingSettings scalpel() const {
+    CuttingSettings c = scalpel_settings_of(default_scene());
+    c.method = GetParam().method;
+    return c;
+  }
+  // The blade swept through the cube along +y at x = 1.125, in `poses` poses.
+  static std::vector<ReplayEvent> stroke(int poses) {
+    std::vector<ReplayEvent> events;
+    for (int k = 0; k <= poses; ++k)
+      events.push_back(pose(Vec3(1.125, -0.5 + 3.25 * k / poses, -0.75), Vec3(0, 0, 1)));
+    return events;
+  }
+  static std::vector<ReplayEvent> new_material() {
+    return {set(ReplayParameter::YoungsModulus, Vec3(1.3, 0, 0)),
+            set(ReplayParameter::PoissonRatio, Vec3(0.2, 0, 0)),
+            set(ReplayParameter::Density, Vec3(1.5, 0, 0))};
+  }
+  static void with_new_material(ModelSpec& spec) {
+    spec.material.youngs_modulus = 1.3;
+    spec.material.poisson_ratio = 0.2;
+    spec.material.density = 1.5;
+  }
+};
+
+// After a cut into a deformed body, a material change gives the model that the new
+// material cut by the same blade poses on the same state gives: the same operator, the
+// same rules and the same particle kinds, bit for bit.
+TEST_P(RebuildAfterCut, EqualsTheModelBuiltAndCutWithTheNewMaterial) {
+  LiveSimulation sim(scene(), scene_text(), scalpel(), true);
+  for (int n = 0; n < 20; ++n) ASSERT_TRUE(sim.step());
+  const State before_cut = sim.state();
+  const std::vector<ReplayEvent> poses = stroke(30);
+  for (const ReplayEvent& e : poses) sim.apply(e);
+  ASSERT_GT(sim.model().rules.size(), build_model(scene().model).rules.size()) << "no cut";
+  for (const ReplayEvent& e : new_material()) sim.apply(e);
+
+  ModelSpec spec = scene().model;
+  with_new_material(spec);
+  Model fresh = build_model(spec);
+  State state = before_cut;
+  CuttingSession session(fresh, scalpel());
+  for (const ReplayEvent& e : poses) session.move_to(fresh, state, e.pose);
+
+  EXPECT_EQ(sim.model().kind, fresh.kind);
+  EXPECT_EQ(sim.model().pairs.rule, fresh.pairs.rule);
+  EXPECT_EQ(sim.model().pairs.severed, fresh.pairs.severed);
+  EXPECT_EQ(sim.model().display_rule, fresh.display_rule);
+  EXPECT_TRUE(same_rules(sim.model(), fresh));
+  EXPECT_EQ(operator_checksum(sim.model().op), operator_checksum(fresh.op));
+}
+
+// Through the replay path: a session that cuts the body at rest and then changes the
+// material, played by `sphcut run --replay`, gives the particles of one that changes the
+// material first and then cuts, bit for bit.
+TEST_P(RebuildAfterCut, CutThenChangedReplaysAsChangedThenCut) {
+  const auto play = [&](bool cut_first, const fs::path& dir) {
+    LiveSimulation sim(scene(), scene_text(), scalpel(), true);
+    const std::vector<ReplayEvent> cut = stroke(30), material = new_material();
+    for (const ReplayEvent& e : cut_first ? cut : material) sim.apply(e);
+    for (const ReplayEvent& e : cut_first ? material : cut) sim.apply(e);
+    for (int n = 0; n < 40; ++n) EXPECT_TRUE(sim.step());
+    const Replay replay = parse_replay(replay_json(sim.recording()));
+    return run_and_keep(
+        [&](RunOptions o) {
+          o.force = true;
+          return run_replay(replay, o);
+        },
+        dir);
+  };
+  const fs::path base = fs::temp_directory_path() / ("sphcut_live_rebuild_" + case_name({GetParam(), 0}));
+  const Final cut_first = play(true, base / "cut_first");
+  const Final material_first = play(false, base / "material_first");
+  EXPECT_GT(std::count(cut_first.kind.begin(), cut_first.kind.end(), ParticleKind::Ghost), 0);
+  EXPECT_EQ(cut_first.kind, material_first.kind);
+  EXPECT_TRUE(same_bits(cut_first.displacement, material_first.displacement));
+  EXPECT_TRUE(same_bits(cut_first.velocity, material_first.velocity));
+}
+
+INSTANTIATE_TEST_SUITE_P(LiveSimulation, RebuildAfterCut,
+                         testing::Values(RebuildCase{OperatorKind::Corrected, CutMethod::Split},
+                                         RebuildCase{OperatorKind::Thesis, CutMethod::Split},
+                                         RebuildCase{OperatorKind::Variational, CutMethod::Split},
+                                         RebuildCase{OperatorKind::Corrected, CutMethod::Convert},
+                                         RebuildCase{OperatorKind::Thesis, CutMethod::Convert}),
+                         case_name);
 
 TEST(LiveSimulation, ARefusedParameterNamesItAndChangesNothing) {
   const Scene scene = short_default_scene();

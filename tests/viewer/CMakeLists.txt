@@ -3,6 +3,19 @@
 # CTest entry wrapped in `xvfb-run -a` (a private X server on a free display number), and
 # labelled "gl" so that a run can leave them out (ctest -LE gl; scripts/test-sanitized.sh
 # does, see there).
+# The viewer without its window: the blade's and the splats' geometry, the panel's and the
+# keys' actions on a running simulation (viewer_session.hpp). Plain C++, no GL, no display.
+set(SPHCUT_VIEWER_DIR ${PROJECT_SOURCE_DIR}/apps/viewer)
+add_executable(sphcut_viewer_headless_tests blade_mesh_test.cpp surfel_splats_test.cpp
+               viewer_session_test.cpp ${SPHCUT_VIEWER_DIR}/lit_mesh.cpp
+               ${SPHCUT_VIEWER_DIR}/blade_mesh.cpp ${SPHCUT_VIEWER_DIR}/surfel_splats.cpp
+               ${SPHCUT_VIEWER_DIR}/viewer_session.cpp ${SPHCUT_VIEWER_DIR}/load_source.cpp)
+target_include_directories(sphcut_viewer_headless_tests PRIVATE ${SPHCUT_VIEWER_DIR})
+target_link_libraries(sphcut_viewer_headless_tests PRIVATE sphcut GTest::gtest GTest::gtest_main
+                                                           sphcut_warnings)
+target_compile_definitions(sphcut_viewer_headless_tests PRIVATE SPHCUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(sphcut_viewer_headless_tests DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 300 ENVIRONMENT "TMPDIR=${SPHCUT_TEST_TMPDIR}")
 find_program(SPHCUT_XVFB_RUN xvfb-run)
 if(NOT SPHCUT_XVFB_RUN)
   message(STATUS "sphcut: the viewer's tests are skipped: xvfb-run is missing (package xvfb)")
@@ -18,10 +31,13 @@ foreach(test IN ITEMS
         Viewer.PlaysAReplayToItsEndAndItsScreenshotShowsTheOrganCutInTwo
         Viewer.ItsRecordingRunsHeadlessBitIdentically
         Viewer.MouseDragsTheBladeThroughTheBody
+        Viewer.KeysStepScreenshotRecordAndQuit
         Viewer.WithoutADisplayItExitsWithAMessage
         Viewer.WithoutOpenGL33ItExitsWithAMessage
         Render.WritesFramesOffscreenWithoutADisplay
         Render.UnderXvfbAndWithSplatsAndParticles
+        Render.Mp4WritesTheFramesAsAMovie
+        Render.Mp4WithoutFfmpegSaysSoAndKeepsTheFrames
         Render.RefusesABadReplayNamingTheField)
   add_test(NAME ${test} COMMAND ${SPHCUT_XVFB_RUN} -a -s "-screen 0 1280x1024x24"
                                 $<TARGET_FILE:sphcut_viewer_tests> --gtest_filter=${test})

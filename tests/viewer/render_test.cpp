@@ -56,6 +56,45 @@ TEST(Render, UnderXvfbAndWithSplatsAndParticles) {
   }
 }
 
+TEST(Render, Mp4WritesTheFramesAsAMovie) {
+  if (run_command("command -v ffmpeg && command -v ffprobe").status != 0)
+    GTEST_SKIP() << "ffmpeg is not installed (scripts/setup.sh installs it)";
+  const fs::path dir = fs::temp_directory_path() / "sphcut_render_mp4";
+  fs::remove_all(dir);
+  const fs::path replay = short_replay(dir, 20);
+  const fs::path out = dir / "frames";
+  // 161 x 121: odd sizes, which H.264 with yuv420p refuses unless padded to even ones.
+  const Command c = run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + cli() + " render " +
+                                replay.string() + " --every 5 --width 161 --height 121 --mp4" +
+                                " --out " + out.string());
+  ASSERT_EQ(c.status, 0) << c.output;
+  EXPECT_NE(c.output.find("render: " + (out / "frames.mp4").string()), std::string::npos)
+      << c.output;
+  // Steps 0, 5, 10, 15, 20: five frames, padded to 162 x 122.
+  const Command probe = run_command(
+      "ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+      "stream=codec_name,width,height,nb_read_frames -of csv=p=0 " +
+      (out / "frames.mp4").string());
+  ASSERT_EQ(probe.status, 0) << probe.output;
+  EXPECT_EQ(probe.output, "h264,162,122,5\n") << probe.output;
+}
+
+TEST(Render, Mp4WithoutFfmpegSaysSoAndKeepsTheFrames) {
+  const fs::path dir = fs::temp_directory_path() / "sphcut_render_mp4_none";
+  fs::remove_all(dir);
+  const fs::path replay = short_replay(dir, 10);
+  const fs::path out = dir / "frames";
+  // A PATH without ffmpeg (the CLI itself is named by its full path).
+  const Command c = run_command("env -u DISPLAY -u WAYLAND_DISPLAY PATH=/nonexistent " + cli() +
+                                " render " + replay.string() +
+                                " --width 80 --height 60 --mp4 --out " + out.string());
+  ASSERT_EQ(c.status, 0) << c.output;
+  EXPECT_NE(c.output.find("render: no ffmpeg on the PATH, so no frames.mp4"), std::string::npos)
+      << c.output;
+  EXPECT_FALSE(fs::exists(out / "frames.mp4"));
+  EXPECT_TRUE(fs::exists(out / "frame_00001.png"));
+}
+
 TEST(Render, RefusesABadReplayNamingTheField) {
   const fs::path dir = fs::temp_directory_path() / "sphcut_render_bad";
   fs::create_directories(dir);

@@ -102,6 +102,36 @@ TEST(Viewer, MouseDragsTheBladeThroughTheBody) {
   EXPECT_NE(c.output.find("drag_blade: Esc closed the viewer"), std::string::npos) << c.output;
 }
 
+TEST(Viewer, KeysStepScreenshotRecordAndQuit) {
+  if (run_command("command -v xdotool").status != 0) GTEST_SKIP() << "xdotool is not installed";
+  const fs::path dir = fs::temp_directory_path() / "sphcut_viewer_keys";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string scene = std::string(SPHCUT_SOURCE_DIR) + "/scenes/thesis_prestretch.json";
+  const Command c =
+      run_command("timeout 120 " + std::string(SPHCUT_SOURCE_DIR) + "/tests/viewer/press_keys.sh " +
+                  cli() + " " + scene + " " + dir.string());
+  ASSERT_EQ(c.status, 0) << c.output;
+  EXPECT_NE(c.output.find("press_keys: Esc closed the viewer"), std::string::npos) << c.output;
+  // P: a screenshot of the window's size in the working directory.
+  const Image shot = read_png(dir / "screenshot_000.png");
+  EXPECT_EQ(shot.width, 640) << c.output;
+  EXPECT_GT(organ_fraction(shot), 0.03) << c.output;
+  // M, M: at least one movie frame between the two presses.
+  EXPECT_TRUE(fs::exists(dir / "movie" / "frame_00000.png")) << c.output;
+  // F2 saved the replay (and the exit saved it again, complete): three N steps while
+  // paused, then space ran it on; W held moved the blade, a pose a frame.
+  EXPECT_NE(c.output.find("view: replay"), std::string::npos) << c.output;
+  const Replay r = load_replay(dir / "keys.replay.json");
+  EXPECT_GT(r.steps, 3) << c.output;
+  std::size_t poses = 0;
+  for (const ReplayEvent& e : r.events) poses += e.kind == ReplayEventKind::Pose;
+  EXPECT_GE(poses, 1u) << c.output;
+  // The three steps before any run: the first pose (W, after N N N) lies at step 3.
+  ASSERT_FALSE(r.events.empty());
+  EXPECT_EQ(r.events.front().step, 3) << c.output;
+}
+
 TEST(Viewer, WithoutADisplayItExitsWithAMessage) {
   const Command c = run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + cli() + " view");
   EXPECT_EQ(c.status, 5) << c.output;

@@ -30,6 +30,9 @@ struct SimulationFrame {
   std::vector<Vec3> positions;     // (particles) xi + d (ghosts: their displayed value)
   std::vector<ParticleKind> kind;  // (particles)
   std::vector<Real> speed;         // (particles) |u|, 0 for ghosts
+  // (particles) outward unit normals of the surface particles, from the particles alone
+  // (surface/surfel_normals.hpp): what the surfel splats face; zero inside and for ghosts
+  std::vector<Vec3> normals;
   TriangleMesh surface;            // the organ surface (empty when none was asked for)
   std::vector<CutSurface> cuts;    // cut surfaces so far
   std::optional<BladePose> blade;  // the blade's last pose, if it has one

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Drives `sphcut view` from the keyboard with xdotool under the X server of DISPLAY: N
+# steps (paused), W held moves the blade in depth, P takes a screenshot, M starts and stops
+# a movie, F2 saves the replay, space runs, Esc quits. Used by
+# Viewer.KeysStepScreenshotRecordAndQuit (viewer_test.cpp).
+# Usage: press_keys.sh SPHCUT SCENE OUT_DIR
+set -euo pipefail
+cli="$1" scene="$2" out="$3"
+cd "${out}"  # P writes screenshot_NNN.png into the working directory
+"${cli}" view "${scene}" --paused --width 640 --height 480 --record "${out}/keys.replay.json" \
+  --movie-dir "${out}/movie" >"${out}/view.log" 2>&1 &
+pid=$!
+window=""
+for _ in $(seq 100); do  # up to 10 s for the window to appear
+  window=$(xdotool search --name '^sphcut$' 2>/dev/null | head -1 || true)
+  [[ -n "${window}" ]] && break
+  sleep 0.1
+done
+if [[ -z "${window}" ]]; then
+  kill "${pid}" 2>/dev/null || true
+  echo "press_keys: no viewer window" >&2
+  cat "${out}/view.log" >&2
+  exit 1
+fi
+sleep 1
+# The pointer over the scene, away from the panel (which would take the keys).
+xdotool mousemove --window "${window}" 500 400
+xdotool windowfocus --sync "${window}" 2>/dev/null || true
+for _ in 1 2 3; do xdotool key n; sleep 0.2; done
+xdotool keydown w; sleep 0.4; xdotool keyup w
+sleep 0.2
+xdotool key p; sleep 0.5
+xdotool key m; sleep 0.5; xdotool key m
+sleep 0.2
+xdotool key F2; sleep 0.5
+xdotool key space; sleep 1
+xdotool key Escape
+for _ in $(seq 50); do
+  kill -0 "${pid}" 2>/dev/null || break
+  sleep 0.1
+done
+if kill -0 "${pid}" 2>/dev/null; then
+  echo "press_keys: Esc did not close the viewer; SIGTERM"
+  kill -TERM "${pid}" 2>/dev/null || true
+else
+  echo "press_keys: Esc closed the viewer"
+fi
+wait "${pid}"
+cat "${out}/view.log"
