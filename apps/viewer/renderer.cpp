@@ -300,9 +300,8 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
     // A solid blade whose flat faces the camera (its back away from the edge, across the
     // view direction) and a darker handle.
     const Vec3f edge = f3(frame.blade->edge);
-    const BladeMesh blade =
-        blade_mesh(f3(frame.blade->tip), edge, edge.cross(camera.forward()),
-                   static_cast<float>(style.blade_length));
+    const BladeMesh blade = blade_mesh(f3(frame.blade->tip), edge, edge.cross(camera.forward()),
+                                       static_cast<float>(style.blade_length));
     // Gold while it is in the body (not red: the tests count red pixels as the organ).
     const Vec3f steel = frame.blade_in_body ? Vec3f(0.95f, 0.85f, 0.3f) : Vec3f(0.8f, 0.82f, 0.86f);
     r.mesh(blade.blade, steel, 1.0f, 1.0f);

@@ -277,7 +277,8 @@ class Viewer {
       ImGui::Checkbox("blade", &style.blade);
       bool changed = ImGui::Combo("surface mode", &surface_mode_, surface_modes, 4);
       if (surface_mode_ == 1) changed = ImGui::SliderInt("k", &surface_every_, 1, 50) || changed;
-      if (changed) session_.set_surface_mode(static_cast<SurfaceMode>(surface_mode_), surface_every_);
+      if (changed)
+        session_.set_surface_mode(static_cast<SurfaceMode>(surface_mode_), surface_every_);
       if (ImGui::Button("Screenshot")) session_.screenshot_requested = true;
       ImGui::SameLine();
       if (ImGui::Button(session_.movie ? "Stop movie" : "Record movie"))
@@ -329,8 +330,7 @@ class Viewer {
         "view: %s ended at step %lld, t = %g: %d material, %d hybrid particles, %zu cut "
         "surfaces, organ surface %zu components (%d triangles)\n",
         session_.replay().scene.name.c_str(), static_cast<long long>(sim->state().step),
-        sim->state().time, f.material, f.hybrid, f.cuts.size(), a.components.size(),
-        a.triangles);
+        sim->state().time, f.material, f.hybrid, f.cuts.size(), a.components.size(), a.triangles);
     if (!options_.record.empty()) {
       write_replay(options_.record, sim->recording());
       std::printf("view: replay %s\n", options_.record.string().c_str());

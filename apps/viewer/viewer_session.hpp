@@ -15,10 +15,10 @@
 namespace sphcut::viewer {
 
 struct SessionOptions {
-  Real speed = 1;             // simulated time per second; 0: as fast as possible
-  bool exit_at_end = false;   // a scene's steps end the simulation (a replay's always do)
-  bool paused = false;        // start paused
-  bool force = false;         // run an unstable dt
+  Real speed = 1;                // simulated time per second; 0: as fast as possible
+  bool exit_at_end = false;      // a scene's steps end the simulation (a replay's always do)
+  bool paused = false;           // start paused
+  bool force = false;            // run an unstable dt
   std::filesystem::path record;  // the replay file Save replay writes; empty: the default
 };
 

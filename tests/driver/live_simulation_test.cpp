@@ -8,9 +8,8 @@
 #include <algorithm>
 #include <cstring>
 #include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/checkpoint.hpp"
@@ -271,7 +270,8 @@ TEST_P(RebuildAfterCut, CutThenChangedReplaysAsChangedThenCut) {
         },
         dir);
   };
-  const fs::path base = fs::temp_directory_path() / ("sphcut_live_rebuild_" + case_name({GetParam(), 0}));
+  const fs::path base =
+      fs::temp_directory_path() / ("sphcut_live_rebuild_" + case_name({GetParam(), 0}));
   const Final cut_first = play(true, base / "cut_first");
   const Final material_first = play(false, base / "material_first");
   EXPECT_GT(std::count(cut_first.kind.begin(), cut_first.kind.end(), ParticleKind::Ghost), 0);

@@ -38,7 +38,7 @@ TEST(SurfelNormals, BoxFacesEdgesAndCornersPointOutwardsAndTheInteriorHasNone) {
   expect_normal(n, at(m, 3, 3, 6), Vec3(0, 0, 1));
   expect_normal(n, at(m, 6, 3, 3), Vec3(1, 0, 0));
   expect_normal(n, at(m, 3, 0, 3), Vec3(0, -1, 0));
-  expect_normal(n, at(m, 6, 6, 3), Vec3(1, 1, 0));      // an edge: the bisector
+  expect_normal(n, at(m, 6, 6, 3), Vec3(1, 1, 0));     // an edge: the bisector
   expect_normal(n, at(m, 0, 0, 0), Vec3(-1, -1, -1));  // a corner: the diagonal
   // Two layers in, no neighbour is missing: the sum cancels.
   for (int z = 2; z <= 4; ++z) EXPECT_EQ(n[at(m, 3, 3, z)], Vec3::Zero()) << z;

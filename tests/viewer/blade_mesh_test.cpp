@@ -84,8 +84,8 @@ TEST(BladeMesh, TheHandleContinuesTheBladeBeyondTheEdgesEnd) {
   }
   // A box: 12 triangles, its volume length * 0.8 width * 2.5 thickness.
   EXPECT_EQ(mesh.handle.indices.size(), 36u);
-  const float v = shape.handle * length * 0.8f * shape.width * length * 2.5f * shape.thickness *
-                  length;
+  const float v =
+      shape.handle * length * 0.8f * shape.width * length * 2.5f * shape.thickness * length;
   EXPECT_NEAR(volume(mesh.handle), v, 1e-4f * v);
 }
 

@@ -64,9 +64,9 @@ TEST(Render, Mp4WritesTheFramesAsAMovie) {
   const fs::path replay = short_replay(dir, 20);
   const fs::path out = dir / "frames";
   // 161 x 121: odd sizes, which H.264 with yuv420p refuses unless padded to even ones.
-  const Command c = run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + cli() + " render " +
-                                replay.string() + " --every 5 --width 161 --height 121 --mp4" +
-                                " --out " + out.string());
+  const Command c =
+      run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + cli() + " render " + replay.string() +
+                  " --every 5 --width 161 --height 121 --mp4" + " --out " + out.string());
   ASSERT_EQ(c.status, 0) << c.output;
   EXPECT_NE(c.output.find("render: " + (out / "frames.mp4").string()), std::string::npos)
       << c.output;
@@ -85,9 +85,9 @@ TEST(Render, Mp4WithoutFfmpegSaysSoAndKeepsTheFrames) {
   const fs::path replay = short_replay(dir, 10);
   const fs::path out = dir / "frames";
   // A PATH without ffmpeg (the CLI itself is named by its full path).
-  const Command c = run_command("env -u DISPLAY -u WAYLAND_DISPLAY PATH=/nonexistent " + cli() +
-                                " render " + replay.string() +
-                                " --width 80 --height 60 --mp4 --out " + out.string());
+  const Command c =
+      run_command("env -u DISPLAY -u WAYLAND_DISPLAY PATH=/nonexistent " + cli() + " render " +
+                  replay.string() + " --width 80 --height 60 --mp4 --out " + out.string());
   ASSERT_EQ(c.status, 0) << c.output;
   EXPECT_NE(c.output.find("render: no ffmpeg on the PATH, so no frames.mp4"), std::string::npos)
       << c.output;
