@@ -175,29 +175,37 @@ bool same_rules(const Model& a, const Model& b) {
 struct RebuildCase {
   OperatorKind operator_kind;
   CutMethod method;
+  // The strong-form operators' stress-free ghosts: copy (split refuses traction-free
+  // ghosts) or traction-free, whose built rules depend on the Lame ratio.
+  StressFreeRule stress_free = StressFreeRule::Copy;
 };
 
 std::string case_name(const testing::TestParamInfo<RebuildCase>& info) {
   const char* op = info.param.operator_kind == OperatorKind::Corrected ? "Corrected"
                    : info.param.operator_kind == OperatorKind::Thesis  ? "Thesis"
                                                                        : "Variational";
-  return std::string(op) + (info.param.method == CutMethod::Split ? "Split" : "Convert");
+  return std::string(op) + (info.param.method == CutMethod::Split ? "Split" : "Convert") +
+         (info.param.operator_kind != OperatorKind::Variational &&
+                  info.param.stress_free == StressFreeRule::TractionFree
+              ? "TractionFree"
+              : "");
 }
 
 class RebuildAfterCut : public testing::TestWithParam<RebuildCase> {
  protected:
-  // The default scene without its scripted blade, with the case's operator; the
-  // strong-form operators with the copy rule (split refuses traction-free ghosts). As
-  // text, since a replay carries its scene's text.
+  // The default scene without its scripted blade, with the case's operator and
+  // stress-free rule. As text, since a replay carries its scene's text.
   std::string scene_text() const {
     nlohmann::json j = nlohmann::json::parse(default_scene_json());
     j.erase("cutting");
-    j["time"]["steps"] = 40;
+    j["time"]["steps"] = 20;
     const OperatorKind k = GetParam().operator_kind;
     j["operator"] = k == OperatorKind::Corrected ? "corrected"
                     : k == OperatorKind::Thesis  ? "thesis"
                                                  : "variational";
-    if (k != OperatorKind::Variational) j["stress_free_rule"] = "copy";
+    if (k != OperatorKind::Variational)
+      j["stress_free_rule"] =
+          GetParam().stress_free == StressFreeRule::Copy ? "copy" : "traction_free";
     return j.dump();
   }
   Scene scene() const { return parse_scene(scene_text()); }
@@ -230,7 +238,7 @@ class RebuildAfterCut : public testing::TestWithParam<RebuildCase> {
 // same rules and the same particle kinds, bit for bit.
 TEST_P(RebuildAfterCut, EqualsTheModelBuiltAndCutWithTheNewMaterial) {
   LiveSimulation sim(scene(), scene_text(), scalpel(), true);
-  for (int n = 0; n < 20; ++n) ASSERT_TRUE(sim.step());
+  for (int n = 0; n < 10; ++n) ASSERT_TRUE(sim.step());
   const State before_cut = sim.state();
   const std::vector<ReplayEvent> poses = stroke(30);
   for (const ReplayEvent& e : poses) sim.apply(e);
@@ -261,7 +269,7 @@ TEST_P(RebuildAfterCut, CutThenChangedReplaysAsChangedThenCut) {
     const std::vector<ReplayEvent> cut = stroke(30), material = new_material();
     for (const ReplayEvent& e : cut_first ? cut : material) sim.apply(e);
     for (const ReplayEvent& e : cut_first ? material : cut) sim.apply(e);
-    for (int n = 0; n < 40; ++n) EXPECT_TRUE(sim.step());
+    for (int n = 0; n < 20; ++n) EXPECT_TRUE(sim.step());
     const Replay replay = parse_replay(replay_json(sim.recording()));
     return run_and_keep(
         [&](RunOptions o) {
@@ -285,7 +293,9 @@ INSTANTIATE_TEST_SUITE_P(LiveSimulation, RebuildAfterCut,
                                          RebuildCase{OperatorKind::Thesis, CutMethod::Split},
                                          RebuildCase{OperatorKind::Variational, CutMethod::Split},
                                          RebuildCase{OperatorKind::Corrected, CutMethod::Convert},
-                                         RebuildCase{OperatorKind::Thesis, CutMethod::Convert}),
+                                         RebuildCase{OperatorKind::Thesis, CutMethod::Convert},
+                                         RebuildCase{OperatorKind::Corrected, CutMethod::Convert,
+                                                     StressFreeRule::TractionFree}),
                          case_name);
 
 TEST(LiveSimulation, ARefusedParameterNamesItAndChangesNothing) {

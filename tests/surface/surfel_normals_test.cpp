@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 
 #include "sphcut/core/kernel.hpp"
 #include "sphcut/core/model.hpp"
@@ -43,7 +45,9 @@ TEST(SurfelNormals, BoxFacesEdgesAndCornersPointOutwardsAndTheInteriorHasNone) {
   // Two layers in, no neighbour is missing: the sum cancels.
   for (int z = 2; z <= 4; ++z) EXPECT_EQ(n[at(m, 3, 3, z)], Vec3::Zero()) << z;
   for (Index p = 0; p < m.particle_count(); ++p)
-    if (!has_state(m.kind[p])) EXPECT_EQ(n[p], Vec3::Zero()) << p;
+    if (!has_state(m.kind[p])) {
+      EXPECT_EQ(n[p], Vec3::Zero()) << p;
+    }
 }
 
 TEST(SurfelNormals, TheSurfaceFractionSeparatesFacesFromTheInterior) {
@@ -61,17 +65,18 @@ TEST(SurfelNormals, TheSurfaceFractionSeparatesFacesFromTheInterior) {
     sum += kernel.value(r.norm()) * r;
     scale += kernel.value(r.norm()) * r.norm();
   }
+  std::printf("face particle: |sum W r| / sum W |r| = %.3f\n", sum.norm() / scale);
   EXPECT_GT(sum.norm() / scale, 2 * surfel_surface_fraction);
 }
 
 TEST(SurfelNormals, ACutGivesItsTwoFacesOppositeNormals) {
-  // The pairs across the plane x = 1.75 (between columns 3 and 4) severed, as a split cut
-  // through the whole cube leaves them.
+  // The pairs across the plane x = 2 (between columns 3 and 4, at x = 1.75 and 2.25: the
+  // particles sit at the cell centres) severed, as a split cut through the cube leaves them.
   Model m = cube();
   for (Index a = 0; a < m.particle_count(); ++a)
     for (Index e = m.pairs.offsets[a]; e < m.pairs.offsets[a + 1]; ++e) {
       const Index b = m.pairs.neighbor[e];
-      if ((m.reference_position[a].x() < 1.75) != (m.reference_position[b].x() < 1.75))
+      if ((m.reference_position[a].x() < 2) != (m.reference_position[b].x() < 2))
         m.pairs.severed[e] = 1;
     }
   const std::vector<Vec3> n = surfel_normals(m, m.reference_position);

@@ -52,7 +52,9 @@ TEST(BladeMesh, IsASolidWedgeWithItsSharpEdgeOnTheCuttingSegment) {
   // Where the width is 0 (on the cutting segment) the thickness is 0: the edge is sharp.
   for (const Vec3f& x : mesh.blade.positions) {
     const Vec3f r = x - tip;
-    if (std::abs(r.dot(side)) < tol) EXPECT_LT(std::abs(r.dot(across)), tol) << r.transpose();
+    if (std::abs(r.dot(side)) < tol) {
+      EXPECT_LT(std::abs(r.dot(across)), tol) << r.transpose();
+    }
   }
   // Closed and consistently oriented outwards: the divergence theorem's volume equals the
   // wedge's: a triangular prism of cross-section width * thickness / 2 over the straight

@@ -69,8 +69,8 @@ TEST(ViewerSession, PanelValuesReachTheSimulationAndItsRecording) {
   s.set_gravity(Vec3(0, 0, -0.25));
   s.set_parameter(ReplayParameter::Dt, 0.005);
   s.set_method(CutMethod::Convert);
-  ASSERT_TRUE(eventually(s, [](const SimulationFrame& f) {
-    return f.method == CutMethod::Convert;  // the last event pushed
+  ASSERT_TRUE(eventually(s, [](const SimulationFrame& frame) {
+    return frame.method == CutMethod::Convert;  // the last event pushed
   }));
   const SimulationFrame& f = s.frame();
   EXPECT_EQ(f.material_parameters.youngs_modulus, 1.25);
@@ -90,7 +90,7 @@ TEST(ViewerSession, PanelValuesReachTheSimulationAndItsRecording) {
   EXPECT_EQ(r.events[6].method, CutMethod::Convert);
   // The simulation goes on where it was after saving.
   s.single_step();
-  ASSERT_TRUE(eventually(s, [](const SimulationFrame& f) { return f.step == 1; }));
+  ASSERT_TRUE(eventually(s, [](const SimulationFrame& frame) { return frame.step == 1; }));
   EXPECT_EQ(s.frame().dt, 0.005);
 }
 

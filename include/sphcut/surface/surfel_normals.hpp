@@ -11,7 +11,7 @@ struct Model;
 
 // The fraction of a particle's kernel-weighted neighbour distances, sum_b W |x_a - x_b|,
 // that |sum_b W (x_a - x_b)| must reach for the particle to count as a surface particle:
-// 0 inside a regular lattice (the neighbours cancel), 0.31 on a face of the undeformed
+// 0 inside a regular lattice (the neighbours cancel), 0.22 on a face of the undeformed
 // lattice with smoothing ratio 0.75, more at edges and corners (measured in the test).
 constexpr Real surfel_surface_fraction = 0.1;
 
