@@ -10,6 +10,7 @@
 #include <imgui_impl_opengl3.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -164,7 +165,11 @@ class Viewer {
       input.wheel = 0;
     }
     if (!io.WantCaptureKeyboard) {
-      auto key = [&](int k) { return glfwGetKey(window, k) == GLFW_PRESS; };
+      // Held, or pressed since the last frame (a tap shorter than a frame still counts).
+      auto key = [&](int k) {
+        return glfwGetKey(window, k) == GLFW_PRESS ||
+               std::find(input.pressed.begin(), input.pressed.end(), k) != input.pressed.end();
+      };
       const Real turn = 0.03;  // radians per frame held
       if (key(GLFW_KEY_W)) session_.push_blade(0.1 * dxl, forward);
       if (key(GLFW_KEY_S)) session_.push_blade(-0.1 * dxl, forward);

@@ -119,17 +119,18 @@ TEST(Viewer, KeysStepScreenshotRecordAndQuit) {
   EXPECT_GT(organ_fraction(shot), 0.03) << c.output;
   // M, M: at least one movie frame between the two presses.
   EXPECT_TRUE(fs::exists(dir / "movie" / "frame_00000.png")) << c.output;
-  // F2 saved the replay (and the exit saved it again, complete): three N steps while
-  // paused, then space ran it on; W held moved the blade, a pose a frame.
+  // F2 saved the replay while paused: the three steps of N N N and the poses of W (held,
+  // then tapped), a pose a frame.
+  const Replay f2 = load_replay(dir / "f2.replay.json");
+  EXPECT_EQ(f2.steps, 3) << c.output;
+  std::size_t poses = 0;
+  for (const ReplayEvent& e : f2.events) poses += e.kind == ReplayEventKind::Pose;
+  EXPECT_GE(poses, 1u) << c.output;
+  // Space ran it on; at exit the whole session was saved.
   EXPECT_NE(c.output.find("view: replay"), std::string::npos) << c.output;
   const Replay r = load_replay(dir / "keys.replay.json");
   EXPECT_GT(r.steps, 3) << c.output;
-  std::size_t poses = 0;
-  for (const ReplayEvent& e : r.events) poses += e.kind == ReplayEventKind::Pose;
-  EXPECT_GE(poses, 1u) << c.output;
-  // The three steps before any run: the first pose (W, after N N N) lies at step 3.
-  ASSERT_FALSE(r.events.empty());
-  EXPECT_EQ(r.events.front().step, 3) << c.output;
+  EXPECT_EQ(r.events.size(), f2.events.size()) << c.output;
 }
 
 TEST(Viewer, WithoutADisplayItExitsWithAMessage) {
