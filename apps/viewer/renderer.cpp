@@ -2,6 +2,7 @@
 
 #include <epoxy/gl.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -33,6 +34,7 @@ in vec3 eye_normal;
 in vec3 eye_position;
 uniform vec4 colour;
 uniform float lit;
+uniform float shine;
 out vec4 result;
 void main() {
   vec3 n = normalize(eye_normal);
@@ -41,7 +43,7 @@ void main() {
   vec3 l = normalize(v + vec3(0.3, 0.5, 0.0));
   float diffuse = max(dot(n, l), 0.0);
   float specular = pow(max(dot(n, normalize(l + v)), 0.0), 40.0);
-  vec3 c = colour.rgb * (0.25 + 0.75 * diffuse) + vec3(0.25 * specular);
+  vec3 c = colour.rgb * (0.25 + 0.75 * diffuse) + vec3(shine * specular);
   result = vec4(mix(colour.rgb, c, lit), colour.a);
 }
 )";
@@ -169,9 +171,11 @@ struct Renderer::Impl {
   }
 
   void triangles(const std::vector<float>& pos, const std::vector<float>& nor,
-                 const std::vector<unsigned>& index, const Vec3f& colour, float alpha, float lit) {
+                 const std::vector<unsigned>& index, const Vec3f& colour, float alpha, float lit,
+                 float shine = 0.25f) {
     if (index.empty()) return;
     glUseProgram(mesh_program);
+    glUniform1f(glGetUniformLocation(mesh_program, "shine"), shine);
     glUniform4f(glGetUniformLocation(mesh_program, "colour"), colour.x(), colour.y(), colour.z(),
                 alpha);
     glUniform1f(glGetUniformLocation(mesh_program, "lit"), lit);
@@ -182,12 +186,12 @@ struct Renderer::Impl {
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(index.size()), GL_UNSIGNED_INT, nullptr);
   }
 
-  void mesh(const LitMesh& m, const Vec3f& colour, float alpha, float lit) {
+  void mesh(const LitMesh& m, const Vec3f& colour, float alpha, float lit, float shine = 0.25f) {
     a.clear();
     b.clear();
     for (const Vec3f& x : m.positions) a.insert(a.end(), {x.x(), x.y(), x.z()});
     for (const Vec3f& n : m.normals) b.insert(b.end(), {n.x(), n.y(), n.z()});
-    triangles(a, b, m.indices, colour, alpha, lit);
+    triangles(a, b, m.indices, colour, alpha, lit, shine);
   }
 
   void points(const std::vector<float>& pos, const std::vector<float>& colour, float radius,
@@ -255,7 +259,9 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
   if (style.body == BodyStyle::Splats)
     // Discs of radius 0.75 dx (they overlap: the lattice's gaps close seen at any angle)
     // in the planes normal to the particles' surface normals.
-    r.mesh(surfel_splats(frame.positions, frame.normals, 0.75f * dx), organ_colour, 1.0f, 1.0f);
+    // No highlight: on a flat disc it would light the whole disc at once.
+    r.mesh(surfel_splats(frame.positions, frame.normals, 0.75f * dx), organ_colour, 1.0f, 1.0f,
+           0.0f);
   if (style.particles) {
     pos.clear();
     other.clear();
@@ -297,11 +303,18 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
   glDepthMask(GL_TRUE);
   glDisable(GL_BLEND);
   if (style.blade && frame.blade) {
-    // A solid blade whose flat faces the camera (its back away from the edge, across the
-    // view direction) and a darker handle.
+    // A solid blade and a darker handle. Its back trails the edge: opposite to the sweep of
+    // the last cut surface (the blade's last motion in the body). Before any cut it is
+    // turned a little from facing the camera, so that a flank and the back both show.
     const Vec3f edge = f3(frame.blade->edge);
-    const BladeMesh blade = blade_mesh(f3(frame.blade->tip), edge, edge.cross(camera.forward()),
-                                       static_cast<float>(style.blade_length));
+    const Vec3f facing = edge.cross(camera.forward());
+    Vec3f side = Eigen::AngleAxisf(0.6f, edge) * facing;
+    if (!frame.cuts.empty()) {
+      const Vec3f trailing = -f3(frame.cuts.back().sweep);
+      if ((trailing - edge.dot(trailing) * edge).norm() > 0.1f) side = trailing;
+    }
+    const BladeMesh blade =
+        blade_mesh(f3(frame.blade->tip), edge, side, static_cast<float>(style.blade_length));
     // Gold while it is in the body (not red: the tests count red pixels as the organ).
     const Vec3f steel = frame.blade_in_body ? Vec3f(0.95f, 0.85f, 0.3f) : Vec3f(0.8f, 0.82f, 0.86f);
     r.mesh(blade.blade, steel, 1.0f, 1.0f);
