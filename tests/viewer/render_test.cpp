@@ -46,8 +46,9 @@ TEST(Render, UnderXvfbAndWithSplatsAndParticles) {
     const double organ = organ_fraction(image);
     std::printf("%s: organ covers %.3f of the frame\n", style, organ);
     if (std::string(style) == "--body surface") surface = organ;
-    // Measured with Mesa llvmpipe: surface 0.183, splats (radius 0.75 dx) 0.200, spheres
-    // (radius 0.3 dx, material ones red by kind; the layers behind fill the gaps) 0.162.
+    // Measured with Mesa llvmpipe: surface 0.146, splats (surface particles, discs of
+    // radius 0.75 dx along their normals) 0.149, spheres (radius 0.3 dx, material ones red
+    // by kind; the layers behind fill the gaps) 0.121; the solid blade hides some of it.
     EXPECT_GT(organ, 0.03) << style;
     EXPECT_LT(organ, 0.5) << style;
     if (std::string(style) == "--body splats") {
