@@ -1,8 +1,10 @@
 #pragma once
 // Draws a SimulationFrame with OpenGL 3.3 core: the organ surface (shaded by its normals),
-// or surfel splats straight from the particles (thesis 7.1), the particles as shaded
-// sphere sprites coloured by speed or by kind, the cut surfaces and the blade. Needs a
-// current context; draws into the bound framebuffer.
+// or surfel splats straight from the particles (thesis 7.1; discs along the frame's
+// estimated surface normals, surfel_splats.hpp), the particles as sphere impostors (point
+// sprites with a per-fragment normal and depth) coloured by speed or by kind, the cut
+// surfaces and the blade as a solid (blade_mesh.hpp). Needs a current context; draws into
+// the bound framebuffer.
 #include <cstdint>
 #include <vector>
 
