@@ -198,7 +198,9 @@ class RebuildAfterCut : public testing::TestWithParam<RebuildCase> {
   std::string scene_text() const {
     nlohmann::json j = nlohmann::json::parse(default_scene_json());
     j.erase("cutting");
+    j.erase("surface");  // the particles are compared, not the organ surface
     j["time"]["steps"] = 20;
+    j["output"]["interval"] = 0;  // the first and last frames only
     const OperatorKind k = GetParam().operator_kind;
     j["operator"] = k == OperatorKind::Corrected ? "corrected"
                     : k == OperatorKind::Thesis  ? "thesis"
@@ -269,8 +271,9 @@ TEST_P(RebuildAfterCut, CutThenChangedReplaysAsChangedThenCut) {
     const std::vector<ReplayEvent> cut = stroke(30), material = new_material();
     for (const ReplayEvent& e : cut_first ? cut : material) sim.apply(e);
     for (const ReplayEvent& e : cut_first ? material : cut) sim.apply(e);
-    for (int n = 0; n < 20; ++n) EXPECT_TRUE(sim.step());
-    const Replay replay = parse_replay(replay_json(sim.recording()));
+    Replay recording = sim.recording();
+    recording.steps = 20;  // the replay steps; the session itself need not
+    const Replay replay = parse_replay(replay_json(recording));
     return run_and_keep(
         [&](RunOptions o) {
           o.force = true;
