@@ -2,10 +2,14 @@
 
 #include <epoxy/gl.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+
+#include "blade_mesh.hpp"
+#include "surfel_splats.hpp"
 
 namespace sphcut::viewer {
 namespace {
@@ -30,6 +34,7 @@ in vec3 eye_normal;
 in vec3 eye_position;
 uniform vec4 colour;
 uniform float lit;
+uniform float shine;
 out vec4 result;
 void main() {
   vec3 n = normalize(eye_normal);
@@ -38,11 +43,15 @@ void main() {
   vec3 l = normalize(v + vec3(0.3, 0.5, 0.0));
   float diffuse = max(dot(n, l), 0.0);
   float specular = pow(max(dot(n, normalize(l + v)), 0.0), 40.0);
-  vec3 c = colour.rgb * (0.25 + 0.75 * diffuse) + vec3(0.25 * specular);
+  vec3 c = colour.rgb * (0.25 + 0.75 * diffuse) + vec3(shine * specular);
   result = vec4(mix(colour.rgb, c, lit), colour.a);
 }
 )";
-// Sphere sprites: points of a world-space radius, shaded as spheres.
+// Spheres as point-sprite impostors: each point covers its sphere's projection; the
+// fragment shader finds the sphere's surface under each pixel, lights it by its normal as
+// the meshes are lit, and writes its depth, so that spheres intersect each other and the
+// meshes as solid spheres would. (The sprite is the orthographic silhouette, a fair
+// approximation for spheres far smaller than their distance to the eye.)
 const char* point_vertex = R"(#version 330 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 colour_in;
@@ -51,8 +60,10 @@ uniform mat4 projection;
 uniform float radius;
 uniform float pixels_per_unit;
 out vec3 point_colour;
+out vec3 eye_centre;
 void main() {
   vec4 p = view * vec4(position, 1.0);
+  eye_centre = p.xyz;
   gl_Position = projection * p;
   gl_PointSize = max(2.0 * radius * pixels_per_unit / max(-p.z, 1e-4), 1.0);
   point_colour = colour_in;
@@ -60,14 +71,23 @@ void main() {
 )";
 const char* point_fragment = R"(#version 330 core
 in vec3 point_colour;
+in vec3 eye_centre;
+uniform mat4 projection;
+uniform float radius;
 out vec4 result;
 void main() {
   vec2 d = 2.0 * gl_PointCoord - vec2(1.0);
   float r2 = dot(d, d);
   if (r2 > 1.0) discard;
-  vec3 n = vec3(d.x, -d.y, sqrt(1.0 - r2));
-  float diffuse = max(dot(n, normalize(vec3(0.3, 0.5, 1.0))), 0.0);
-  result = vec4(point_colour * (0.3 + 0.7 * diffuse), 1.0);
+  vec3 n = vec3(d.x, -d.y, sqrt(1.0 - r2));  // eye space (gl_PointCoord's y points down)
+  vec3 eye_position = eye_centre + radius * n;
+  vec4 clip = projection * vec4(eye_position, 1.0);
+  gl_FragDepth = 0.5 * clip.z / clip.w + 0.5;  // the default depth range [0, 1]
+  vec3 v = normalize(-eye_position);
+  vec3 l = normalize(v + vec3(0.3, 0.5, 0.0));
+  float diffuse = max(dot(n, l), 0.0);
+  float specular = pow(max(dot(n, normalize(l + v)), 0.0), 40.0);
+  result = vec4(point_colour * (0.25 + 0.75 * diffuse) + vec3(0.25 * specular), 1.0);
 }
 )";
 
@@ -151,9 +171,11 @@ struct Renderer::Impl {
   }
 
   void triangles(const std::vector<float>& pos, const std::vector<float>& nor,
-                 const std::vector<unsigned>& index, const Vec3f& colour, float alpha, float lit) {
+                 const std::vector<unsigned>& index, const Vec3f& colour, float alpha, float lit,
+                 float shine = 0.25f) {
     if (index.empty()) return;
     glUseProgram(mesh_program);
+    glUniform1f(glGetUniformLocation(mesh_program, "shine"), shine);
     glUniform4f(glGetUniformLocation(mesh_program, "colour"), colour.x(), colour.y(), colour.z(),
                 alpha);
     glUniform1f(glGetUniformLocation(mesh_program, "lit"), lit);
@@ -162,6 +184,14 @@ struct Renderer::Impl {
     glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(index.size() * sizeof(unsigned)),
                  index.data(), GL_STREAM_DRAW);
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(index.size()), GL_UNSIGNED_INT, nullptr);
+  }
+
+  void mesh(const LitMesh& m, const Vec3f& colour, float alpha, float lit, float shine = 0.25f) {
+    a.clear();
+    b.clear();
+    for (const Vec3f& x : m.positions) a.insert(a.end(), {x.x(), x.y(), x.z()});
+    for (const Vec3f& n : m.normals) b.insert(b.end(), {n.x(), n.y(), n.z()});
+    triangles(a, b, m.indices, colour, alpha, lit, shine);
   }
 
   void points(const std::vector<float>& pos, const std::vector<float>& colour, float radius,
@@ -226,27 +256,29 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
       idx.insert(idx.end(), {unsigned(t[0]), unsigned(t[1]), unsigned(t[2])});
     r.triangles(pos, other, idx, organ_colour, 1.0f, 1.0f);
   }
-  const bool splats = style.body == BodyStyle::Splats;
-  if (splats || style.particles) {
+  if (style.body == BodyStyle::Splats)
+    // Discs of radius 0.75 dx (they overlap: the lattice's gaps close seen at any angle)
+    // in the planes normal to the particles' surface normals.
+    // No highlight: on a flat disc it would light the whole disc at once.
+    r.mesh(surfel_splats(frame.positions, frame.normals, 0.75f * dx), organ_colour, 1.0f, 1.0f,
+           0.0f);
+  if (style.particles) {
     pos.clear();
     other.clear();
     Real top = style.speed_scale;
     if (top <= 0)
       for (std::size_t p = 0; p < frame.kind.size(); ++p) top = std::max(top, frame.speed[p]);
     for (std::size_t p = 0; p < frame.kind.size(); ++p) {
-      const bool ghost = frame.kind[p] == ParticleKind::Ghost;
-      if (ghost && !(style.particles && style.ghosts)) continue;
+      if (frame.kind[p] == ParticleKind::Ghost && !style.ghosts) continue;
       const Vec3& x = frame.positions[p];
       pos.insert(pos.end(), {float(x.x()), float(x.y()), float(x.z())});
-      Vec3f c = organ_colour;
-      if (style.particles)
-        c = style.colour == ParticleColour::Kind ? kind_colour(frame.kind[p])
-                                                 : speed_colour(top > 0 ? frame.speed[p] / top : 0);
+      const Vec3f c = style.colour == ParticleColour::Kind
+                          ? kind_colour(frame.kind[p])
+                          : speed_colour(top > 0 ? frame.speed[p] / top : 0);
       other.insert(other.end(), {c.x(), c.y(), c.z()});
     }
-    // Splats overlap (radius 0.75 dx closes the gaps of the lattice seen at any angle);
-    // particles as spheres are smaller, so that they read as separate.
-    r.points(pos, other, (splats ? 0.75f : 0.3f) * dx, pixels_per_unit);
+    // Smaller than the spacing, so that they read as separate spheres.
+    r.points(pos, other, 0.3f * dx, pixels_per_unit);
   }
   // Translucent things last: cut surfaces, then the blade.
   glEnable(GL_BLEND);
@@ -271,30 +303,22 @@ void Renderer::draw(const SimulationFrame& frame, const OrbitCamera& camera,
   glDepthMask(GL_TRUE);
   glDisable(GL_BLEND);
   if (style.blade && frame.blade) {
-    // The edge as a thin blade: a quad from the tip along the edge, widened away from it in
-    // the direction the camera sees best, and a darker handle beyond it.
-    const Vec3f tip = f3(frame.blade->tip), edge = f3(frame.blade->edge);
-    Vec3f side = edge.cross(camera.forward());
-    if (side.norm() < 1e-3f) side = edge.unitOrthogonal();
-    side.normalize();
-    const float length = static_cast<float>(style.blade_length);
-    const float w = 0.12f * length;
-    const Vec3f end = tip + length * edge;
-    const Vec3f n = edge.cross(side).normalized();
-    pos.clear();
-    other.clear();
-    idx = {0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7};
-    for (const Vec3f& x : {tip, end, Vec3f(end + w * side), Vec3f(tip + 0.3f * w * side), end,
-                           Vec3f(end + 0.4f * length * edge),
-                           Vec3f(end + 0.4f * length * edge + w * side), Vec3f(end + w * side)}) {
-      pos.insert(pos.end(), {x.x(), x.y(), x.z()});
-      other.insert(other.end(), {n.x(), n.y(), n.z()});
+    // A solid blade and a darker handle. Its back trails the edge: opposite to the sweep of
+    // the last cut surface (the blade's last motion in the body). Before any cut it is
+    // turned a little from facing the camera, so that a flank and the back both show.
+    const Vec3f edge = f3(frame.blade->edge);
+    const Vec3f facing = edge.cross(camera.forward());
+    Vec3f side = Eigen::AngleAxisf(0.6f, edge) * facing;
+    if (!frame.cuts.empty()) {
+      const Vec3f trailing = -f3(frame.cuts.back().sweep);
+      if ((trailing - edge.dot(trailing) * edge).norm() > 0.1f) side = trailing;
     }
+    const BladeMesh blade =
+        blade_mesh(f3(frame.blade->tip), edge, side, static_cast<float>(style.blade_length));
     // Gold while it is in the body (not red: the tests count red pixels as the organ).
     const Vec3f steel = frame.blade_in_body ? Vec3f(0.95f, 0.85f, 0.3f) : Vec3f(0.8f, 0.82f, 0.86f);
-    r.triangles(pos, other, {0, 1, 2, 0, 2, 3}, steel, 1.0f, 1.0f);
-    std::vector<unsigned> handle = {4, 5, 6, 4, 6, 7};
-    r.triangles(pos, other, handle, Vec3f(0.25f, 0.3f, 0.5f), 1.0f, 1.0f);
+    r.mesh(blade.blade, steel, 1.0f, 1.0f);
+    r.mesh(blade.handle, Vec3f(0.25f, 0.3f, 0.5f), 1.0f, 1.0f);
   }
   glBindVertexArray(0);
   glUseProgram(0);

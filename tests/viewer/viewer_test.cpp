@@ -102,6 +102,37 @@ TEST(Viewer, MouseDragsTheBladeThroughTheBody) {
   EXPECT_NE(c.output.find("drag_blade: Esc closed the viewer"), std::string::npos) << c.output;
 }
 
+TEST(Viewer, KeysStepScreenshotRecordAndQuit) {
+  if (run_command("command -v xdotool").status != 0) GTEST_SKIP() << "xdotool is not installed";
+  const fs::path dir = fs::temp_directory_path() / "sphcut_viewer_keys";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string scene = std::string(SPHCUT_SOURCE_DIR) + "/scenes/thesis_prestretch.json";
+  const Command c =
+      run_command("timeout 120 " + std::string(SPHCUT_SOURCE_DIR) + "/tests/viewer/press_keys.sh " +
+                  cli() + " " + scene + " " + dir.string());
+  ASSERT_EQ(c.status, 0) << c.output;
+  EXPECT_NE(c.output.find("press_keys: Esc closed the viewer"), std::string::npos) << c.output;
+  // P: a screenshot of the window's size in the working directory.
+  const Image shot = read_png(dir / "screenshot_000.png");
+  EXPECT_EQ(shot.width, 640) << c.output;
+  EXPECT_GT(organ_fraction(shot), 0.03) << c.output;
+  // M, M: at least one movie frame between the two presses.
+  EXPECT_TRUE(fs::exists(dir / "movie" / "frame_00000.png")) << c.output;
+  // F2 saved the replay while paused: the three steps of N N N and the poses of W (held,
+  // then tapped), a pose a frame.
+  const Replay f2 = load_replay(dir / "f2.replay.json");
+  EXPECT_EQ(f2.steps, 3) << c.output;
+  std::size_t poses = 0;
+  for (const ReplayEvent& e : f2.events) poses += e.kind == ReplayEventKind::Pose;
+  EXPECT_GE(poses, 1u) << c.output;
+  // Space ran it on; at exit the whole session was saved.
+  EXPECT_NE(c.output.find("view: replay"), std::string::npos) << c.output;
+  const Replay r = load_replay(dir / "keys.replay.json");
+  EXPECT_GT(r.steps, 3) << c.output;
+  EXPECT_EQ(r.events.size(), f2.events.size()) << c.output;
+}
+
 TEST(Viewer, WithoutADisplayItExitsWithAMessage) {
   const Command c = run_command("env -u DISPLAY -u WAYLAND_DISPLAY " + cli() + " view");
   EXPECT_EQ(c.status, 5) << c.output;
