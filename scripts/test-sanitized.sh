@@ -50,12 +50,11 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 slow='^(VtkOutput\.WritesHundredThousandParticlesQuickly|UniaxialStretch\.VariationalOperatorGivesAxialAndLateralStrain|WaveSpeed\.VariationalOperatorAtSixCellPulse)$'
 exclude=()
 [[ "${SPHCUT_SANITIZE_ALL:-0}" == 1 ]] || exclude=(-E "${slow}")
-# The viewer's tests (label "gl") are left out too; the Release run of scripts/test.sh runs
-# all eight. Checked on this machine: sanitized, the four that draw with `view` or with
-# `render` on EGL fail for no bug of ours: `view` on UBSan's "index 53 out of bounds" in
-# Dear ImGui's bundled GL loader (/usr/include/imgui/backends/imgui_impl_opengl3_loader.h
-# line 751, Debian's libimgui-dev 1.86), `render` without a display on a LeakSanitizer
-# report of 112 bytes in 2 allocations made inside the uninstrumented Mesa/EGL stack (no
-# frame of sphcut on it). The replay, live-simulation and simulation-thread tests, which
-# have no GL, stay in here.
-exec ctest --test-dir build-sanitize --output-on-failure -j2 -LE 'install|gl' "${exclude[@]}" "$@"
+# The viewer's tests (label "gl") run here too, under Xvfb, except the two that drive the
+# window with xdotool (label "interactive"): their input is timed against a viewer drawing tens
+# of frames per second, and sanitized it draws one every few seconds, so the clicks and keys
+# fall between frames. What they exercise (view's frame loop, its replay recording, the
+# blade's contact) runs here through Viewer.PlaysAReplayToItsEnd..., Viewer.ItsRecording...
+# and the ViewerSession tests. See tests/viewer/CMakeLists.txt for the one GL test that runs
+# without LeakSanitizer (Mesa's driver unloaded at eglTerminate) and why.
+exec ctest --test-dir build-sanitize --output-on-failure -j2 -LE 'install|interactive' "${exclude[@]}" "$@"

@@ -133,6 +133,9 @@ GlContext::~GlContext() {
     eglMakeCurrent(egl_display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     eglDestroyContext(egl_display_, egl_context_);
     eglTerminate(egl_display_);
+    // eglTerminate leaves this thread's EGL state (Mesa's and libglvnd's, 56 bytes each)
+    // allocated until the thread releases it; LeakSanitizer reports it otherwise.
+    eglReleaseThread();
   }
 }
 

@@ -1,8 +1,7 @@
 # The viewer's tests: the CLI's `view` and `render` run as a user runs them, under Xvfb
 # with Mesa's software OpenGL (llvmpipe), or with no display at all. Each test is its own
 # CTest entry wrapped in `xvfb-run -a` (a private X server on a free display number), and
-# labelled "gl" so that a run can leave them out (ctest -LE gl; scripts/test-sanitized.sh
-# does, see there).
+# labelled "gl" so that a run can leave them out (ctest -LE gl).
 # The viewer without its window: the blade's and the splats' geometry, the panel's and the
 # keys' actions on a running simulation (viewer_session.hpp). Plain C++, no GL, no display.
 set(SPHCUT_VIEWER_DIR ${PROJECT_SOURCE_DIR}/apps/viewer)
@@ -43,3 +42,18 @@ foreach(test IN ITEMS
                                 $<TARGET_FILE:sphcut_viewer_tests> --gtest_filter=${test})
   set_tests_properties(${test} PROPERTIES LABELS gl TIMEOUT 300 ENVIRONMENT "TMPDIR=${SPHCUT_TEST_TMPDIR}")
 endforeach()
+# Under the sanitizers (scripts/test-sanitized.sh runs these too), the three tests that render
+# on EGL without a display go without LeakSanitizer: there eglTerminate dlcloses Mesa's driver
+# (swrast_dri.so), whose globals still point to 112 bytes of its own heap, so LSan sees them
+# as lost; with the driver kept loaded (LD_PRELOAD) nothing leaks. The renderer's own code
+# stays under LSan through Render.UnderXvfbAndWithSplatsAndParticles and the viewer tests.
+if(SPHCUT_SANITIZE)
+  set_tests_properties(Render.WritesFramesOffscreenWithoutADisplay Render.Mp4WritesTheFramesAsAMovie
+                       Render.Mp4WithoutFfmpegSaysSoAndKeepsTheFrames PROPERTIES ENVIRONMENT
+    "TMPDIR=${SPHCUT_TEST_TMPDIR};ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+endif()
+# The two tests that type and drag with xdotool are timed against a viewer drawing at tens of
+# frames per second; they are labelled "interactive" so that the sanitized run, where the
+# viewer draws a frame every few seconds, can leave them out (scripts/test-sanitized.sh).
+set_tests_properties(Viewer.MouseDragsTheBladeThroughTheBody Viewer.KeysStepScreenshotRecordAndQuit
+                     PROPERTIES LABELS "gl;interactive")
