@@ -100,9 +100,11 @@ std::vector<Index> rows_with_state(const Model& model) {
 }  // namespace
 
 CompiledOperator compile_operator(const Model& model) {
-  if (model.spec.operator_kind == OperatorKind::Variational)
-    return compile_variational_operator(model);
-  return compile_strong_rows(model, rows_with_state(model));
+  CompiledOperator op = model.spec.operator_kind == OperatorKind::Variational
+                            ? compile_variational_operator(model)
+                            : compile_strong_rows(model, rows_with_state(model));
+  op.stencil = derive_shared_stencil(op);
+  return op;
 }
 
 CompiledOperator compile_operator_rows(const Model& model, const std::vector<Index>& rows) {
@@ -146,6 +148,10 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
                  const std::vector<ParticleKind>& kind) {
   // A cut only removes couplings, so the rows shrink: compact in place, moving only the
   // entries after the first changed row instead of copying the whole operator.
+  // The stencil class: kept rows keep theirs, patch rows are compared again.
+  SharedStencil& stencil = op.stencil;
+  const bool track = stencil.describes(op.row_count());
+  if (!track) stencil.shared.clear();
   if (const std::optional<std::vector<Index>> plan = in_place_plan(op, patch, kind)) {
     Index first = 0;
     while (first < op.row_count() && (*plan)[first] < 0 && has_state(kind[op.rows[first]])) ++first;
@@ -171,6 +177,9 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
         std::copy(op.blocks.begin() + begin, op.blocks.begin() + end, op.blocks.begin() + write);
         write += end - begin;
       }
+      if (track)  // write_row <= r: the flag of row r is read before anything overwrites it
+        stencil.shared[write_row] =
+            from >= 0 ? (row_matches(stencil, patch, from) ? 1 : 0) : stencil.shared[r];
       op.rows[write_row] = particle;
       op.constant[write_row] = constant;
       op.offsets[write_row + 1] = write;
@@ -181,11 +190,20 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
     op.offsets.resize(write_row + 1);
     op.columns.resize(write);
     op.blocks.resize(write);
+    if (track) {
+      stencil.shared.resize(write_row);
+      stencil.shared_rows =
+          static_cast<Index>(std::count(stencil.shared.begin(), stencil.shared.end(), 1));
+    }
     return;
   }
   CompiledOperator out;
   out.offsets.push_back(0);
-  auto append = [&out](const CompiledOperator& from, Index r) {
+  std::vector<std::uint8_t> shared;
+  auto append = [&out, &shared, &op, &stencil, track](const CompiledOperator& from, Index r) {
+    if (track)
+      shared.push_back(&from == &op ? stencil.shared[r]
+                                    : static_cast<std::uint8_t>(row_matches(stencil, from, r)));
     out.rows.push_back(from.rows[r]);
     out.columns.insert(out.columns.end(), from.columns.begin() + from.offsets[r],
                        from.columns.begin() + from.offsets[r + 1]);
@@ -206,6 +224,12 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
     }
   }
   while (p < patch.row_count()) append(patch, p++);
+  if (track) {
+    out.stencil.offset = std::move(stencil.offset);
+    out.stencil.block = std::move(stencil.block);
+    out.stencil.shared_rows = static_cast<Index>(std::count(shared.begin(), shared.end(), 1));
+    out.stencil.shared = std::move(shared);
+  }
   op = std::move(out);
 }
 

@@ -4,8 +4,8 @@
 
 namespace sphcut {
 
-void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
-           bool with_constant) {
+void apply_reference(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+                     bool with_constant) {
   const Index rows = op.row_count();
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
@@ -13,6 +13,33 @@ void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<V
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
       sum += op.blocks[e] * w[op.columns[e]];
     out[op.rows[r]] = sum;
+  }
+}
+
+void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+           bool with_constant) {
+  const Index rows = op.row_count();
+  const SharedStencil& stencil = op.stencil;
+  if (!stencil.describes(rows) || stencil.shared_rows == 0) {
+    apply_reference(op, w, out, with_constant);
+    return;
+  }
+  const Index length = static_cast<Index>(stencil.offset.size());
+  const Index* offset = stencil.offset.data();
+  const Mat3* block = stencil.block.data();
+  const std::uint8_t* shared = stencil.shared.data();
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
+  for (Index r = 0; r < rows; ++r) {
+    const Index p = op.rows[r];
+    Vec3 sum = with_constant ? op.constant[r] : Vec3::Zero();
+    if (shared[r]) {
+      const Vec3* wp = w.data() + p;
+      for (Index s = 0; s < length; ++s) sum += block[s] * wp[offset[s]];
+    } else {
+      for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+        sum += op.blocks[e] * w[op.columns[e]];
+    }
+    out[p] = sum;
   }
 }
 
@@ -30,7 +57,7 @@ Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count) {
 std::size_t CompiledOperator::memory_bytes() const {
   return rows.capacity() * sizeof(Index) + offsets.capacity() * sizeof(Index) +
          columns.capacity() * sizeof(Index) + blocks.capacity() * sizeof(Mat3) +
-         constant.capacity() * sizeof(Vec3);
+         constant.capacity() * sizeof(Vec3) + stencil.memory_bytes();
 }
 
 }  // namespace sphcut

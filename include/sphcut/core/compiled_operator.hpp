@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "sphcut/core/shared_stencil.hpp"
 #include "sphcut/core/types.hpp"
 
 namespace sphcut {
@@ -15,6 +16,10 @@ struct CompiledOperator {
   std::vector<Index> columns;  // (entries) particle index k
   std::vector<Mat3> blocks;    // (entries) K_ak
   std::vector<Vec3> constant;  // (rows) c_a
+  // Derived from the arrays above by compile_operator and kept up to date by splice_rows:
+  // the rows that are bitwise the lattice's common stencil (shared_stencil.hpp). Ignored
+  // when it does not describe this many rows (an operator assembled by hand).
+  SharedStencil stencil;
 
   Index row_count() const { return static_cast<Index>(rows.size()); }
   std::size_t memory_bytes() const;
@@ -25,7 +30,13 @@ struct CompiledOperator {
 Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count);
 
 // out[rows[r]] = sum K w + (with_constant ? c : 0) for every row; other entries untouched.
+// Shared rows read the stencil's blocks; the result is bit for bit apply_reference's (the
+// same products summed in the same order), for any number of threads.
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
            bool with_constant = true);
+
+// The same from the per-row blocks alone (the stencil ignored): the reference path.
+void apply_reference(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+                     bool with_constant = true);
 
 }  // namespace sphcut

@@ -1,0 +1,83 @@
+#include "sphcut/core/shared_stencil.hpp"
+
+#include <cstring>
+#include <unordered_map>
+
+#include "sphcut/core/compiled_operator.hpp"
+#include "sphcut/core/parallel.hpp"
+
+namespace sphcut {
+namespace {
+
+// 64-bit FNV-1a over the row's length, column offsets and block bits.
+std::uint64_t row_hash(const CompiledOperator& op, Index r) {
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const void* data, std::size_t bytes) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < bytes; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  };
+  const Index length = op.offsets[r + 1] - op.offsets[r];
+  mix(&length, sizeof length);
+  for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
+    const Index offset = op.columns[e] - op.rows[r];
+    mix(&offset, sizeof offset);
+    mix(op.blocks[e].data(), sizeof(Mat3));
+  }
+  return h;
+}
+
+}  // namespace
+
+std::size_t SharedStencil::memory_bytes() const {
+  return offset.capacity() * sizeof(Index) + block.capacity() * sizeof(Mat3) +
+         shared.capacity() * sizeof(std::uint8_t);
+}
+
+bool row_matches(const SharedStencil& stencil, const CompiledOperator& op, Index r) {
+  const Index begin = op.offsets[r];
+  const Index length = op.offsets[r + 1] - begin;
+  if (stencil.offset.empty() || length != static_cast<Index>(stencil.offset.size())) return false;
+  for (Index s = 0; s < length; ++s)
+    if (op.columns[begin + s] - op.rows[r] != stencil.offset[s]) return false;
+  return std::memcmp(op.blocks.data() + begin, stencil.block.data(),
+                     static_cast<std::size_t>(length) * sizeof(Mat3)) == 0;
+}
+
+SharedStencil derive_shared_stencil(const CompiledOperator& op) {
+  const Index rows = op.row_count();
+  SharedStencil stencil;
+  stencil.shared.assign(rows, 0);
+  if (rows < 2) return stencil;
+
+  std::vector<std::uint64_t> hash(rows);
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
+  for (Index r = 0; r < rows; ++r) hash[r] = row_hash(op, r);
+
+  // The most frequent hash; among equally frequent ones the one met first (deterministic).
+  std::unordered_map<std::uint64_t, Index> count;
+  count.reserve(static_cast<std::size_t>(rows));
+  for (Index r = 0; r < rows; ++r) ++count[hash[r]];
+  Index best = -1, best_count = 1;
+  for (Index r = 0; r < rows; ++r) {
+    const Index c = count[hash[r]];
+    if (c > best_count) best = r, best_count = c;
+  }
+  if (best < 0) return stencil;
+
+  for (Index e = op.offsets[best]; e < op.offsets[best + 1]; ++e) {
+    stencil.offset.push_back(op.columns[e] - op.rows[best]);
+    stencil.block.push_back(op.blocks[e]);
+  }
+  // A hash collision cannot make a row shared: each candidate is compared bitwise.
+  Index shared = 0;
+#pragma omp parallel for schedule(static) reduction(+ : shared) if (rows > parallel_threshold)
+  for (Index r = 0; r < rows; ++r) {
+    const bool match = hash[r] == hash[best] && row_matches(stencil, op, r);
+    stencil.shared[r] = match ? 1 : 0;
+    shared += match ? 1 : 0;
+  }
+  stencil.shared_rows = shared;
+  return stencil;
+}
+
+}  // namespace sphcut
