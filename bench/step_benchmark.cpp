@@ -10,6 +10,7 @@
 //   bytes_per_particle  (model.memory_bytes() + state) / material particles
 //   blocks_per_row   average 3x3 blocks per row of the compiled operator
 //   shared_rows      fraction of the rows that are bitwise the common stencil
+//   stencil_entries  blocks in that stencil
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -96,6 +97,8 @@ void BM_Step(benchmark::State& bench) {
   bench.counters["bytes_per_particle"] = benchmark::Counter(bytes / material);
   bench.counters["blocks_per_row"] =
       benchmark::Counter(static_cast<double>(model.op.columns.size()) / rows);
+  bench.counters["stencil_entries"] =
+      benchmark::Counter(static_cast<double>(model.op.stencil.offset.size()));
   bench.counters["shared_rows"] =
       benchmark::Counter(static_cast<double>(model.op.stencil.shared_rows) / rows);
 }
