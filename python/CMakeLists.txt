@@ -17,6 +17,7 @@ pybind11_add_module(sphcut_python MODULE NO_EXTRAS
   errors.cpp
   scene.cpp
   model_state.cpp
+  solver.cpp
   cutting.cpp
   surface.cpp
   io.cpp

@@ -34,6 +34,7 @@ struct PyScene {
 
 void bind_errors(py::module_& m);
 void bind_scene(py::module_& m);
+void bind_solver(py::module_& m);  // before bind_model_state, whose types use it
 void bind_model_state(py::module_& m);
 void bind_cutting(py::module_& m);
 void bind_surface(py::module_& m);

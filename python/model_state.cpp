@@ -133,7 +133,9 @@ void bind_model_state(py::module_& m) {
            py::arg("kind") = IntegratorKind::Beeman, py::arg("startup") = StartupKind::EulerCromer,
            "Integrator settings (default: Beeman started with one Euler-Cromer step).")
       .def_readwrite("kind", &IntegratorSettings::kind, "IntegratorKind.")
-      .def_readwrite("startup", &IntegratorSettings::startup, "StartupKind.");
+      .def_readwrite("startup", &IntegratorSettings::startup, "StartupKind.")
+      .def_readwrite("solver", &IntegratorSettings::solver,
+                     "SolverSettings of the implicit integrators (time.solver).");
 
   py::class_<Material>(m, "Material", "Linear viscoelastic material (Hooke + Kelvin-Voigt).")
       .def(py::init<>(), "The thesis material: E = 0.7, nu = 0.3, T = 0.2, rho = 1.")
@@ -305,6 +307,8 @@ call mark_topology_change() for the same. Ghost entries stay zero.)");
       .def_readonly("acceleration_valid", &State::acceleration_valid,
                     "Whether `acceleration` belongs to the current d, u and operator.")
       .def_readonly("history", &State::history, "Steps of acceleration history (Beeman needs 1).")
+      .def_readonly("solve", &State::solve,
+                    "SolveReport of the latest implicit step (iterations, residual, ...).")
       .def_property_readonly(
           "particle_count", [](const State& s) { return s.displacement.size(); },
           "Particles the arrays span.")

@@ -28,6 +28,7 @@ RunError and CheckpointError (RuntimeErrors) for refused runs and unusable check
   m.attr("__version__") = "0.1.0";
   // In dependency order, so that every signature names the Python classes of its types.
   bind_errors(m);
+  bind_solver(m);
   bind_model_state(m);
   bind_cutting(m);
   bind_surface(m);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "sphcut/core/implicit_integrator.hpp"
 #include "sphcut/core/model.hpp"
 
 namespace sphcut {
@@ -121,9 +122,22 @@ void step_with_clamps(const Model& model, const std::vector<Clamp>& clamps, Stat
     for (const Clamp& c : clamps)
       for (Index p : c.particles) held[static_cast<std::size_t>(p)] = 1;
     ws.active.clear();
-    for (Index p : model.op.rows)
-      if (!held[static_cast<std::size_t>(p)]) ws.active.push_back(p);
+    ws.held_rows.clear();
+    for (Index r = 0; r < model.op.row_count(); ++r) {
+      const Index p = model.op.rows[r];
+      if (!held[static_cast<std::size_t>(p)])
+        ws.active.push_back(p);
+      else
+        ws.held_rows.push_back(r);
+    }
+    // Only particles with state (rows): a clamped particle converted by a cut is not held.
+    ws.held.assign(held.size(), 0);
+    for (Index r : ws.held_rows) ws.held[static_cast<std::size_t>(model.op.rows[r])] = 1;
     ws.valid = true;
+  }
+  if (is_implicit(settings.kind)) {
+    implicit_step_with_clamps(model, clamps, ws, state, dt, settings);
+    return;
   }
   std::vector<Vec3>& work = state.work;
   const AccelerationFunction acceleration =

@@ -1,13 +1,70 @@
 #include "sphcut/core/krylov_solver.hpp"
 
+#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/LU>
+#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
 
 #include "sphcut/core/parallel.hpp"
 
 namespace sphcut {
+
+// A factorisation of I - beta K over the free rows at the time it was computed, with the
+// particle of each block of unknowns.
+struct SparseFactor {
+  using Matrix = Eigen::SparseMatrix<Real>;
+  PreconditionerKind kind = PreconditionerKind::Cholesky;
+  Real beta = 0;
+  std::vector<Index> slot;  // (particles then) block of unknowns of the particle, -1: none
+  Index blocks = 0;
+  Eigen::SimplicialLLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> cholesky;
+  Eigen::IncompleteCholesky<Real, Eigen::Lower, Eigen::AMDOrdering<int>> incomplete;
+};
+
 namespace {
+
+bool is_fixed(const KrylovWorkspace& w, Index i) {
+  return !w.fixed.empty() && w.fixed[static_cast<std::size_t>(i)] != 0;
+}
+
+// Null when the factorisation fails (the matrix not positive definite in round-off).
+std::shared_ptr<const SparseFactor> factorise(const CompiledOperator& op, Index particle_count,
+                                              Real beta, const KrylovWorkspace& w,
+                                              PreconditionerKind kind) {
+  auto f = std::make_shared<SparseFactor>();
+  f->kind = kind;
+  f->beta = beta;
+  f->slot.assign(static_cast<std::size_t>(particle_count), -1);
+  for (Index r = 0; r < op.row_count(); ++r)
+    if (!is_fixed(w, op.rows[r])) f->slot[static_cast<std::size_t>(op.rows[r])] = f->blocks++;
+  std::vector<Eigen::Triplet<Real>> entries;
+  entries.reserve(op.columns.size() * 6);  // the lower triangle and the diagonal blocks
+  for (Index r = 0; r < op.row_count(); ++r) {
+    const Index a = f->slot[static_cast<std::size_t>(op.rows[r])];
+    if (a < 0) continue;
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
+      const Index col = op.columns[e];
+      const Index b = col < particle_count ? f->slot[static_cast<std::size_t>(col)] : -1;
+      if (b < 0 || b > a) continue;  // a fixed column (its value is in the right-hand side)
+      Mat3 block = -beta * op.blocks[e];
+      if (b == a) block += Mat3::Identity();
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+          if (3 * a + i >= 3 * b + j) entries.emplace_back(3 * a + i, 3 * b + j, block(i, j));
+    }
+  }
+  SparseFactor::Matrix m(3 * f->blocks, 3 * f->blocks);
+  m.setFromTriplets(entries.begin(), entries.end());
+  if (kind == PreconditionerKind::Cholesky) {
+    f->cholesky.compute(m);
+    if (f->cholesky.info() != Eigen::Success) return nullptr;
+  } else {
+    f->incomplete.compute(m);
+    if (f->incomplete.info() != Eigen::Success) return nullptr;
+  }
+  return f;
+}
 
 // Rows per partial sum: fixed, so the order of additions does not depend on the threads.
 constexpr Index chunk_rows = 1024;
@@ -37,12 +94,17 @@ Real dot(const CompiledOperator& op, std::vector<Real>& partial, const std::vect
   return reduce(op, partial, [&](Index i) { return x[i].dot(y[i]); });
 }
 
-// out = (I - beta K) x on the rows.
-void apply_system(const CompiledOperator& op, Real beta, const std::vector<Vec3>& x,
+// out = (I - beta K) x on the free rows, out = x on the fixed ones (where x stays 0).
+void apply_system(const CompiledOperator& op, const KrylovWorkspace& w, const std::vector<Vec3>& x,
                   std::vector<Vec3>& out) {
   const Index rows = op.row_count();
+  const Real beta = w.beta;
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
+    if (is_fixed(w, op.rows[r])) {
+      out[op.rows[r]] = x[op.rows[r]];
+      continue;
+    }
     Vec3 sum = Vec3::Zero();
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
       sum += op.blocks[e] * x[op.columns[e]];
@@ -51,10 +113,37 @@ void apply_system(const CompiledOperator& op, Real beta, const std::vector<Vec3>
   }
 }
 
-// out = M^-1 in (block Jacobi) on the rows.
-void precondition(const CompiledOperator& op, const KrylovWorkspace& w, const std::vector<Vec3>& in,
+// out = M^-1 in on the rows: block Jacobi, or the factor on the rows it has (on one thread)
+// and block Jacobi on the others. Either is symmetric positive definite: the factor's part
+// is a principal submatrix of the inverse of a symmetric positive definite matrix.
+void precondition(const CompiledOperator& op, KrylovWorkspace& w, const std::vector<Vec3>& in,
                   std::vector<Vec3>& out) {
   const Index rows = op.row_count();
+  if (w.factor) {
+    const SparseFactor& f = *w.factor;
+    const auto slot = [&](Index i) {
+      return i < static_cast<Index>(f.slot.size()) ? f.slot[static_cast<std::size_t>(i)] : -1;
+    };
+    w.factor_in.setZero(3 * f.blocks);
+    for (Index r = 0; r < rows; ++r) {
+      const Index i = op.rows[r], a = slot(i);
+      if (a >= 0 && !is_fixed(w, i)) w.factor_in.segment<3>(3 * a) = in[i];
+    }
+    if (f.kind == PreconditionerKind::Cholesky)
+      w.factor_out = f.cholesky.solve(w.factor_in);
+    else
+      w.factor_out = f.incomplete.solve(w.factor_in);
+    for (Index r = 0; r < rows; ++r) {
+      const Index i = op.rows[r], a = slot(i);
+      if (is_fixed(w, i))
+        out[i].setZero();
+      else if (a >= 0)
+        out[i] = w.factor_out.segment<3>(3 * a);
+      else
+        out[i] = w.preconditioner[static_cast<std::size_t>(r)] * in[i];
+    }
+    return;
+  }
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
     const Index i = op.rows[r];
@@ -75,14 +164,13 @@ SolveReport conjugate_gradient(const CompiledOperator& op, const SolverSettings&
   SolveReport report;
   report.method = KrylovMethod::ConjugateGradient;
   report.tolerance = settings.tolerance;
-  const Real beta = w.beta;
   std::vector<Real>& partial = w.partial;
   const Real b_norm = std::sqrt(dot(op, partial, w.b, w.b));
   if (b_norm == 0) {
     for_rows(op, [&](Index i) { w.x[i].setZero(); });
     return report;
   }
-  apply_system(op, beta, w.x, w.t);
+  apply_system(op, w, w.x, w.t);
   for_rows(op, [&](Index i) { w.r[i] = w.b[i] - w.t[i]; });
   Real r_norm = std::sqrt(dot(op, partial, w.r, w.r));
   precondition(op, w, w.r, w.z);
@@ -90,7 +178,7 @@ SolveReport conjugate_gradient(const CompiledOperator& op, const SolverSettings&
   Real rz = dot(op, partial, w.r, w.z);
   int it = 0;
   while (r_norm > settings.tolerance * b_norm && it < settings.max_iterations) {
-    apply_system(op, beta, w.p, w.t);
+    apply_system(op, w, w.p, w.t);
     const Real pq = dot(op, partial, w.p, w.t);
     if (!(pq > 0)) break;  // not positive definite (or a non-finite value): give up
     const Real alpha = rz / pq;
@@ -119,7 +207,6 @@ SolveReport bicgstab(const CompiledOperator& op, const SolverSettings& settings,
   SolveReport report;
   report.method = KrylovMethod::BiCgStab;
   report.tolerance = settings.tolerance;
-  const Real beta = w.beta;
   std::vector<Real>& partial = w.partial;
   const Real b_norm = std::sqrt(dot(op, partial, w.b, w.b));
   if (b_norm == 0) {
@@ -128,7 +215,7 @@ SolveReport bicgstab(const CompiledOperator& op, const SolverSettings& settings,
   }
   const Real target = settings.tolerance * b_norm;
   auto restart = [&] {
-    apply_system(op, beta, w.x, w.t);
+    apply_system(op, w, w.x, w.t);
     for_rows(op, [&](Index i) {
       w.r[i] = w.b[i] - w.t[i];
       w.r0[i] = w.r[i];
@@ -154,7 +241,7 @@ SolveReport bicgstab(const CompiledOperator& op, const SolverSettings& settings,
     rho = rho_next;
     for_rows(op, [&](Index i) { w.p[i] = w.r[i] + gamma * (w.p[i] - omega * w.v[i]); });
     precondition(op, w, w.p, w.z);  // z = M^-1 p
-    apply_system(op, beta, w.z, w.v);
+    apply_system(op, w, w.z, w.v);
     const Real r0v = dot(op, partial, w.r0, w.v);
     if (r0v == 0 || !std::isfinite(r0v)) break;
     alpha = rho / r0v;
@@ -170,7 +257,7 @@ SolveReport bicgstab(const CompiledOperator& op, const SolverSettings& settings,
       break;
     }
     precondition(op, w, w.s, w.z);  // z = M^-1 s
-    apply_system(op, beta, w.z, w.t);
+    apply_system(op, w, w.z, w.t);
     const Real tt = dot(op, partial, w.t, w.t);
     omega = tt > 0 ? dot(op, partial, w.t, w.s) / tt : 0;
     for_rows(op, [&](Index i) {
@@ -211,7 +298,7 @@ Real operator_asymmetry(const CompiledOperator& op, Index particle_count) {
 }
 
 void prepare_workspace(const CompiledOperator& op, Index particle_count, Real beta,
-                       KrylovWorkspace& w) {
+                       KrylovWorkspace& w, PreconditionerKind preconditioner) {
   const std::size_t n = static_cast<std::size_t>(particle_count);
   for (std::vector<Vec3>* v : {&w.b, &w.x, &w.r, &w.r0, &w.p, &w.v, &w.s, &w.z, &w.t})
     if (v->size() != n) v->assign(n, Vec3::Zero());
@@ -220,6 +307,7 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
     w.asymmetry = operator_asymmetry(op, particle_count);
     w.symmetric = w.asymmetry <= symmetry_tolerance;
     w.beta = -1;
+    w.factor_current = false;
   }
   if (!w.valid || w.beta != beta) {
     w.preconditioner.resize(static_cast<std::size_t>(op.row_count()));
@@ -227,8 +315,9 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
     for (Index r = 0; r < rows; ++r) {
       Mat3 diagonal = Mat3::Identity();
-      for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-        if (op.columns[e] == op.rows[r]) diagonal -= beta * op.blocks[e];
+      if (!is_fixed(w, op.rows[r]))
+        for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+          if (op.columns[e] == op.rows[r]) diagonal -= beta * op.blocks[e];
       // Symmetrised for CG, whose preconditioner must be symmetric (it is already, up to
       // round-off, when K is).
       if (w.symmetric) diagonal = 0.5 * (diagonal + diagonal.transpose()).eval();
@@ -236,7 +325,22 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
     }
     w.beta = beta;
   }
+  const bool factorised = preconditioner != PreconditionerKind::BlockJacobi && w.symmetric;
+  if (!factorised) {
+    w.factor.reset();
+  } else if (!w.factor || w.refactor || w.factor->kind != preconditioner ||
+             w.factor->beta != beta) {
+    w.factor = factorise(op, particle_count, beta, w, preconditioner);
+    w.factor_current = true;
+    w.factor_iterations = -1;  // set by the next solve
+  }
+  w.refactor = false;
   w.valid = true;
+}
+
+void restart_preconditioner(KrylovWorkspace& work) {
+  work.factor.reset();
+  work.factor_current = false;
 }
 
 SolveReport solve_implicit_system(const CompiledOperator& op, const SolverSettings& settings,
@@ -244,8 +348,25 @@ SolveReport solve_implicit_system(const CompiledOperator& op, const SolverSettin
   KrylovMethod method = settings.method;
   if (method == KrylovMethod::Automatic)
     method = work.symmetric ? KrylovMethod::ConjugateGradient : KrylovMethod::BiCgStab;
-  return method == KrylovMethod::ConjugateGradient ? conjugate_gradient(op, settings, work)
-                                                   : bicgstab(op, settings, work);
+  if (!work.fixed.empty())
+    for_rows(op, [&](Index i) {
+      if (is_fixed(work, i)) {
+        work.b[i].setZero();
+        work.x[i].setZero();
+      }
+    });
+  SolveReport report = method == KrylovMethod::ConjugateGradient
+                           ? conjugate_gradient(op, settings, work)
+                           : bicgstab(op, settings, work);
+  report.preconditioner = work.factor ? work.factor->kind : PreconditionerKind::BlockJacobi;
+  if (work.factor) {
+    report.refactored = work.factor_iterations < 0;
+    if (report.refactored)
+      work.factor_iterations = report.iterations;
+    else if (!work.factor_current && report.iterations > 2 * work.factor_iterations + 4)
+      work.refactor = true;
+  }
+  return report;
 }
 
 }  // namespace sphcut

@@ -51,6 +51,18 @@ const char* method_name(KrylovMethod m) {
   return "unknown";
 }
 
+const char* preconditioner_name(PreconditionerKind p) {
+  switch (p) {
+    case PreconditionerKind::BlockJacobi:
+      return "block_jacobi";
+    case PreconditionerKind::IncompleteCholesky:
+      return "incomplete_cholesky";
+    case PreconditionerKind::Cholesky:
+      return "cholesky";
+  }
+  return "unknown";
+}
+
 std::string cut_frame_name(std::int64_t step) {
   char name[48];
   std::snprintf(name, sizeof name, "cut_surfaces_%06lld.vtp", static_cast<long long>(step));
@@ -176,7 +188,10 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
          v.solves > 0 ? static_cast<Real>(v.iterations_total) / static_cast<Real>(v.solves) : 0.0},
         {"iterations_max", v.iterations_max},
         {"residual_max", v.residual_max},
-        {"unconverged_steps", v.unconverged}};
+        {"unconverged_steps", v.unconverged},
+        {"preconditioner", preconditioner_name(v.preconditioner)},
+        {"requested_preconditioner", preconditioner_name(set.preconditioner)},
+        {"factorisations", v.factorisations}};
   }
   j["energy_bound"] = r.energy_bound;
   j["frames"] = r.frames;
@@ -597,6 +612,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     if (checkpoint) {
       write_checkpoint(dir / "checkpoint.bin", checkpoint_of(good));  // kept good just now
       ++r.checkpoints;
+      // A resumed run starts without a kept factorisation: so does this one from here.
+      restart_preconditioner(state.solver_work);
       if (organ) {
         surface_updates_before += organ->update_count();
         surface_seconds_before += organ->total_seconds();

@@ -314,7 +314,13 @@ void parse_boundaries(const json& v, BoxBoundaries& b) {
 
 // time.solver: the linear solver of the implicit integrators.
 void parse_solver(const json& v, const std::string& path, SolverSettings& solver) {
-  const Object o(v, path, {"method", "tolerance", "max_iterations"});
+  const Object o(v, path, {"method", "tolerance", "max_iterations", "preconditioner"});
+  if (const json* x = o.find("preconditioner"))
+    solver.preconditioner =
+        choice<PreconditionerKind>(*x, o.path("preconditioner"),
+                                   {{"block_jacobi", PreconditionerKind::BlockJacobi},
+                                    {"incomplete_cholesky", PreconditionerKind::IncompleteCholesky},
+                                    {"cholesky", PreconditionerKind::Cholesky}});
   if (const json* x = o.find("method"))
     solver.method = choice<KrylovMethod>(*x, o.path("method"),
                                          {{"auto", KrylovMethod::Automatic},
@@ -830,11 +836,6 @@ Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_
   if (const json* x = o.find("cutting")) s.cutting = parse_cutting(*x);
   if (const json* x = o.find("surface")) s.surface = parse_surface(*x);
   if (const json* x = o.find("clamps")) parse_clamps(*x, base_directory, s.clamps);
-  // Clamps hold their particles by stepping only the others (core/clamp.hpp), which the
-  // explicit integrators do; the implicit ones solve for every row of the operator.
-  if (!s.clamps.empty() && is_implicit(s.integrator.kind))
-    fail("time.integrator", root.at("time").at("integrator"),
-         "clamps need an explicit integrator (\"beeman\" or \"euler_cromer\") for now");
 
   // Physical ranges are the core's to judge; its field names match our key paths except
   // for the kernel ratio, which the scene nests under "kernel", and the particle counts,

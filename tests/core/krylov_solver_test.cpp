@@ -1,5 +1,6 @@
 // The implicit step's linear solver (krylov_solver.hpp): symmetry measurement, CG and
-// BiCGSTAB against dense solves, iteration limits, determinism across thread counts.
+// BiCGSTAB against dense solves, iteration limits, determinism across thread counts, fixed
+// (Dirichlet) rows and the factorisation preconditioners.
 #include "sphcut/core/krylov_solver.hpp"
 
 #include <gtest/gtest.h>
@@ -131,6 +132,123 @@ TEST(KrylovSolver, ZeroRightHandSideGivesZeroWithoutIterating) {
   for (Index p : m.op.rows) EXPECT_EQ(w.x[p], Vec3::Zero());
 }
 
+// Dirichlet rows (a clamp, implicit_step_with_clamps): the fixed rows are eliminated, the
+// free ones solve the principal subsystem (I - beta K_ff) x_f = b_f.
+TEST(KrylovSolver, FixedRowsAreEliminatedFromTheSystem) {
+  const Model m = build_model(clamped_block(OperatorKind::Variational, 6, 4, 3));
+  const Real dt = 100 * estimate_stability(m).dt_beeman;
+  for (PreconditionerKind pk :
+       {PreconditionerKind::BlockJacobi, PreconditionerKind::IncompleteCholesky,
+        PreconditionerKind::Cholesky}) {
+    KrylovWorkspace w;
+    w.fixed.assign(static_cast<std::size_t>(m.particle_count()), 0);
+    std::vector<Index> free_rows;
+    for (Index r = 0; r < m.op.row_count(); ++r) {
+      const Index p = m.op.rows[r];
+      if (m.reference_position[p].x() > 4.0)
+        w.fixed[static_cast<std::size_t>(p)] = 1;  // the +x end, as a clamp would hold it
+      else
+        free_rows.push_back(r);
+    }
+    prepare_workspace(m.op, m.particle_count(), dt * dt, w, pk);
+    fill_random(m, w.b);  // nonzero on the fixed rows too: the solver must ignore them
+    for (Index p : m.op.rows) w.x[p] = Vec3(1, 1, 1);  // a warm start, wrong on the fixed rows
+    SolverSettings settings{KrylovMethod::Automatic, 1e-12, 2000};
+    settings.preconditioner = pk;
+    const SolveReport r = solve_implicit_system(m.op, settings, w);
+    EXPECT_TRUE(r.converged);
+    EXPECT_EQ(r.preconditioner, pk);
+    const Eigen::MatrixXd a =
+        Eigen::MatrixXd::Identity(3 * m.op.row_count(), 3 * m.op.row_count()) -
+        w.beta * dense_matrix(m.op, m.particle_count());
+    const Index nf = static_cast<Index>(free_rows.size());
+    Eigen::MatrixXd aff(3 * nf, 3 * nf);
+    Eigen::VectorXd bf(3 * nf), xf(3 * nf);
+    for (Index i = 0; i < nf; ++i) {
+      for (Index j = 0; j < nf; ++j)
+        aff.block<3, 3>(3 * i, 3 * j) = a.block<3, 3>(3 * free_rows[i], 3 * free_rows[j]);
+      bf.segment<3>(3 * i) = w.b[m.op.rows[free_rows[i]]];
+      xf.segment<3>(3 * i) = w.x[m.op.rows[free_rows[i]]];
+    }
+    const Eigen::VectorXd exact = aff.partialPivLu().solve(bf);
+    const Real error = (xf - exact).norm() / exact.norm();
+    std::printf("fixed rows, preconditioner %d: %d iterations, error %.3g\n", int(pk), r.iterations,
+                error);
+    EXPECT_LT(error, 1e-7);  // as ConjugateGradientMatchesTheDenseSolve: cond ~1e5 x 1e-12
+    for (Index p : m.op.rows)
+      if (w.fixed[static_cast<std::size_t>(p)]) {
+        EXPECT_EQ(w.x[p], Vec3::Zero());
+        EXPECT_EQ(w.b[p], Vec3::Zero());
+      }
+  }
+}
+
+// The factorisations: the Cholesky factor solves the system it belongs to in one iteration
+// (up to round-off), the incomplete one in fewer than block Jacobi.
+TEST(KrylovSolver, FactorisationPreconditionersCutTheIterations) {
+  const Model m = build_model(clamped_block(OperatorKind::Variational, 10, 6, 5));
+  const Real dt = 100 * estimate_stability(m).dt_beeman;
+  int iterations[3] = {0, 0, 0};
+  for (PreconditionerKind pk :
+       {PreconditionerKind::BlockJacobi, PreconditionerKind::IncompleteCholesky,
+        PreconditionerKind::Cholesky}) {
+    KrylovWorkspace w;
+    prepare_workspace(m.op, m.particle_count(), dt * dt, w, pk);
+    fill_random(m, w.b);
+    SolverSettings settings{KrylovMethod::Automatic, 1e-10, 2000};
+    settings.preconditioner = pk;
+    const SolveReport r = solve_implicit_system(m.op, settings, w);
+    iterations[static_cast<int>(pk)] = r.iterations;
+    std::printf("preconditioner %d: %d iterations, error %.3g\n", int(pk), r.iterations,
+                dense_error(m, w));
+    EXPECT_TRUE(r.converged);
+    EXPECT_EQ(r.refactored, pk != PreconditionerKind::BlockJacobi);
+    EXPECT_LT(dense_error(m, w), 1e-5);  // cond ~1e5 times the residual 1e-10
+  }
+  EXPECT_LE(iterations[2], 2);  // exact factor: one step, two if round-off leaves 1e-10
+  EXPECT_LT(iterations[1], iterations[0] / 2);
+}
+
+// After the operator changes (a cut, another material, other fixed rows) a kept factor
+// preconditions the new system; when it needs too many iterations the next prepare
+// refactors, and restart_preconditioner drops it.
+TEST(KrylovSolver, AKeptFactorPreconditionsAChangedOperatorUntilItIsRenewed) {
+  ModelSpec spec = clamped_block(OperatorKind::Variational, 8, 5, 4);
+  const Model before = build_model(spec);
+  spec.material.youngs_modulus = 1.5;  // every block changes: a stale factor is a poor one
+  const Model after = build_model(spec);
+  const Real beta = 1e4;
+  SolverSettings settings{KrylovMethod::Automatic, 1e-10, 2000};
+  settings.preconditioner = PreconditionerKind::Cholesky;
+  KrylovWorkspace w;
+  prepare_workspace(before.op, before.particle_count(), beta, w, settings.preconditioner);
+  fill_random(before, w.b);
+  const SolveReport first = solve_implicit_system(before.op, settings, w);
+  EXPECT_TRUE(first.refactored);
+  const std::shared_ptr<const SparseFactor> kept = w.factor;
+  w.valid = false;  // what mark_topology_change does
+  prepare_workspace(after.op, after.particle_count(), beta, w, settings.preconditioner);
+  EXPECT_EQ(w.factor, kept);
+  fill_random(after, w.b);
+  for (Index p : after.op.rows) w.x[p].setZero();
+  const SolveReport stale = solve_implicit_system(after.op, settings, w);
+  std::printf("fresh factor %d iterations, kept factor on the changed operator %d\n",
+              first.iterations, stale.iterations);
+  EXPECT_TRUE(stale.converged);
+  EXPECT_FALSE(stale.refactored);
+  EXPECT_LT(dense_error(after, w), 1e-5);
+  EXPECT_GT(stale.iterations, 2 * first.iterations + 4);  // E off by 50 %: the test's point
+  EXPECT_TRUE(w.refactor);
+  prepare_workspace(after.op, after.particle_count(), beta, w, settings.preconditioner);
+  EXPECT_NE(w.factor, kept);
+  for (Index p : after.op.rows) w.x[p].setZero();
+  const SolveReport renewed = solve_implicit_system(after.op, settings, w);
+  EXPECT_TRUE(renewed.refactored);
+  EXPECT_LE(renewed.iterations, 2);
+  restart_preconditioner(w);
+  EXPECT_EQ(w.factor, nullptr);
+}
+
 bool bit_identical(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
 }
@@ -160,6 +278,29 @@ TEST(KrylovSolver, OneAndTwoThreadsAreBitIdentical) {
     EXPECT_EQ(iterations[0], iterations[1]);
     EXPECT_TRUE(bit_identical(result[0], result[1])) << "operator " << int(op);
   }
+}
+
+// The incomplete factorisation is computed and applied on one thread: still bit-identical.
+TEST(KrylovSolver, IncompleteCholeskyIsBitIdenticalOnOneAndTwoThreads) {
+  const Model m = build_model(clamped_block(OperatorKind::Variational, 18, 16, 15));
+  ASSERT_GT(m.op.row_count(), 4096);
+  SolverSettings settings{KrylovMethod::Automatic, 1e-8, 500};
+  settings.preconditioner = PreconditionerKind::IncompleteCholesky;
+  std::vector<Vec3> result[2];
+  int iterations[2] = {0, 0};
+  const int threads_before = omp_get_max_threads();
+  for (int t = 0; t < 2; ++t) {
+    omp_set_num_threads(t + 1);
+    KrylovWorkspace w;
+    prepare_workspace(m.op, m.particle_count(), 50, w, settings.preconditioner);
+    fill_random(m, w.b);
+    iterations[t] = solve_implicit_system(m.op, settings, w).iterations;
+    result[t] = w.x;
+  }
+  omp_set_num_threads(threads_before);
+  EXPECT_GT(iterations[0], 1);
+  EXPECT_EQ(iterations[0], iterations[1]);
+  EXPECT_TRUE(bit_identical(result[0], result[1]));
 }
 
 }  // namespace

@@ -34,87 +34,98 @@ std::string read(const fs::path& p) {
 // at step 24 and its path ends at step 26. (This dt is within the explicit limit; the test
 // is about the report and the checkpoints. Large steps: LargeStepIsNotRefused below and
 // tests/core/implicit_integrator_test.cpp.)
-std::string implicit_scene_text(const std::string& integrator) {
+std::string implicit_scene_text(const std::string& integrator,
+                                const std::string& preconditioner = "block_jacobi") {
   nlohmann::json j = nlohmann::json::parse(default_scene_json());
   j["body"]["particles"] = {6, 6, 6};
   j["body"]["spacing"] = 0.375;
   j["time"]["integrator"] = integrator;
   j["time"]["dt"] = 0.05;
   j["time"]["steps"] = 40;
-  j["time"]["solver"] = {{"tolerance", 1e-9}};
+  j["time"]["solver"] = {{"tolerance", 1e-9}, {"preconditioner", preconditioner}};
   j["output"]["interval"] = 10;
   return j.dump(2) + "\n";
 }
 
+// With a factorisation preconditioner too: it is kept across the cut's steps and dropped at
+// every checkpoint (restart_preconditioner), so a resumed run factors where the whole run
+// does.
 TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
-  for (const std::string integrator : {"backward_euler", "newmark"}) {
-    SCOPED_TRACE(integrator);
-    const std::string text = implicit_scene_text(integrator);
-    const Scene scene = parse_scene(text);
-    RunOptions whole;
-    whole.output_directory = fresh_directory("whole_" + integrator);
-    whole.checkpoint_every = 10;
-    const RunSummary a = run_scene(scene, text, whole);
-    ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
-    ASSERT_TRUE(a.solver);
-    ASSERT_TRUE(a.cutting);
-    EXPECT_GT(a.cutting->pairs_severed, 0);
-    EXPECT_EQ(a.solver->solves, 40);
-    EXPECT_EQ(a.solver->unconverged, 0);
-    EXPECT_GT(a.solver->iterations_total, 40);
-    EXPECT_LE(a.solver->residual_max, 1e-9);
-    EXPECT_TRUE(a.solver->symmetric);  // the variational operator, cut or not
-    EXPECT_EQ(a.solver->method, KrylovMethod::ConjugateGradient);
+  for (const std::string preconditioner : {"block_jacobi", "incomplete_cholesky", "cholesky"})
+    for (const std::string integrator : {"backward_euler", "newmark"}) {
+      SCOPED_TRACE(integrator + " " + preconditioner);
+      const std::string text = implicit_scene_text(integrator, preconditioner);
+      const Scene scene = parse_scene(text);
+      RunOptions whole;
+      whole.output_directory = fresh_directory("whole_" + integrator + preconditioner);
+      whole.checkpoint_every = 10;
+      const RunSummary a = run_scene(scene, text, whole);
+      ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
+      ASSERT_TRUE(a.solver);
+      ASSERT_TRUE(a.cutting);
+      EXPECT_GT(a.cutting->pairs_severed, 0);
+      EXPECT_EQ(a.solver->solves, 40);
+      EXPECT_EQ(a.solver->unconverged, 0);
+      EXPECT_GT(a.solver->iterations_total, 40);
+      EXPECT_LE(a.solver->residual_max, 1e-9);
+      EXPECT_TRUE(a.solver->symmetric);  // the variational operator, cut or not
+      EXPECT_EQ(a.solver->method, KrylovMethod::ConjugateGradient);
 
-    const nlohmann::json summary =
-        nlohmann::json::parse(read(whole.output_directory / "summary.json"));
-    EXPECT_EQ(summary["integrator"], integrator);
-    EXPECT_EQ(summary["solver"]["method"], "cg");
-    EXPECT_EQ(summary["solver"]["tolerance"], 1e-9);
-    EXPECT_EQ(summary["solver"]["iterations_total"], a.solver->iterations_total);
-    const std::string csv = read(whole.output_directory / "probes.csv");
-    EXPECT_NE(csv.find(",solver_iterations,solver_residual\n"), std::string::npos);
-    EXPECT_NE(csv.find("\n0,0,"), std::string::npos);
+      const nlohmann::json summary =
+          nlohmann::json::parse(read(whole.output_directory / "summary.json"));
+      EXPECT_EQ(summary["integrator"], integrator);
+      EXPECT_EQ(summary["solver"]["method"], "cg");
+      EXPECT_EQ(summary["solver"]["preconditioner"], preconditioner);
+      // Factored at the start and after each of the checkpoints at 10, 20, 30 (and more often
+      // when a kept factor needed too many iterations after the cut's edits).
+      if (preconditioner != "block_jacobi") EXPECT_GE(summary["solver"]["factorisations"], 4);
+      EXPECT_EQ(summary["solver"]["tolerance"], 1e-9);
+      EXPECT_EQ(summary["solver"]["iterations_total"], a.solver->iterations_total);
+      const std::string csv = read(whole.output_directory / "probes.csv");
+      EXPECT_NE(csv.find(",solver_iterations,solver_residual\n"), std::string::npos);
+      EXPECT_NE(csv.find("\n0,0,"), std::string::npos);
 
-    // Before the blade meets the body would be step 2, not a frame step (a stopped run
-    // writes a frame at its last step, so its frame list differs from the whole run's);
-    // 10 and 20 are during the cut, 30 after it.
-    for (const std::int64_t stop : {10, 20, 30}) {
-      SCOPED_TRACE(stop);
-      RunOptions part = whole;
-      part.output_directory = fresh_directory("part_" + integrator + std::to_string(stop));
-      part.steps = stop;
-      ASSERT_EQ(run_scene(scene, text, part).steps, stop);
-      RunOptions rest;
-      rest.output_directory = part.output_directory;
-      rest.steps = 40;
-      const RunSummary b = resume_run(part.output_directory / "checkpoint.bin", rest);
-      ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
-      for (const char* f : {"probes.csv", "checkpoint.bin", "particles_000040.vtu"})
-        EXPECT_TRUE(read(whole.output_directory / f) == read(part.output_directory / f))
-            << f << " differs";
-      const nlohmann::json sb = nlohmann::json::parse(read(part.output_directory / "summary.json"));
-      for (const char* key : {"max_displacement", "kinetic_energy", "elastic_energy"})
-        EXPECT_EQ(summary[key], sb[key]) << key;
-      EXPECT_EQ(sb["solver"]["solves"], 40 - stop);
-      const Checkpoint ca = read_checkpoint(whole.output_directory / "checkpoint.bin");
-      const Checkpoint cb = read_checkpoint(part.output_directory / "checkpoint.bin");
-      EXPECT_EQ(ca.scene_text, cb.scene_text);
-      EXPECT_EQ(ca.total_steps, cb.total_steps);
-      EXPECT_EQ(ca.checkpoint_every, cb.checkpoint_every);
-      EXPECT_EQ(ca.probes_csv, cb.probes_csv);
-      EXPECT_EQ(ca.frames.size(), cb.frames.size());
-      EXPECT_EQ(ca.state.history, cb.state.history);
-      EXPECT_EQ(ca.state.acceleration_valid, cb.state.acceleration_valid);
-      EXPECT_EQ(ca.state.acceleration, cb.state.acceleration);
-      EXPECT_EQ(ca.state.previous_acceleration, cb.state.previous_acceleration);
-      EXPECT_EQ(ca.state.displacement, cb.state.displacement);
-      EXPECT_EQ(ca.state.velocity, cb.state.velocity);
-      EXPECT_EQ(ca.cutting->last_model_edit_step, cb.cutting->last_model_edit_step);
-      EXPECT_EQ(ca.cutting->frames.size(), cb.cutting->frames.size());
-      EXPECT_EQ(ca.cutting->path_finished, cb.cutting->path_finished);
+      // Before the blade meets the body would be step 2, not a frame step (a stopped run
+      // writes a frame at its last step, so its frame list differs from the whole run's);
+      // 10 and 20 are during the cut, 30 after it.
+      for (const std::int64_t stop : {10, 20, 30}) {
+        SCOPED_TRACE(stop);
+        RunOptions part = whole;
+        part.output_directory =
+            fresh_directory("part_" + integrator + preconditioner + std::to_string(stop));
+        part.steps = stop;
+        ASSERT_EQ(run_scene(scene, text, part).steps, stop);
+        RunOptions rest;
+        rest.output_directory = part.output_directory;
+        rest.steps = 40;
+        const RunSummary b = resume_run(part.output_directory / "checkpoint.bin", rest);
+        ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
+        for (const char* f : {"probes.csv", "checkpoint.bin", "particles_000040.vtu"})
+          EXPECT_TRUE(read(whole.output_directory / f) == read(part.output_directory / f))
+              << f << " differs";
+        const nlohmann::json sb =
+            nlohmann::json::parse(read(part.output_directory / "summary.json"));
+        for (const char* key : {"max_displacement", "kinetic_energy", "elastic_energy"})
+          EXPECT_EQ(summary[key], sb[key]) << key;
+        EXPECT_EQ(sb["solver"]["solves"], 40 - stop);
+        const Checkpoint ca = read_checkpoint(whole.output_directory / "checkpoint.bin");
+        const Checkpoint cb = read_checkpoint(part.output_directory / "checkpoint.bin");
+        EXPECT_EQ(ca.scene_text, cb.scene_text);
+        EXPECT_EQ(ca.total_steps, cb.total_steps);
+        EXPECT_EQ(ca.checkpoint_every, cb.checkpoint_every);
+        EXPECT_EQ(ca.probes_csv, cb.probes_csv);
+        EXPECT_EQ(ca.frames.size(), cb.frames.size());
+        EXPECT_EQ(ca.state.history, cb.state.history);
+        EXPECT_EQ(ca.state.acceleration_valid, cb.state.acceleration_valid);
+        EXPECT_EQ(ca.state.acceleration, cb.state.acceleration);
+        EXPECT_EQ(ca.state.previous_acceleration, cb.state.previous_acceleration);
+        EXPECT_EQ(ca.state.displacement, cb.state.displacement);
+        EXPECT_EQ(ca.state.velocity, cb.state.velocity);
+        EXPECT_EQ(ca.cutting->last_model_edit_step, cb.cutting->last_model_edit_step);
+        EXPECT_EQ(ca.cutting->frames.size(), cb.cutting->frames.size());
+        EXPECT_EQ(ca.cutting->path_finished, cb.cutting->path_finished);
+      }
     }
-  }
 }
 
 // The explicit limit does not apply: dt = 100x Beeman's runs without --force.

@@ -260,6 +260,25 @@ TEST(SceneParse, ImplicitIntegratorsAndTheirSolver) {
   EXPECT_EQ(parse_patched(R"({"time": {"integrator": "newmark", "solver": {"method": "cg"}}})")
                 .integrator.solver.method,
             KrylovMethod::ConjugateGradient);
+  EXPECT_EQ(be.integrator.solver.preconditioner, PreconditionerKind::BlockJacobi);
+  for (const auto& [name, kind] :
+       {std::pair{"block_jacobi", PreconditionerKind::BlockJacobi},
+        std::pair{"incomplete_cholesky", PreconditionerKind::IncompleteCholesky},
+        std::pair{"cholesky", PreconditionerKind::Cholesky}})
+    EXPECT_EQ(parse_patched(std::string(R"({"time": {"integrator": "newmark", "solver":
+                                  {"preconditioner": ")") +
+                            name + "\"}}}")
+                  .integrator.solver.preconditioner,
+              kind);
+}
+
+// Clamps with an implicit integrator: accepted (the clamped rows are eliminated,
+// implicit_step_with_clamps), as the shipped liver scene run implicitly needs.
+TEST(SceneParse, ClampsWithAnImplicitIntegrator) {
+  const Scene s = parse_patched(R"({"time": {"integrator": "backward_euler"},
+      "clamps": [{"name": "left", "region": {"box": {"min": [-1, -1, -1], "max": [0.3, 9, 9]}}}]})");
+  EXPECT_EQ(s.integrator.kind, IntegratorKind::BackwardEuler);
+  ASSERT_EQ(s.clamps.size(), 1u);
 }
 
 TEST(SceneReject, ImplicitSolver) {
@@ -276,6 +295,10 @@ TEST(SceneReject, ImplicitSolver) {
                        {"time.solver.method = \"gmres\"", "\"auto\", \"cg\", \"bicgstab\""}));
   EXPECT_TRUE(
       rejected(R"({"time": {"integrator": "newmark", "solver": {"restart": 3}}})", {"restart"}));
+  EXPECT_TRUE(
+      rejected(R"({"time": {"integrator": "newmark", "solver": {"preconditioner": "multigrid"}}})",
+               {"time.solver.preconditioner = \"multigrid\"",
+                "\"block_jacobi\", \"incomplete_cholesky\", \"cholesky\""}));
 }
 
 TEST(SceneParse, SiUnitsAreAccepted) {

@@ -65,7 +65,11 @@ struct Clamp {
 // What the clamped step keeps between steps.
 struct ClampWorkspace {
   std::vector<Index> active;  // particles with state that no clamp holds
-  bool valid = false;         // rebuilt after every topology change
+  // Implicit integrators: (particles) 1 where a clamp holds a particle with state, and the
+  // operator rows (indices into op.rows) of those particles.
+  std::vector<std::uint8_t> held;
+  std::vector<Index> held_rows;
+  bool valid = false;  // rebuilt after every topology change
 };
 
 // d and u of every clamped particle with state set to the motion at time t.
@@ -73,6 +77,7 @@ void apply_clamps(const Model& model, const std::vector<Clamp>& clamps, Real t, 
 
 // One step with the clamps: as step(), over the free particles only, the clamped ones set
 // to their motion at t (for a(t)) and at t + dt (for the force evaluation of the step).
+// An implicit integrator eliminates the clamped rows (implicit_step_with_clamps).
 void step_with_clamps(const Model& model, const std::vector<Clamp>& clamps, State& state, Real dt,
                       const IntegratorSettings& settings, ClampWorkspace& workspace);
 

@@ -20,11 +20,15 @@
 // Neither needs history beyond a(t) and a(t - dt), which State (and a checkpoint) holds:
 // the warm start is dt a(t) (backward Euler) and a(t) - a(t - dt) (Newmark, when the
 // history is valid), so a resumed run repeats the solves to the bit.
+#include <vector>
+
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/types.hpp"
 
 namespace sphcut {
 
+struct Clamp;
+struct ClampWorkspace;
 struct Model;
 struct State;
 
@@ -35,5 +39,14 @@ Real implicit_system_beta(IntegratorKind kind, Real dt, Real relaxation_time);
 // state.solve. A cut (mark_topology_change) is picked up at once: a(t) is recomputed with
 // the new operator, whose symmetry is measured again, and the preconditioner is rebuilt.
 void implicit_step(const Model& model, State& state, Real dt, const IntegratorSettings& settings);
+
+// The same with clamps (step_with_clamps calls it; `workspace` built there): the clamped
+// rows are eliminated, their d and u of t + dt entering the right-hand side as Dirichlet
+// values, so the solve is (I - beta K_ff) x_f = b_f over the free rows; after the step the
+// clamped particles are at their motion of t + dt and their acceleration is K w + c there
+// (what clamp_reaction sums).
+void implicit_step_with_clamps(const Model& model, const std::vector<Clamp>& clamps,
+                               const ClampWorkspace& workspace, State& state, Real dt,
+                               const IntegratorSettings& settings);
 
 }  // namespace sphcut

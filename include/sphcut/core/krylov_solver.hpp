@@ -12,6 +12,7 @@
 // fixed chunks of rows (their partial sums added in chunk order), so 1 and 2 threads give
 // bit-identical results.
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "sphcut/core/compiled_operator.hpp"
@@ -25,6 +26,19 @@ enum class KrylovMethod : std::uint8_t {
   BiCgStab,
 };
 
+// The preconditioner of the solve (docs/implicit.md#preconditioners). The two factorisations
+// are of I - beta K over the free rows (symmetric operators only: a measured non-symmetric
+// operator falls back to block Jacobi, and SolveReport::preconditioner says so) and are
+// kept between steps and across cuts, serving as a preconditioner of the changed operator
+// until a solve needs more than twice the iterations it took right after factoring (plus 4):
+// then the next step refactors. Each factorisation runs on one thread, so results do not
+// depend on the thread count.
+enum class PreconditionerKind : std::uint8_t {
+  BlockJacobi,         // the inverse of each row's 3x3 diagonal block
+  IncompleteCholesky,  // Eigen::IncompleteCholesky (Lin-More, AMD ordering)
+  Cholesky,            // Eigen::SimplicialLLT (AMD ordering): exact until the operator changes
+};
+
 struct SolverSettings {
   KrylovMethod method = KrylovMethod::Automatic;
   // Stop when |b - A x| <= tolerance |b| (Euclidean over the rows). The right-hand side
@@ -32,11 +46,14 @@ struct SolverSettings {
   // shrinks with the motion: near equilibrium the increments, and their errors, vanish.
   Real tolerance = 1e-8;
   int max_iterations = 500;
+  PreconditionerKind preconditioner = PreconditionerKind::BlockJacobi;
 };
 
 // What one solve did (the latest step's; State::solve).
 struct SolveReport {
   KrylovMethod method = KrylovMethod::Automatic;  // the one used (never Automatic after a solve)
+  PreconditionerKind preconditioner = PreconditionerKind::BlockJacobi;  // the one used
+  bool refactored = false;  // a factorisation preconditioner was (re)computed for this solve
   int iterations = 0;
   Real residual = 0;  // |b - A x| / |b| reached (0 when b = 0)
   Real tolerance = 0;
@@ -45,11 +62,26 @@ struct SolveReport {
 
 // Reused between steps; rebuilt when the operator (a cut: mark_topology_change) or beta
 // changes. Arrays span all particles (the operator's columns are particle indices).
+struct SparseFactor;  // a factorisation of I - beta K (krylov_solver.cpp)
+
 struct KrylovWorkspace {
   std::vector<Vec3> b, x, r, r0, p, v, s, z, t;  // (particles)
-  std::vector<Mat3> preconditioner;              // (rows) (I - beta K_aa)^-1
-  std::vector<Real> partial;                     // (chunks) partial sums of dot products
-  Real beta = -1;                                // the beta of `preconditioner`
+  std::vector<Mat3> preconditioner;              // (rows) (I - beta K_aa)^-1; I on fixed rows
+  // (particles) 1 for a particle whose row is held by a Dirichlet condition (a clamp): the
+  // system is then (I - beta K_ff) x_f = b_f over the free rows f, x = b = 0 on the fixed
+  // ones (the prescribed values enter through b). Empty: no fixed rows. Changing it needs
+  // valid = false.
+  std::vector<std::uint8_t> fixed;
+  // The factorisation preconditioner (settings.preconditioner), immutable once built and
+  // shared by copies of the workspace; null: none yet. It may belong to an earlier operator
+  // (before a cut) or to other fixed rows: it is then a preconditioner of the current one.
+  std::shared_ptr<const SparseFactor> factor;
+  bool factor_current = false;            // `factor` belongs to the current operator and fixed rows
+  int factor_iterations = 0;              // iterations of the first solve after factoring
+  bool refactor = false;                  // the next prepare_workspace factors afresh
+  Eigen::VectorXd factor_in, factor_out;  // (unknowns of `factor`) scratch of its solves
+  std::vector<Real> partial;              // (chunks) partial sums of dot products
+  Real beta = -1;                         // the beta of `preconditioner`
   // Largest |K_ab - K_ba^T| over the largest |K_ab| entry, measured on the operator.
   Real asymmetry = 0;
   bool symmetric = false;
@@ -67,9 +99,17 @@ constexpr Real symmetry_tolerance = 1e-10;
 
 // Measures symmetry (when the workspace is not valid) and builds the preconditioner for
 // beta (when it is not the workspace's); sizes the arrays (allocating only when the
-// particle count grows).
+// particle count grows). A factorisation preconditioner is computed when there is none, when
+// beta changed, or when `refactor` is set (by the previous solve, or by
+// restart_preconditioner).
 void prepare_workspace(const CompiledOperator& op, Index particle_count, Real beta,
-                       KrylovWorkspace& work);
+                       KrylovWorkspace& work,
+                       PreconditionerKind preconditioner = PreconditionerKind::BlockJacobi);
+
+// Drops a kept factorisation, so that the next step factors the operator in force: a run
+// calls it where it writes a checkpoint, since a resumed run starts without one, and both
+// then solve with the same factor.
+void restart_preconditioner(KrylovWorkspace& work);
 
 // Solves (I - beta K) x = work.b starting from work.x; the solution is left in work.x.
 // prepare_workspace must have been called for this operator and beta.

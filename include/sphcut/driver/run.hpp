@@ -65,8 +65,12 @@ struct SolverSummary {
   int iterations_max = 0;
   Real residual_max = 0;         // largest relative residual a step ended with
   std::int64_t unconverged = 0;  // steps whose solve stopped at max_iterations (or broke down)
+  PreconditionerKind preconditioner = PreconditionerKind::BlockJacobi;  // the latest step's
+  std::int64_t factorisations = 0;  // of a factorisation preconditioner
   void add(const SolveReport& report, const KrylovWorkspace& work) {
     method = report.method;
+    preconditioner = report.preconditioner;
+    if (report.refactored) ++factorisations;
     symmetric = work.symmetric;
     asymmetry = work.asymmetry;
     ++solves;
@@ -99,7 +103,7 @@ struct RunSummary {
   std::optional<CutStatistics> cutting;
   std::optional<SurfaceSummary> surface;
   std::optional<SolverSummary> solver;  // implicit integrators only
-  std::vector<ClampSummary> clamps;  // scenes with "clamps", in scene order
+  std::vector<ClampSummary> clamps;     // scenes with "clamps", in scene order
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;
