@@ -303,6 +303,7 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
   for (std::vector<Vec3>* v : {&w.b, &w.x, &w.r, &w.r0, &w.p, &w.v, &w.s, &w.z, &w.t})
     if (v->size() != n) v->assign(n, Vec3::Zero());
   w.partial.resize(static_cast<std::size_t>(chunk_count(op.row_count())));
+  const bool unchanged = w.valid && w.beta == beta;  // the operator, fixed rows and beta
   if (!w.valid) {
     w.asymmetry = operator_asymmetry(op, particle_count);
     w.symmetric = w.asymmetry <= symmetry_tolerance;
@@ -326,13 +327,17 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
     w.beta = beta;
   }
   const bool factorised = preconditioner != PreconditionerKind::BlockJacobi && w.symmetric;
+  // factor_iterations == failed: the factorisation of this operator and beta failed (not
+  // positive definite in round-off); block Jacobi until either changes.
+  constexpr int failed = -2;
+  const bool gave_up = !w.factor && w.factor_iterations == failed && unchanged;
   if (!factorised) {
     w.factor.reset();
-  } else if (!w.factor || w.refactor || w.factor->kind != preconditioner ||
-             w.factor->beta != beta) {
+  } else if (!gave_up && (!w.factor || w.refactor || w.factor->kind != preconditioner ||
+                          w.factor->beta != beta)) {
     w.factor = factorise(op, particle_count, beta, w, preconditioner);
     w.factor_current = true;
-    w.factor_iterations = -1;  // set by the next solve
+    w.factor_iterations = w.factor ? -1 : failed;  // -1: set by the next solve
   }
   w.refactor = false;
   w.valid = true;

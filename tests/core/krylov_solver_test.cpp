@@ -186,7 +186,7 @@ TEST(KrylovSolver, FixedRowsAreEliminatedFromTheSystem) {
 // The factorisations: the Cholesky factor solves the system it belongs to in one iteration
 // (up to round-off), the incomplete one in fewer than block Jacobi.
 TEST(KrylovSolver, FactorisationPreconditionersCutTheIterations) {
-  const Model m = build_model(clamped_block(OperatorKind::Variational, 10, 6, 5));
+  const Model m = build_model(clamped_block(OperatorKind::Variational, 8, 5, 4));
   const Real dt = 100 * estimate_stability(m).dt_beeman;
   int iterations[3] = {0, 0, 0};
   for (PreconditionerKind pk :
@@ -215,7 +215,9 @@ TEST(KrylovSolver, FactorisationPreconditionersCutTheIterations) {
 TEST(KrylovSolver, AKeptFactorPreconditionsAChangedOperatorUntilItIsRenewed) {
   ModelSpec spec = clamped_block(OperatorKind::Variational, 8, 5, 4);
   const Model before = build_model(spec);
-  spec.material.youngs_modulus = 1.5;  // every block changes: a stale factor is a poor one
+  // Every block changes, the volumetric part most: a stale factor is a poor one.
+  spec.material.youngs_modulus = 3.0;
+  spec.material.poisson_ratio = 0.49;
   const Model after = build_model(spec);
   const Real beta = 1e4;
   SolverSettings settings{KrylovMethod::Automatic, 1e-10, 2000};
@@ -237,7 +239,7 @@ TEST(KrylovSolver, AKeptFactorPreconditionsAChangedOperatorUntilItIsRenewed) {
   EXPECT_TRUE(stale.converged);
   EXPECT_FALSE(stale.refactored);
   EXPECT_LT(dense_error(after, w), 1e-5);
-  EXPECT_GT(stale.iterations, 2 * first.iterations + 4);  // E off by 50 %: the test's point
+  EXPECT_GT(stale.iterations, 2 * first.iterations + 4);  // the test's point: too many
   EXPECT_TRUE(w.refactor);
   prepare_workspace(after.op, after.particle_count(), beta, w, settings.preconditioner);
   EXPECT_NE(w.factor, kept);

@@ -78,7 +78,9 @@ TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
       EXPECT_EQ(summary["solver"]["preconditioner"], preconditioner);
       // Factored at the start and after each of the checkpoints at 10, 20, 30 (and more often
       // when a kept factor needed too many iterations after the cut's edits).
-      if (preconditioner != "block_jacobi") EXPECT_GE(summary["solver"]["factorisations"], 4);
+      if (preconditioner != "block_jacobi") {
+        EXPECT_GE(summary["solver"]["factorisations"], 4);
+      }
       EXPECT_EQ(summary["solver"]["tolerance"], 1e-9);
       EXPECT_EQ(summary["solver"]["iterations_total"], a.solver->iterations_total);
       const std::string csv = read(whole.output_directory / "probes.csv");

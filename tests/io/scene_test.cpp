@@ -264,12 +264,11 @@ TEST(SceneParse, ImplicitIntegratorsAndTheirSolver) {
   for (const auto& [name, kind] :
        {std::pair{"block_jacobi", PreconditionerKind::BlockJacobi},
         std::pair{"incomplete_cholesky", PreconditionerKind::IncompleteCholesky},
-        std::pair{"cholesky", PreconditionerKind::Cholesky}})
-    EXPECT_EQ(parse_patched(std::string(R"({"time": {"integrator": "newmark", "solver":
-                                  {"preconditioner": ")") +
-                            name + "\"}}}")
-                  .integrator.solver.preconditioner,
-              kind);
+        std::pair{"cholesky", PreconditionerKind::Cholesky}}) {
+    const std::string patch = std::string(R"({"time": {"integrator": "newmark", "solver": {)") +
+                              R"("preconditioner": ")" + name + "\"}}}";
+    EXPECT_EQ(parse_patched(patch.c_str()).integrator.solver.preconditioner, kind) << name;
+  }
 }
 
 // Clamps with an implicit integrator: accepted (the clamped rows are eliminated,
