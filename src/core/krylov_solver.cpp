@@ -18,6 +18,10 @@ struct SparseFactor {
   Real beta = 0;
   std::vector<Index> slot;  // (particles then) block of unknowns of the particle, -1: none
   Index blocks = 0;
+  // Floating-point operations of the factorisation (sum over columns of L of their squared
+  // counts) over those of one CG iteration with it (the block product and two triangular
+  // solves): how many extra iterations make refactoring worth it.
+  Real worth_iterations = 0;
   Eigen::SimplicialLLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>> cholesky;
   Eigen::IncompleteCholesky<Real, Eigen::Lower, Eigen::AMDOrdering<int>> incomplete;
 };
@@ -56,13 +60,24 @@ std::shared_ptr<const SparseFactor> factorise(const CompiledOperator& op, Index 
   }
   SparseFactor::Matrix m(3 * f->blocks, 3 * f->blocks);
   m.setFromTriplets(entries.begin(), entries.end());
+  const SparseFactor::Matrix* l = nullptr;
   if (kind == PreconditionerKind::Cholesky) {
     f->cholesky.compute(m);
     if (f->cholesky.info() != Eigen::Success) return nullptr;
+    l = &f->cholesky.matrixL().nestedExpression();
   } else {
     f->incomplete.compute(m);
     if (f->incomplete.info() != Eigen::Success) return nullptr;
+    l = &f->incomplete.matrixL();
   }
+  Real factor_flops = 0;
+  for (Index j = 0; j < l->outerSize(); ++j) {
+    const Real c = static_cast<Real>(l->outerIndexPtr()[j + 1] - l->outerIndexPtr()[j]);
+    factor_flops += c * c;
+  }
+  const Real iteration_flops =
+      18 * static_cast<Real>(op.columns.size()) + 4 * static_cast<Real>(l->nonZeros());
+  f->worth_iterations = factor_flops / iteration_flops;
   return f;
 }
 
@@ -366,10 +381,13 @@ SolveReport solve_implicit_system(const CompiledOperator& op, const SolverSettin
   report.preconditioner = work.factor ? work.factor->kind : PreconditionerKind::BlockJacobi;
   if (work.factor) {
     report.refactored = work.factor_iterations < 0;
-    if (report.refactored)
+    if (report.refactored) {
       work.factor_iterations = report.iterations;
-    else if (!work.factor_current && report.iterations > 2 * work.factor_iterations + 4)
-      work.refactor = true;
+      work.factor_excess = 0;
+    } else if (!work.factor_current) {
+      work.factor_excess += std::max(0, report.iterations - work.factor_iterations);
+      if (work.factor_excess >= work.factor->worth_iterations) work.refactor = true;
+    }
   }
   return report;
 }

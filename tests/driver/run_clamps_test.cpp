@@ -154,7 +154,7 @@ TEST(RunClamps, LiverSceneRunsImplicitThroughTheCut) {
   j["time"]["integrator"] = "newmark";
   j["time"]["dt"] = 0.005;
   j["time"]["steps"] = 50;  // 0.25 s: past the blade's way out at 0.21 s
-  j["time"]["solver"] = {{"tolerance", 1e-6}, {"preconditioner", "cholesky"}};
+  j["time"]["solver"] = {{"tolerance", 1e-6}};
   j["output"]["interval"] = 0;
   const fs::path dir = fs::temp_directory_path() / "sphcut_run_clamps_liver_implicit";
   const RunSummary r = run_text(j.dump(), dir, 0);

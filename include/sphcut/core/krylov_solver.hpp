@@ -30,9 +30,10 @@ enum class KrylovMethod : std::uint8_t {
 // are of I - beta K over the free rows (symmetric operators only: a measured non-symmetric
 // operator falls back to block Jacobi, and SolveReport::preconditioner says so) and are
 // kept between steps and across cuts, serving as a preconditioner of the changed operator
-// until a solve needs more than twice the iterations it took right after factoring (plus 4):
-// then the next step refactors. Each factorisation runs on one thread, so results do not
-// depend on the thread count.
+// until the iterations it has cost beyond those right after factoring add up to the
+// factorisation's own cost (both counted in floating-point operations, so the rule is
+// deterministic): then the next step refactors. Each factorisation runs on one thread, so
+// results do not depend on the thread count.
 enum class PreconditionerKind : std::uint8_t {
   BlockJacobi,         // the inverse of each row's 3x3 diagonal block
   IncompleteCholesky,  // Eigen::IncompleteCholesky (Lin-More, AMD ordering)
@@ -78,6 +79,7 @@ struct KrylovWorkspace {
   std::shared_ptr<const SparseFactor> factor;
   bool factor_current = false;            // `factor` belongs to the current operator and fixed rows
   int factor_iterations = 0;              // iterations of the first solve after factoring
+  Real factor_excess = 0;                 // iterations beyond those since, with a stale factor
   bool refactor = false;                  // the next prepare_workspace factors afresh
   Eigen::VectorXd factor_in, factor_out;  // (unknowns of `factor`) scratch of its solves
   std::vector<Real> partial;              // (chunks) partial sums of dot products
