@@ -88,16 +88,17 @@ void BM_TissueRealTime(benchmark::State& bench) {
 
 // Beeman at its limit; Newmark and backward Euler at 1 ms (haptics), 4 ms and 16.7 ms
 // (a 60 Hz frame).
+// The factorisations on the 10k block only (the exact one's factorisation did not finish
+// there in 400 s, on a loaded machine; docs/performance.md).
 BENCHMARK(BM_TissueRealTime)
     ->ArgsProduct({{0, 1}, {0}, {0}, {0}})
     ->ArgsProduct({{0, 1}, {2, 3}, {1000, 4000, 16667}, {0}})
-    ->ArgsProduct({{0, 1}, {3}, {4000, 16667}, {1}})
-    ->ArgsProduct({{0}, {3}, {4000, 16667}, {2}})
+    ->ArgsProduct({{0}, {3}, {4000, 16667}, {1}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(2.0);
 
-// The block 6.4 x 4 x 3.2 cm (as the 10k case) at `spacing`, base clamped, a vertical
+// The block of about 6.4 x 4 x 3.2 cm (as the 10k case) at `spacing`, base clamped, a vertical
 // split cut through its upper half along y in 0.3 s: the simulated 0.3 s are all cut.
 std::string cut_scene(double spacing, int integrator, double dt, int preconditioner) {
   nlohmann::json j;
@@ -107,7 +108,11 @@ std::string cut_scene(double spacing, int integrator, double dt, int preconditio
                    {"relaxation_time", 0.001},
                    {"density", 1000.0}};
   j["operator"] = "variational";
-  j["body"] = {{"extent", {0.064, 0.04, 0.032}}, {"spacing", spacing}, {"origin", {0, 0, 0}}};
+  // About 6.4 x 4 x 3.2 cm: the counts rounded to whole spacings.
+  auto count = [spacing](double length) { return static_cast<int>(length / spacing + 0.5); };
+  j["body"] = {{"particles", {count(0.064), count(0.04), count(0.032)}},
+               {"spacing", spacing},
+               {"origin", {0, 0, 0}}};
   j["boundaries"] = {{"-z", {{"type", "fixed"}}}};
   j["gravity"] = {0, 0, -9.81};
   const char* kinds[] = {"beeman", "euler_cromer", "backward_euler", "newmark"};
@@ -156,10 +161,12 @@ void BM_TissueCutRealTime(benchmark::State& bench) {
   bench.counters["material"] = static_cast<double>(particles);
 }
 
-// 5 mm (13x8x6 = 624... the extent rounded to the lattice), 4 mm, 3 mm, 2 mm (10k):
-// Newmark at 1/60 s with each preconditioner, Beeman at 0.9 x its limit for 5 mm.
+// 5, 4, 3 and 2 mm (2 mm: the 10k block) with block Jacobi, the incomplete factorisation
+// up to 3 mm and the exact one at 5 mm: Newmark at a 60 Hz frame, tolerance 1e-3.
 BENCHMARK(BM_TissueCutRealTime)
-    ->ArgsProduct({{50, 40, 30, 20}, {3}, {16667}, {0, 1, 2}})
+    ->ArgsProduct({{50, 40, 30, 20}, {3}, {16667}, {0}})
+    ->ArgsProduct({{50, 40, 30}, {3}, {16667}, {1}})
+    ->Args({50, 3, 16667, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseManualTime()
     ->Iterations(1);
