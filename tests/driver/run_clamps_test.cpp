@@ -145,15 +145,15 @@ TEST(RunClamps, ImplicitIntegratorsHoldTheClampsThroughACut) {
   fs::remove_all(reference_dir);
 }
 
-// The shipped liver scene (clamped bed, scalpel) runs with an implicit integrator at 20x
+// The shipped liver scene (clamped bed, scalpel) runs with an implicit integrator at 40x
 // its explicit step through the whole cut.
 TEST(RunClamps, LiverSceneRunsImplicitThroughTheCut) {
   const fs::path scene_file = fs::path(SPHCUT_SOURCE_DIR) / "scenes" / "liver_clamped_si.json";
   nlohmann::json j = nlohmann::json::parse(read(scene_file));
   j["body"]["mesh"] = (fs::path(SPHCUT_SOURCE_DIR) / "scenes" / "meshes" / "liver.obj").string();
   j["time"]["integrator"] = "newmark";
-  j["time"]["dt"] = 0.005;
-  j["time"]["steps"] = 50;  // 0.25 s: past the blade's way out at 0.21 s
+  j["time"]["dt"] = 0.01;
+  j["time"]["steps"] = 25;  // 0.25 s: past the blade's way out at 0.21 s
   j["time"]["solver"] = {{"tolerance", 1e-6}};
   j["output"]["interval"] = 0;
   const fs::path dir = fs::temp_directory_path() / "sphcut_run_clamps_liver_implicit";
