@@ -103,7 +103,7 @@ struct RunSummary {
   std::optional<CutStatistics> cutting;
   std::optional<SurfaceSummary> surface;
   std::optional<SolverSummary> solver;  // implicit integrators only
-  std::vector<ClampSummary> clamps;     // scenes with "clamps", in scene order
+  std::vector<ClampSummary> clamps;  // scenes with "clamps", in scene order
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;
