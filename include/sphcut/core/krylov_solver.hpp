@@ -3,8 +3,9 @@
 //   (I - beta K) x = b   over the operator's rows,
 // K the block-CSR operator of compiled_operator.hpp (already divided by rho, so the mass
 // matrix is the identity) and beta = dt (dt + T) for backward Euler, dt^2/4 + T dt/2 for
-// Newmark. Solved matrix-free with a block-Jacobi preconditioner (the inverse of each
-// row's 3x3 diagonal block of I - beta K): conjugate gradients when K is symmetric (the
+// Newmark; rows held by a clamp are eliminated (KrylovWorkspace::fixed). Solved matrix-free
+// with a block-Jacobi preconditioner (the inverse of each row's 3x3 diagonal block of
+// I - beta K) or a kept factorisation (PreconditionerKind): conjugate gradients when K is symmetric (the
 // variational operator, before and after cuts: I - beta K is then symmetric positive
 // definite), BiCGSTAB otherwise (the strong-form operators with ghost rules).
 //
