@@ -5,8 +5,8 @@
 // matrix is the identity) and beta = dt (dt + T) for backward Euler, dt^2/4 + T dt/2 for
 // Newmark; rows held by a clamp are eliminated (KrylovWorkspace::fixed). Solved matrix-free
 // with a block-Jacobi preconditioner (the inverse of each row's 3x3 diagonal block of
-// I - beta K) or a kept factorisation (PreconditionerKind): conjugate gradients when K is symmetric (the
-// variational operator, before and after cuts: I - beta K is then symmetric positive
+// I - beta K) or a kept factorisation (PreconditionerKind): conjugate gradients when K is symmetric
+// (the variational operator, before and after cuts: I - beta K is then symmetric positive
 // definite), BiCGSTAB otherwise (the strong-form operators with ghost rules).
 //
 // Deterministic: every row is computed by one thread, and every dot product is summed in
