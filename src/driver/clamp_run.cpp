@@ -24,8 +24,16 @@ void ClampRun::start(const Model& model, State& state) const {
   if (active()) apply_clamps(model, clamps_, state.time, state);
 }
 
-void ClampRun::step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
-  if (active())
+void ClampRun::step(const Model& model, State& state, Real dt, const IntegratorSettings& settings,
+                    const std::vector<Clamp>& instruments, bool instruments_changed) {
+  if (!instruments.empty()) {
+    if (instruments_changed || all_.size() != clamps_.size() + instruments.size()) {
+      all_ = clamps_;
+      all_.insert(all_.end(), instruments.begin(), instruments.end());
+      workspace_.valid = false;
+    }
+    step_with_clamps(model, all_, state, dt, settings, workspace_);
+  } else if (active())
     step_with_clamps(model, clamps_, state, dt, settings, workspace_);
   else
     sphcut::step(model, state, dt, settings);

@@ -18,7 +18,10 @@ class ClampRun {
   const std::vector<Clamp>& clamps() const { return clamps_; }
   // Sets the clamped particles to their motion at the state's time.
   void start(const Model& model, State& state) const;
-  void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings);
+  // `instruments`: the particles the instruments hold this step, clamps too (InstrumentRun);
+  // `instruments_changed`: whether they differ from the last step's.
+  void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings,
+            const std::vector<Clamp>& instruments = {}, bool instruments_changed = false);
   // Appends the row of the current step to the CSV (after a step: the reactions of its
   // force evaluation; at the start: zero, no force evaluated yet).
   void record(const Model& model, const State& state);
@@ -27,6 +30,7 @@ class ClampRun {
  private:
   std::vector<Clamp> clamps_;
   ClampWorkspace workspace_;
+  std::vector<Clamp> all_;  // clamps_ and the instruments' of the step
   std::string csv_;
 };
 

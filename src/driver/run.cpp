@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "clamp_run.hpp"
+#include "instrument_run.hpp"
 #include "sphcut/core/diagnostics.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/state.hpp"
@@ -187,6 +188,16 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
                         {"particles", c.particles},
                         {"reaction", {c.reaction.x(), c.reaction.y(), c.reaction.z()}}});
     j["clamps"] = clamps;
+  }
+  if (!r.instruments.empty()) {
+    nlohmann::json instruments = nlohmann::json::array();
+    for (const InstrumentSummary& i : r.instruments)
+      instruments.push_back({{"name", i.name},
+                             {"type", i.type},
+                             {"held_particles", i.held_particles},
+                             {"force", {i.force.x(), i.force.y(), i.force.z()}},
+                             {"peak_force", i.peak_force}});
+    j["instruments"] = instruments;
   }
   if (r.cutting) {
     const CutStatistics& c = *r.cutting;
@@ -404,6 +415,11 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   if (is_implicit(scene.integrator.kind)) r.solver.emplace();
   ClampRun clamps(scene, model);  // no clamps: plain steps, as before
   clamps.start(model, state);
+  InstrumentRun instruments(scene, model);  // none: as before
+  if (instruments.active() && start.checkpoint_every > 0)
+    throw RunError("checkpoints do not store the instruments' contacts yet (scene \"" +
+                   scene.name + "\" has instruments or cutting.penetration): run without "
+                   "--checkpoint-every");
   if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
     throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +
                           std::to_string(state.step));
@@ -497,6 +513,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   if (!start.resumed_from) {
     probes.record(state);
     clamps.record(model, state);
+    instruments.record(model, state);
     write_frame();
   }
   keep_good();
@@ -520,7 +537,14 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   };
   if (start.replay) apply_events();
   while (state.step < total) {
-    clamps.step(model, state, controls.dt, scene.integrator);
+    if (instruments.active()) instruments.before_step(model, state, state.time + controls.dt);
+    clamps.step(model, state, controls.dt, scene.integrator, instruments.held(),
+                instruments.changed());
+    // Contacts let go; a pressing scalpel (cutting.penetration) cuts or keeps pushing.
+    const bool instrument_edit =
+        instruments.active() &&
+        instruments.after_step(model, state,
+                               cutter && !cut_finished && !start.replay ? &*cutter : nullptr);
     if (r.solver) r.solver->add(state.solve, state.solver_work);
     const std::int64_t n = state.step;
     if (start.replay) {
@@ -531,7 +555,10 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       // path's last keyframe the blade rests and is no longer tested (the contact test
       // scans every particle).
       const ScalpelPath& path = scene.cutting->path;
-      bool edited = cutter->move_to(model, state, pose_at(path, state.time));
+      // A pressing scalpel (cutting.penetration) pushes until it cuts: it moves the session.
+      bool edited = instruments.penetrating()
+                        ? instrument_edit
+                        : cutter->move_to(model, state, pose_at(path, state.time));
       if (!cut_finished && state.time >= path.keyframes.back().time) {
         cut_finished = true;
         edited = cutter->finish(model, state) || edited;
@@ -590,6 +617,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     }
     probes.record(state);
     clamps.record(model, state);
+    instruments.record(model, state);
     // After the checks: a surface of non-finite positions would be refused.
     if (organ && surface_every > 0 && n % surface_every == 0) organ->update(model, state);
     if (frame) write_frame();
@@ -645,6 +673,10 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       r.clamps.push_back(
           {c.name, static_cast<Index>(c.particles.size()),
            state.acceleration_valid ? clamp_reaction(model, c, state) : Vec3::Zero()});
+  }
+  if (instruments.active()) {
+    write_file_atomically(dir / "instruments.csv", instruments.csv());
+    r.instruments = instruments.summary(model, state);
   }
   write_file_atomically(dir / "summary.json",
                         summary_json(scene, r, probes.particles(), threads).dump(2) + "\n");
@@ -795,6 +827,10 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   } catch (const SceneError& e) {
     throw CheckpointError("checkpoint " + name + ": its scene does not parse: " + e.what());
   }
+  if (!scene.instruments.empty() || (scene.cutting && scene.cutting->penetration))
+    throw CheckpointError("checkpoint " + name +
+                          ": its scene has instruments or cutting.penetration, whose contacts a "
+                          "checkpoint does not store yet; run the scene again");
   if (scene.cutting.has_value() != c.cutting.has_value())
     throw CheckpointError("checkpoint " + name +
                           (scene.cutting ? ": its scene has \"cutting\" but it stores no cuts"

@@ -32,18 +32,18 @@ Vec3 translation_at(const InstrumentPath& path, Real t) {
   return path.displacement(Vec3::Zero(), t);
 }
 
-Probe::Probe(const Capsule& shape, InstrumentPath path) : shape_(shape) {
+BluntProbe::BluntProbe(const Capsule& shape, InstrumentPath path) : shape_(shape) {
   check(shape, path);
   held_.name = "probe";
   held_.motion = std::move(path);
 }
 
-Vec3 Probe::axis_point(const Vec3& x, Real t) const {
+Vec3 BluntProbe::axis_point(const Vec3& x, Real t) const {
   const Vec3 move = translation_at(held_.motion, t);
   return closest_on_segment(shape_.a + move, shape_.b + move, x);
 }
 
-void Probe::update(const Model& model, const State& state, Real t_next) {
+void BluntProbe::update(const Model& model, const State& state, Real t_next) {
   changed_ = false;
   indentation_ = 0;
   const Vec3 move = translation_at(held_.motion, t_next);
@@ -67,7 +67,7 @@ void Probe::update(const Model& model, const State& state, Real t_next) {
   }
 }
 
-void Probe::after_step(const Model& model, const State& state) {
+void BluntProbe::after_step(const Model& model, const State& state) {
   std::vector<Index> particles;
   std::vector<Vec3> offset;
   for (std::size_t k = 0; k < held_.particles.size(); ++k) {
@@ -85,7 +85,19 @@ void Probe::after_step(const Model& model, const State& state) {
   held_.offset = std::move(offset);
 }
 
-Vec3 Probe::reaction(const Model& model, const State& state) const {
+void BluntProbe::reshape(const Capsule& shape) {
+  if (!shape.a.allFinite() || !shape.b.allFinite() || !(shape.radius > 0))
+    throw std::invalid_argument("instrument: the capsule needs finite ends and a radius > 0");
+  shape_ = shape;
+}
+
+void BluntProbe::release() {
+  changed_ = changed_ || !held_.particles.empty();
+  held_.particles.clear();
+  held_.offset.clear();
+}
+
+Vec3 BluntProbe::reaction(const Model& model, const State& state) const {
   return clamp_reaction(model, held_, state);
 }
 

@@ -522,8 +522,41 @@ Vec3 edge_direction(const json& v, const std::string& path) {
   return (e / largest).normalized();
 }
 
+// "cutting.penetration" (docs/shapes.md#scalpel-penetration).
+PenetrationSettings parse_penetration(const json& v, const ScalpelPath& path) {
+  const Object o(v, "cutting.penetration",
+                 {"cutting_direction", "force_threshold", "max_angle_degrees", "push_radius"});
+  PenetrationSettings p;
+  p.cutting_direction = vec3(o.require("cutting_direction"), o.path("cutting_direction"));
+  if (!(p.cutting_direction.cwiseAbs().maxCoeff() > 0))
+    fail(o.path("cutting_direction"), *o.find("cutting_direction"), "must be non-zero");
+  p.force_threshold = number(o.require("force_threshold"), o.path("force_threshold"));
+  if (!(p.force_threshold > 0))
+    fail(o.path("force_threshold"), *o.find("force_threshold"), "must be > 0 (a force)");
+  if (const json* x = o.find("max_angle_degrees")) {
+    p.max_angle_degrees = number(*x, o.path("max_angle_degrees"));
+    if (!(p.max_angle_degrees > 0 && p.max_angle_degrees < 90))
+      fail(o.path("max_angle_degrees"), *x, "must lie in (0, 90)");
+  }
+  if (const json* x = o.find("push_radius")) {
+    p.push_radius = number(*x, o.path("push_radius"));
+    if (p.push_radius < 0) fail(o.path("push_radius"), *x, "must be >= 0 (0: half the spacing)");
+  }
+  for (std::size_t i = 0; i < path.keyframes.size(); ++i) {
+    const ScalpelKeyframe& k = path.keyframes[i];
+    try {
+      cutting_direction_at(p, BladePose{k.tip, k.edge});
+    } catch (const std::invalid_argument&) {
+      fail(o.path("cutting_direction"), *o.find("cutting_direction"),
+           "is parallel to the edge of cutting.path[" + std::to_string(i) +
+               "] (it must point across the edge, the way the sharp side faces)");
+    }
+  }
+  return p;
+}
+
 SceneCutting parse_cutting(const json& v) {
-  const Object o(v, "cutting", {"method", "positions", "blade", "path"});
+  const Object o(v, "cutting", {"method", "positions", "blade", "path", "penetration"});
   SceneCutting c;
   if (const json* x = o.find("method"))
     c.settings.method = choice<CutMethod>(
@@ -554,6 +587,7 @@ SceneCutting parse_cutting(const json& v) {
     key.edge = edge_direction(k.require("edge"), k.path("edge"));
     c.path.keyframes.push_back(key);
   }
+  if (const json* x = o.find("penetration")) c.penetration = parse_penetration(*x, c.path);
   return c;
 }
 
@@ -650,6 +684,82 @@ void parse_clamps(const json& v, const std::filesystem::path& base, std::vector<
     c.region = parse_region(o.require("region"), o.path("region"), base);
     if (const json* x = o.find("motion")) c.motion = parse_motion(*x, o.path("motion"));
     out.push_back(std::move(c));
+  }
+}
+
+// "instruments" (docs/shapes.md#instruments): probes and graspers.
+void parse_instruments(const json& v, std::vector<SceneInstrument>& out) {
+  if (!v.is_array())
+    fail("instruments", v,
+         "expected an array of instruments {\"name\", \"type\", \"sphere\" or \"capsule\", "
+         "\"path\"}");
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string path = indexed("instruments", i);
+    const Object o(v[i], path,
+                   {"name", "type", "sphere", "capsule", "path", "close_time", "open_time"});
+    SceneInstrument s;
+    s.kind = choice<InstrumentKind>(o.require("type"), o.path("type"),
+                                    {{"probe", InstrumentKind::Probe},
+                                     {"grasper", InstrumentKind::Grasper}});
+    s.name = std::string(s.kind == InstrumentKind::Probe ? "probe" : "grasper") + std::to_string(i);
+    if (const json* x = o.find("name")) {
+      s.name = string(*x, o.path("name"));
+      if (s.name.empty() || s.name.find_first_of(",\"\n\r") != std::string::npos)
+        fail(o.path("name"), *x, "must be non-empty, without commas, quotes or line breaks");
+    }
+    for (const SceneInstrument& earlier : out)
+      if (earlier.name == s.name)
+        fail(o.path("name"), *o.find("name"), "a second instrument of this name");
+    const json* sphere = o.find("sphere");
+    const json* capsule = o.find("capsule");
+    if ((sphere != nullptr) == (capsule != nullptr))
+      fail(path + ": give exactly one of \"sphere\" {\"centre\", \"radius\"} and \"capsule\" "
+           "{\"a\", \"b\", \"radius\"}");
+    std::string radius_path;
+    const json* radius = nullptr;
+    if (sphere) {
+      const Object b(*sphere, o.path("sphere"), {"centre", "radius"});
+      s.shape.a = s.shape.b = vec3(b.require("centre"), b.path("centre"));
+      radius = &b.require("radius");
+      radius_path = b.path("radius");
+    } else {
+      const Object b(*capsule, o.path("capsule"), {"a", "b", "radius"});
+      s.shape.a = vec3(b.require("a"), b.path("a"));
+      s.shape.b = vec3(b.require("b"), b.path("b"));
+      radius = &b.require("radius");
+      radius_path = b.path("radius");
+    }
+    s.shape.radius = number(*radius, radius_path);
+    if (!(s.shape.radius > 0)) fail(radius_path, *radius, "must be > 0");
+    if (const json* x = o.find("path")) {
+      const std::string p = o.path("path");
+      if (!x->is_array() || x->empty())
+        fail(p, *x, "expected an array of keyframes {\"time\", \"translate\"}");
+      s.path.affine.clear();
+      for (std::size_t k = 0; k < x->size(); ++k) {
+        const Object key((*x)[k], indexed(p, k), {"time", "translate"});
+        AffineKeyframe frame;
+        frame.time = number(key.require("time"), key.path("time"));
+        frame.field.offset = vec3(key.require("translate"), key.path("translate"));
+        if (k > 0 && !(frame.time > s.path.affine.back().time))
+          fail(key.path("time"), key.require("time"), "keyframe times must increase");
+        s.path.affine.push_back(frame);
+      }
+    }
+    const bool grasper = s.kind == InstrumentKind::Grasper;
+    for (const char* key : {"close_time", "open_time"})
+      if (!grasper && o.find(key))
+        fail(o.path(key), *o.find(key), "only a grasper closes and opens (type \"grasper\")");
+    if (grasper) {
+      s.close_time = number(o.require("close_time"), o.path("close_time"));
+      if (const json* x = o.find("open_time")) {
+        s.open_time = number(*x, o.path("open_time"));
+        if (!(s.open_time > s.close_time))
+          fail(o.path("open_time"), *x,
+               "must be later than close_time = " + show(s.close_time));
+      }
+    }
+    out.push_back(std::move(s));
   }
 }
 
@@ -789,7 +899,7 @@ Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_
   const Object o(root, "",
                  {"name", "description", "material", "body", "kernel", "operator",
                   "stress_free_rule", "boundaries", "gravity", "initial", "time", "output",
-                  "probes", "cutting", "surface", "clamps"});
+                  "probes", "cutting", "surface", "clamps", "instruments"});
   Scene s;
   ModelSpec& m = s.model;
   if (const json* x = o.find("name")) s.name = string(*x, "name");
@@ -830,6 +940,13 @@ Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_
   if (const json* x = o.find("cutting")) s.cutting = parse_cutting(*x);
   if (const json* x = o.find("surface")) s.surface = parse_surface(*x);
   if (const json* x = o.find("clamps")) parse_clamps(*x, base_directory, s.clamps);
+  if (const json* x = o.find("instruments")) parse_instruments(*x, s.instruments);
+  // Instruments hold particles as clamps do (and a pressing scalpel as a probe does).
+  if ((!s.instruments.empty() || (s.cutting && s.cutting->penetration)) &&
+      is_implicit(s.integrator.kind))
+    fail("time.integrator", root.at("time").at("integrator"),
+         "instruments and cutting.penetration need an explicit integrator (\"beeman\" or "
+         "\"euler_cromer\") for now");
   // Clamps hold their particles by stepping only the others (core/clamp.hpp), which the
   // explicit integrators do; the implicit ones solve for every row of the operator.
   if (!s.clamps.empty() && is_implicit(s.integrator.kind))

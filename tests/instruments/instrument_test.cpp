@@ -44,7 +44,7 @@ TEST(Probe, ReactionIsZeroOutOfContactAndGrowsWithIndentation) {
   // A sphere of radius 0.15 right above the particle (0.25, 0.25, 0.35) of the top layer,
   // its lowest point 0.01 above it, lowered by 0.1 over t = 0 .. 10 (contact from t = 1).
   const Capsule ball{Vec3(0.25, 0.25, 0.51), Vec3(0.25, 0.25, 0.51), 0.15};
-  Probe probe(ball, straight(0, Vec3::Zero(), 10, Vec3(0, 0, -0.1)));
+  BluntProbe probe(ball, straight(0, Vec3::Zero(), 10, Vec3(0, 0, -0.1)));
   State state = make_state(b.model);
   ClampWorkspace ws;
   std::vector<std::pair<Real, Real>> depth_force;  // (depth of the sphere's bottom, force z)

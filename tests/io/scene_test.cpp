@@ -895,5 +895,96 @@ TEST(SceneReject, MeshBodiesAndClamps) {
       "a second clamp of this name"));
 }
 
+// "instruments" and "cutting.penetration" (docs/shapes.md#instruments).
+TEST(SceneParse, InstrumentsAndPenetration) {
+  const Scene s = parse_scene(R"({
+    "body": {"particles": [4, 4, 4], "spacing": 0.1},
+    "instruments": [
+      {"name": "tip", "type": "probe", "sphere": {"centre": [0.2, 0.2, 0.5], "radius": 0.05},
+       "path": [{"time": 0, "translate": [0, 0, 0]}, {"time": 1, "translate": [0, 0, -0.1]}]},
+      {"type": "grasper", "capsule": {"a": [0, 0, 0], "b": [0.1, 0, 0], "radius": 0.02},
+       "close_time": 0.5, "open_time": 2}
+    ],
+    "cutting": {"blade": {"length": 1},
+                "path": [{"time": 0, "tip": [0, 0, 1], "edge": [0, 1, 0]},
+                         {"time": 1, "tip": [0, 0, 0], "edge": [0, 1, 0]}],
+                "penetration": {"cutting_direction": [0, 0, -1], "force_threshold": 0.5,
+                                "max_angle_degrees": 20, "push_radius": 0.03}}
+  })");
+  ASSERT_EQ(s.instruments.size(), 2u);
+  EXPECT_EQ(s.instruments[0].name, "tip");
+  EXPECT_EQ(s.instruments[0].kind, InstrumentKind::Probe);
+  EXPECT_EQ(s.instruments[0].shape.a, Vec3(0.2, 0.2, 0.5));
+  EXPECT_EQ(s.instruments[0].shape.b, s.instruments[0].shape.a);
+  EXPECT_EQ(s.instruments[0].shape.radius, 0.05);
+  EXPECT_EQ(translation_at(s.instruments[0].path, 0.5), Vec3(0, 0, -0.05));
+  EXPECT_EQ(s.instruments[1].name, "grasper1");  // the default name: type and index
+  EXPECT_EQ(s.instruments[1].kind, InstrumentKind::Grasper);
+  EXPECT_EQ(s.instruments[1].close_time, 0.5);
+  EXPECT_EQ(s.instruments[1].open_time, 2.0);
+  EXPECT_EQ(translation_at(s.instruments[1].path, 3), Vec3::Zero());  // no path: at rest
+  ASSERT_TRUE(s.cutting && s.cutting->penetration);
+  const PenetrationSettings& p = *s.cutting->penetration;
+  EXPECT_EQ(p.cutting_direction, Vec3(0, 0, -1));
+  EXPECT_EQ(p.force_threshold, 0.5);
+  EXPECT_EQ(p.max_angle_degrees, 20);
+  EXPECT_EQ(p.push_radius, 0.03);
+}
+
+TEST(SceneReject, InstrumentsAndPenetration) {
+  const std::string body = R"("body": {"particles": [4, 4, 4], "spacing": 0.1}, )";
+  auto instrument = [&](const std::string& json_item) {
+    return "{" + body + R"("instruments": [)" + json_item + "]}";
+  };
+  const std::string ball = R"("sphere": {"centre": [0, 0, 0], "radius": 0.1})";
+  EXPECT_TRUE(rejected_text(instrument(R"({"type": "forceps", )" + ball + "}"),
+                            {"instruments[0].type = \"forceps\""}));
+  EXPECT_TRUE(rejected_text(instrument(R"({"type": "probe"})"),
+                            {"instruments[0]: give exactly one of \"sphere\""}));
+  EXPECT_TRUE(rejected_text(
+      instrument(R"({"type": "probe", "sphere": {"centre": [0, 0, 0], "radius": 0}})"),
+      {"instruments[0].sphere.radius = 0: must be > 0"}));
+  EXPECT_TRUE(rejected_text(instrument(R"({"type": "probe", "close_time": 1, )" + ball + "}"),
+                            {"instruments[0].close_time = 1: only a grasper closes"}));
+  EXPECT_TRUE(rejected_text(instrument(R"({"type": "grasper", )" + ball + "}"),
+                            {"instruments[0]", "missing required key \"close_time\""}));
+  EXPECT_TRUE(rejected_text(
+      instrument(R"({"type": "grasper", "close_time": 2, "open_time": 1, )" + ball + "}"),
+      {"instruments[0].open_time = 1: must be later than close_time = 2"}));
+  EXPECT_TRUE(rejected_text(
+      instrument(R"({"type": "probe", "path": [{"time": 1, "translate": [0, 0, 0]},
+                                               {"time": 0, "translate": [0, 0, 0]}], )" +
+                 ball + "}"),
+      {"instruments[0].path[1].time = 0: keyframe times must increase"}));
+  EXPECT_TRUE(rejected_text(instrument(R"({"type": "probe", "name": "a,b", )" + ball + "}"),
+                            {"instruments[0].name = \"a,b\": must be non-empty, without commas"}));
+  EXPECT_TRUE(rejected_text(instrument(R"({"type": "probe", "name": "a", )" + ball +
+                                       R"(}, {"type": "probe", "name": "a", )" + ball + "}"),
+                            {"instruments[1].name = \"a\": a second instrument of this name"}));
+  EXPECT_TRUE(rejected_text(
+      "{" + body + R"("time": {"integrator": "backward_euler"}, "instruments": [{"type": "probe", )" +
+          ball + "}]}",
+      {"time.integrator", "instruments and cutting.penetration need an explicit integrator"}));
+  auto penetration = [&](const std::string& settings) {
+    return "{" + body + R"("cutting": {"blade": {"length": 1},
+                "path": [{"time": 0, "tip": [0, 0, 1], "edge": [0, 1, 0]},
+                         {"time": 1, "tip": [0, 0, 0], "edge": [0, 1, 0]}],
+                "penetration": )" +
+           settings + "}}";
+  };
+  EXPECT_TRUE(rejected_text(penetration(R"({"cutting_direction": [0, 0, -1]})"),
+                            {"cutting.penetration", "missing required key \"force_threshold\""}));
+  EXPECT_TRUE(rejected_text(
+      penetration(R"({"cutting_direction": [0, 0, -1], "force_threshold": -1})"),
+      {"cutting.penetration.force_threshold = -1: must be > 0"}));
+  EXPECT_TRUE(rejected_text(
+      penetration(R"({"cutting_direction": [0, 3, 0], "force_threshold": 1})"),
+      {"cutting.penetration.cutting_direction = [0,3,0]: is parallel to the edge of cutting.path[0]"}));
+  EXPECT_TRUE(rejected_text(
+      penetration(
+          R"({"cutting_direction": [0, 0, -1], "force_threshold": 1, "max_angle_degrees": 90})"),
+      {"cutting.penetration.max_angle_degrees = 90: must lie in (0, 90)"}));
+}
+
 }  // namespace
 }  // namespace sphcut

@@ -77,6 +77,15 @@ struct SolverSummary {
   }
 };
 
+// An instrument at the end of a run (instruments.csv has every step's force).
+struct InstrumentSummary {
+  std::string name;
+  std::string type;           // "probe", "grasper" or "scalpel"
+  Index held_particles = 0;   // at the last step
+  Vec3 force = Vec3::Zero();  // the force the tissue exerts on it at the last step
+  Real peak_force = 0;        // largest |force| over the run's steps
+};
+
 // A clamp at the end of a run (scenes with "clamps").
 struct ClampSummary {
   std::string name;
@@ -100,6 +109,8 @@ struct RunSummary {
   std::optional<SurfaceSummary> surface;
   std::optional<SolverSummary> solver;  // implicit integrators only
   std::vector<ClampSummary> clamps;  // scenes with "clamps", in scene order
+  // Scenes with "instruments" or cutting.penetration: probes, graspers, then the scalpel.
+  std::vector<InstrumentSummary> instruments;
   Real max_displacement = 0;
   Real kinetic_energy = 0;
   Real elastic_energy = 0;

@@ -29,12 +29,13 @@ struct Capsule {
 using InstrumentPath = PrescribedMotion;
 Vec3 translation_at(const InstrumentPath& path, Real t);
 
+// (Called BluntProbe because the scene's recorded point, io/scene.hpp, is sphcut::Probe.)
 // Blunt contact that sticks (no sliding) but does not adhere: a particle whose current position
 // enters the capsule is put on its surface and then moves with the probe; it is released when the
 // tissue pulls it away from the probe (its reaction points out of the probe).
-class Probe {
+class BluntProbe {
  public:
-  Probe(const Capsule& shape, InstrumentPath path);
+  BluntProbe(const Capsule& shape, InstrumentPath path);
   void update(const Model& model, const State& state, Real t_next);
   void after_step(const Model& model, const State& state);
   const Clamp& held() const { return held_; }
@@ -42,6 +43,11 @@ class Probe {
   Vec3 reaction(const Model& model, const State& state) const;
   // Deepest penetration of the undisturbed tissue found at the last update (0 out of contact).
   Real indentation() const { return indentation_; }
+  // The capsule at rest placement from now on (the held particles keep their offsets): an
+  // instrument whose shape turns (a scalpel's edge) sets it before each update.
+  void reshape(const Capsule& shape);
+  // Lets go of every held particle.
+  void release();
 
  private:
   Capsule shape_;

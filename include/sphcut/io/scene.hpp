@@ -1,6 +1,7 @@
 #pragma once
 // Scene files (JSON, docs/scene-format.md) parsed and validated into plain data.
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -11,6 +12,8 @@
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/cutting/cutting_session.hpp"
+#include "sphcut/instruments/instrument.hpp"
+#include "sphcut/instruments/penetrating_scalpel.hpp"
 #include "sphcut/io/mesh_import.hpp"
 #include "sphcut/shape/region.hpp"
 #include "sphcut/surface/organ_surface.hpp"
@@ -27,6 +30,9 @@ struct Probe {
 struct SceneCutting {
   CuttingSettings settings;
   ScalpelPath path;
+  // Scene key "cutting.penetration": the blade pushes before it cuts (thesis 7.3); none: it
+  // cuts wherever it meets the body, as the thesis's.
+  std::optional<PenetrationSettings> penetration;
 };
 
 // A clamp (scene key "clamps"): the particles of a region held to a prescribed motion.
@@ -34,6 +40,18 @@ struct SceneClamp {
   std::string name;
   Region region;
   PrescribedMotion motion;
+};
+
+// An instrument (scene key "instruments"): a blunt probe or a grasper, its shape at rest
+// and its translation over time; a grasper closes at close_time and opens at open_time.
+enum class InstrumentKind : std::uint8_t { Probe, Grasper };
+struct SceneInstrument {
+  std::string name;
+  InstrumentKind kind = InstrumentKind::Probe;
+  Capsule shape;
+  InstrumentPath path;
+  Real close_time = 0;                                      // graspers
+  Real open_time = std::numeric_limits<Real>::infinity();  // graspers; infinity: never
 };
 
 // Where a mesh body came from (scene key "body.mesh"); the sampled body is model.body.
@@ -57,6 +75,7 @@ struct Scene {
   std::optional<SurfaceSettings> surface;
   std::optional<SceneBodyMesh> body_mesh;  // none: a box body
   std::vector<SceneClamp> clamps;
+  std::vector<SceneInstrument> instruments;
 };
 
 // Thrown for any malformed scene; what() names the key path and the offending value,

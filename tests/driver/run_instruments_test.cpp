@@ -1,0 +1,111 @@
+// The run loop with instruments (scene keys "instruments" and "cutting.penetration"):
+// instruments.csv and the summary's forces, thread-count independence, and the refusals.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "sphcut/driver/run.hpp"
+#include "sphcut/io/checkpoint.hpp"
+#include "sphcut/io/scene.hpp"
+
+namespace sphcut {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A 6 x 6 x 4 block of spacing 0.1 (top layer at z = 0.35) on a clamped bed, a probe
+// pushed 0.06 into its top, a grasper that closes on a corner and lifts it, and a scalpel
+// pressed flat-on into its -x face (moving along +x, its sharp edge facing -z) with a
+// threshold it does not reach.
+nlohmann::json instrument_scene() {
+  return nlohmann::json::parse(R"({
+    "name": "instrumented_block",
+    "material": {"youngs_modulus": 1.0, "poisson_ratio": 0.3, "relaxation_time": 0.5, "density": 1.0},
+    "body": {"particles": [6, 6, 4], "spacing": 0.1},
+    "time": {"dt": 0.02, "steps": 150},
+    "output": {"interval": 0},
+    "clamps": [{"name": "bed", "region": {"half_space": {"point": [0, 0, 0.1], "normal": [0, 0, -1]}}}],
+    "instruments": [
+      {"name": "ball", "type": "probe", "sphere": {"centre": [0.25, 0.25, 0.45], "radius": 0.09},
+       "path": [{"time": 0, "translate": [0, 0, 0]}, {"time": 3, "translate": [0, 0, -0.06]}]},
+      {"name": "jaws", "type": "grasper", "sphere": {"centre": [0.55, 0.55, 0.35], "radius": 0.06},
+       "close_time": 0.5, "path": [{"time": 1, "translate": [0, 0, 0]}, {"time": 3, "translate": [0, 0, 0.02]}]}
+    ],
+    "cutting": {"blade": {"length": 1},
+                "path": [{"time": 0, "tip": [-0.1, -0.2, 0.22], "edge": [0, 1, 0]},
+                         {"time": 3, "tip": [0.04, -0.2, 0.22], "edge": [0, 1, 0]}],
+                "penetration": {"cutting_direction": [0, 0, -1], "force_threshold": 1000}}
+  })");
+}
+
+RunSummary run_text(const std::string& text, const fs::path& dir, int threads) {
+  fs::remove_all(dir);
+  RunOptions o;
+  o.output_directory = dir;
+  o.threads = threads;
+  return run_scene(parse_scene(text), text, o);
+}
+
+TEST(RunInstruments, WritesForcesPerStepAndIsThreadCountIndependent) {
+  const std::string text = instrument_scene().dump();
+  const fs::path one = fs::temp_directory_path() / "sphcut_run_instruments_1";
+  const fs::path two = fs::temp_directory_path() / "sphcut_run_instruments_2";
+  const RunSummary a = run_text(text, one, 1);
+  const RunSummary b = run_text(text, two, 2);
+  ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
+  const std::string csv = read(one / "instruments.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "step,time,instrument,fx,fy,fz");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 151 * 3);  // header, steps 0..150
+  EXPECT_EQ(csv, read(two / "instruments.csv"));  // bit-identical for 1 and 2 threads
+  EXPECT_NE(csv.find("\n150,3,ball,"), std::string::npos) << csv.substr(csv.size() - 300);
+  ASSERT_EQ(a.instruments.size(), 3u);
+  EXPECT_EQ(a.instruments[0].name, "ball");
+  EXPECT_EQ(a.instruments[1].name, "jaws");
+  EXPECT_EQ(a.instruments[2].name, "scalpel");
+  EXPECT_EQ(a.instruments[2].type, "scalpel");
+  // The probe is pressed in: the tissue pushes it up. The grasper holds what it closed on.
+  EXPECT_GT(a.instruments[0].held_particles, 0);
+  EXPECT_GT(a.instruments[0].force.z(), 0);
+  EXPECT_GT(a.instruments[1].held_particles, 0);
+  // The scalpel pushed the -x face (the tissue pushes it back along -x) and did not cut.
+  EXPECT_GT(a.instruments[2].held_particles, 0);
+  EXPECT_LT(a.instruments[2].force.x(), 0);
+  ASSERT_TRUE(a.cutting);
+  EXPECT_EQ(a.cutting->pairs_severed, 0);
+  const auto summary = nlohmann::json::parse(read(one / "summary.json"));
+  EXPECT_EQ(summary["instruments"][0]["name"], "ball");
+  EXPECT_EQ(summary["instruments"][0]["force"][2].get<double>(), a.instruments[0].force.z());
+  EXPECT_GT(summary["instruments"][0]["peak_force"].get<double>(), 0);
+  fs::remove_all(one);
+  fs::remove_all(two);
+}
+
+TEST(RunInstruments, CheckpointsAreRefusedForNow) {
+  const std::string text = instrument_scene().dump();
+  RunOptions o;
+  o.output_directory = fs::temp_directory_path() / "sphcut_run_instruments_checkpoint";
+  o.checkpoint_every = 10;
+  try {
+    run_scene(parse_scene(text), text, o);
+    FAIL() << "accepted";
+  } catch (const RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("checkpoints do not store the instruments' contacts"),
+              std::string::npos)
+        << e.what();
+  }
+  fs::remove_all(o.output_directory);
+}
+
+}  // namespace
+}  // namespace sphcut
