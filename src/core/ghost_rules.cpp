@@ -244,6 +244,46 @@ Vec3 lattice_normal(const Lattice& lat, const Int3& ghost) {
   return length > 0 ? Vec3(-towards / length) : Vec3::Zero();
 }
 
+namespace {
+
+// The point of triangle abc nearest to p (Ericson, Real-Time Collision Detection, 5.1.5).
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const Real d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const Real d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const Real vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
+  const Vec3 cp = p - c;
+  const Real d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const Real vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
+  const Real va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const Real denominator = 1 / (va + vb + vc);
+  return a + ab * (vb * denominator) + ac * (vc * denominator);
+}
+
+}  // namespace
+
+Vec3 mesh_normal(const std::vector<std::array<Vec3, 3>>& triangles, const Vec3& x) {
+  Real best = std::numeric_limits<Real>::infinity();
+  Vec3 normal = Vec3::Zero();
+  for (const auto& t : triangles) {
+    const Real d = (closest_on_triangle(x, t[0], t[1], t[2]) - x).squaredNorm();
+    if (!(d < best)) continue;  // strict: ties keep the lowest index
+    const Vec3 n = (t[1] - t[0]).cross(t[2] - t[0]);
+    if (!(n.squaredNorm() > 0)) continue;  // a degenerate triangle has no normal
+    best = d;
+    normal = n.normalized();
+  }
+  return normal;
+}
+
 void traction_free_rule_along(const GhostRuleContext& c, const Int3& ghost, const Vec3& normal,
                               const std::vector<Int3>& nearest, std::vector<SourceTerm>& terms) {
   const Lattice& lat = c.lattice;
@@ -313,7 +353,14 @@ void ghost_rule(const GhostRuleContext& c, const Int3& ghost, const Int3& consul
     if (c.boundaries.stress_free_rule == StressFreeRule::Copy)
       shaped_copy(c.lattice, nearest, terms);
     else
-      traction_free_rule_along(c, ghost, lattice_normal(c.lattice, ghost), nearest, terms);
+      // The surface normal: the mesh's where the body came from one (its nearest
+      // triangle's), else the lattice estimate.
+      traction_free_rule_along(c, ghost,
+                               c.lattice.body.surface.empty()
+                                   ? lattice_normal(c.lattice, ghost)
+                                   : mesh_normal(c.lattice.body.surface,
+                                                 c.lattice.position_of(ghost)),
+                               nearest, terms);
     return;
   }
   const std::vector<OutsideFace> faces = faces_beyond(c.lattice, ghost);

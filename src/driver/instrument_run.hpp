@@ -9,9 +9,9 @@
 
 #include "sphcut/core/clamp.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/driver/run.hpp"
 #include "sphcut/instruments/instrument.hpp"
 #include "sphcut/instruments/penetrating_scalpel.hpp"
-#include "sphcut/driver/run.hpp"
 #include "sphcut/io/scene.hpp"
 
 namespace sphcut {

@@ -472,6 +472,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   auto checkpoint_of = [&](const Snapshot& shot) {
     Checkpoint c;
     c.scene_text = start.scene_text;
+    c.scene_directory = scene.base_directory.string();
     c.total_steps = start.total;
     c.checkpoint_every = start.checkpoint_every;
     c.stability = start.stability;
@@ -823,7 +824,8 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   const std::string name = file.string();
   Scene scene;
   try {
-    scene = parse_scene(c.scene_text);
+    // Mesh paths against the scene's own directory, not the current one.
+    scene = parse_scene(c.scene_text, c.scene_directory);
   } catch (const SceneError& e) {
     throw CheckpointError("checkpoint " + name + ": its scene does not parse: " + e.what());
   }

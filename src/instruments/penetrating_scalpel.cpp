@@ -21,7 +21,8 @@ namespace {
 // The contact's path: the tip's translation since the first keyframe, interpolated
 // linearly between the keyframes as pose_at interpolates the tip.
 InstrumentPath tip_translation(const ScalpelPath& path) {
-  if (path.keyframes.empty()) throw std::invalid_argument("scalpel.path: needs at least 1 keyframe");
+  if (path.keyframes.empty())
+    throw std::invalid_argument("scalpel.path: needs at least 1 keyframe");
   InstrumentPath p;
   p.affine.clear();
   for (const ScalpelKeyframe& k : path.keyframes) {
@@ -78,7 +79,8 @@ PenetratingScalpel::PenetratingScalpel(const Model& model, const PenetrationSett
       path_((validate(path, blade), path)),
       blade_(blade),
       contact_(Capsule{path.keyframes.front().tip,
-                       path.keyframes.front().tip + blade.length * pose_at(path, path.keyframes.front().time).edge,
+                       path.keyframes.front().tip +
+                           blade.length * pose_at(path, path.keyframes.front().time).edge,
                        push_radius(settings, model)},
                tip_translation(path)),
       previous_(pose_at(path, path.keyframes.front().time)) {

@@ -215,6 +215,7 @@ std::string payload_of(const Checkpoint& c) {
   Writer w;
   w.tag(tag_scene);
   w.text(c.scene_text);
+  w.text(c.scene_directory);
 
   w.tag(tag_run);
   w.value(c.total_steps);
@@ -350,6 +351,7 @@ Checkpoint parse_payload(std::string_view payload, const std::string& name) {
   Checkpoint c;
   r.tag(tag_scene);
   c.scene_text = r.text("the scene text");
+  c.scene_directory = r.text("the scene directory");
 
   r.tag(tag_run);
   c.total_steps = r.value<std::int64_t>("the run section");

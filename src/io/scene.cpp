@@ -901,6 +901,11 @@ Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_
                   "stress_free_rule", "boundaries", "gravity", "initial", "time", "output",
                   "probes", "cutting", "surface", "clamps", "instruments"});
   Scene s;
+  {
+    std::error_code ec;
+    const std::filesystem::path absolute = std::filesystem::absolute(base_directory, ec);
+    s.base_directory = ec ? base_directory : absolute.lexically_normal();
+  }
   ModelSpec& m = s.model;
   if (const json* x = o.find("name")) s.name = string(*x, "name");
   if (const json* x = o.find("description")) s.description = string(*x, "description");

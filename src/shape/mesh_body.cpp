@@ -129,6 +129,14 @@ BoxBody sample_mesh_body(const TriangleMesh& mesh, Real spacing, const std::stri
       for (Index i = 0; i < body.counts[0]; ++i)
         points.push_back(body.origin + spacing * Vec3(i + 0.5, j + 0.5, k + 0.5));
   body.inside = inside_flags(mesh, points, name);
+  // The triangles wound outward, for the ghosts' surface normals (BoxBody::surface).
+  const bool inward = diagnose_mesh(mesh).signed_volume < 0;
+  body.surface.reserve(mesh.triangles.size());
+  for (const auto& t : mesh.triangles) {
+    const auto v = [&](int k) { return mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])]; };
+    body.surface.push_back(inward ? std::array<Vec3, 3>{v(0), v(2), v(1)}
+                                  : std::array<Vec3, 3>{v(0), v(1), v(2)});
+  }
   if (std::none_of(body.inside.begin(), body.inside.end(), [](std::uint8_t f) { return f; })) {
     std::ostringstream m;
     m << "no lattice point at spacing " << spacing

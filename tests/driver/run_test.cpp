@@ -247,6 +247,59 @@ TEST(Run, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
   }
 }
 
+// A scene whose body is a mesh named relative to the scene's directory, checkpointed and
+// resumed from another current directory: the resumed run finds the mesh where the scene
+// is (the checkpoint stores the scene's directory) and continues bit for bit.
+TEST(Run, ResumedMeshSceneFindsItsMeshFromAnotherDirectory) {
+  const fs::path dir = fresh_directory("resume_mesh_scene");
+  fs::create_directories(dir / "meshes");
+  {
+    // The unit cube, wound outward.
+    std::ofstream obj(dir / "meshes" / "cube.obj");
+    obj << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+           "f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\n"
+           "f 4 8 7\nf 4 7 3\nf 1 5 8\nf 1 8 4\nf 2 3 7\nf 2 7 6\n";
+    std::ofstream scene(dir / "scene.json");
+    scene << R"({"name": "mesh_cube", "body": {"mesh": "meshes/cube.obj", "spacing": 0.25},
+                 "material": {"youngs_modulus": 1, "poisson_ratio": 0.3, "relaxation_time": 0.5,
+                              "density": 1},
+                 "gravity": [0, 0, -0.1], "time": {"dt": 0.02, "steps": 20},
+                 "output": {"interval": 0}})";
+  }
+  const std::string text = read(dir / "scene.json");
+  const Scene scene = load_scene(dir / "scene.json");
+  EXPECT_EQ(scene.base_directory, fs::absolute(dir).lexically_normal());
+  RunOptions whole;
+  whole.output_directory = dir / "whole";
+  const RunSummary a = run_scene(scene, text, whole);
+  ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
+  EXPECT_EQ(a.material_particles, 64);  // 4 x 4 x 4 lattice points inside the cube
+  RunOptions part;
+  part.output_directory = dir / "part";
+  part.steps = 10;
+  part.checkpoint_every = 10;
+  ASSERT_EQ(run_scene(scene, text, part).steps, 10);
+
+  const fs::path elsewhere = fresh_directory("resume_mesh_elsewhere");
+  fs::create_directories(elsewhere);
+  const fs::path previous = fs::current_path();
+  fs::current_path(elsewhere);  // meshes/cube.obj does not exist here
+  RunOptions rest;
+  rest.output_directory = dir / "part";
+  RunSummary b;
+  try {
+    b = resume_run(dir / "part" / "checkpoint.bin", rest);
+  } catch (...) {
+    fs::current_path(previous);
+    throw;
+  }
+  fs::current_path(previous);
+  ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
+  EXPECT_EQ(b.steps, 20);
+  EXPECT_EQ(read(dir / "whole" / "probes.csv"), read(dir / "part" / "probes.csv"));
+  expect_same_frames(dir / "whole", dir / "part", "particles.pvd");
+}
+
 // A cut scene stopped before the blade reaches the body (step 30), while it is in the
 // body and cutting (60), and after the cut (120), then resumed, is the run left alone,
 // bit for bit: the cuts, the scalpel's progress and the cut-surface output included.

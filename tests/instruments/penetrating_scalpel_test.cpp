@@ -110,11 +110,12 @@ TEST(PenetratingScalpel, PressedPastTheForceThresholdItCuts) {
     if (started < 0) force_before = scalpel.reaction(b.model, state).norm();
   });
   session.finish(b.model, state);
-  std::printf("cutting from t %.3f, last force before %.5g, peak %.5g; %lld surfaces, %lld "
-              "pairs severed\n",
-              started, force_before, scalpel.peak_force(),
-              static_cast<long long>(session.statistics().surfaces),
-              static_cast<long long>(session.statistics().pairs_severed));
+  std::printf(
+      "cutting from t %.3f, last force before %.5g, peak %.5g; %lld surfaces, %lld "
+      "pairs severed\n",
+      started, force_before, scalpel.peak_force(),
+      static_cast<long long>(session.statistics().surfaces),
+      static_cast<long long>(session.statistics().pairs_severed));
   EXPECT_TRUE(scalpel.pushed());
   EXPECT_GT(started, 5.0);  // it pushed first: contact starts at t = 5
   EXPECT_LE(force_before, threshold);

@@ -63,6 +63,7 @@ std::uint64_t bits(double v) {
 Checkpoint sample(std::size_t particles) {
   Checkpoint c;
   c.scene_text = "{\"name\": \"sample\", \"time\": {\"steps\": 7}}\n";
+  c.scene_directory = "/scenes/of/a sample";
   c.total_steps = 700;
   c.checkpoint_every = 50;
   c.stability.kappa_max = 60.24869171452476;
@@ -153,6 +154,7 @@ TEST(Checkpoint, RoundTripIsBitExact) {
   write_checkpoint(dir / "c.bin", c);
   const Checkpoint r = read_checkpoint(dir / "c.bin");
   EXPECT_EQ(r.scene_text, c.scene_text);
+  EXPECT_EQ(r.scene_directory, c.scene_directory);
   EXPECT_EQ(r.total_steps, 700);
   EXPECT_EQ(r.checkpoint_every, 50);
   EXPECT_EQ(bits(r.stability.kappa_max), bits(c.stability.kappa_max));
@@ -172,10 +174,10 @@ TEST(Checkpoint, RoundTripIsBitExact) {
   EXPECT_EQ(r.frames, c.frames);
   // Encoding is a function of the content: the re-encoded file is the same file.
   EXPECT_EQ(encode_checkpoint(r), read_bytes(dir / "c.bin"));
-  // Header: magic, version 2 (u32 little-endian), payload length.
+  // Header: magic, version 3 (u32 little-endian), payload length.
   const std::string bytes = read_bytes(dir / "c.bin");
   EXPECT_EQ(bytes.substr(0, 8), "SPHCUTCK");
-  EXPECT_EQ(bytes.substr(8, 4), std::string("\x02\0\0\0", 4));
+  EXPECT_EQ(bytes.substr(8, 4), std::string("\x03\0\0\0", 4));
   EXPECT_FALSE(r.cutting);
 }
 
@@ -279,18 +281,18 @@ TEST(Checkpoint, WrongMagicIsRefused) {
 TEST(Checkpoint, OtherVersionsAreRefusedNamingBothVersions) {
   const fs::path dir = fresh_directory("version");
   std::string bytes = encode_checkpoint(sample(2));
-  const std::uint32_t newer = 3;
+  const std::uint32_t newer = 4;
   std::memcpy(bytes.data() + 8, &newer, 4);
   write_bytes(dir / "c.bin", bytes);
   std::string m = message_of(dir / "c.bin");
-  EXPECT_NE(m.find("format version 3, newer than version 2"), std::string::npos) << m;
-  // Version 1 stored no cuts; its files are not read (the first sphcut of version 2 refuses
-  // them rather than guess).
-  const std::uint32_t older = 1;
+  EXPECT_NE(m.find("format version 4, newer than version 3"), std::string::npos) << m;
+  // Version 2 stored no scene directory; its files are not read (version 3 refuses them
+  // rather than guess where the scene's meshes are).
+  const std::uint32_t older = 2;
   std::memcpy(bytes.data() + 8, &older, 4);
   write_bytes(dir / "c.bin", bytes);
   m = message_of(dir / "c.bin");
-  EXPECT_NE(m.find("format version 1, older than version 2, the only one this sphcut reads"),
+  EXPECT_NE(m.find("format version 2, older than version 3, the only one this sphcut reads"),
             std::string::npos)
       << m;
 }

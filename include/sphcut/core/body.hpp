@@ -2,6 +2,7 @@
 // A body sampled on a regular lattice, with ghost layers around it (DESIGN.md section 1:
 // particles at cell centres, the surface half a spacing outside). The body is a box, or the
 // points of a box that lie inside a shape (a mesh, docs/shapes.md): `inside` flags them.
+#include <array>
 #include <vector>
 
 #include "sphcut/core/types.hpp"
@@ -15,6 +16,10 @@ struct BoxBody {
   // (counts[0] * counts[1] * counts[2], x fastest) 1: the point is material. Empty: every
   // point of the box is (a box body). A shaped body has no box faces (all stress-free).
   std::vector<std::uint8_t> inside;
+  // The triangles (corners wound outward) of the mesh a shaped body was sampled from: the
+  // strong-form ghost rules take their surface normal from the nearest one
+  // (ghost_rules.hpp, mesh_normal). Empty: the normal is estimated from the lattice.
+  std::vector<std::array<Vec3, 3>> surface;
 
   Vec3 extent() const;  // counts * spacing
 };

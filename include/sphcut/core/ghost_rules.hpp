@@ -29,6 +29,9 @@ std::vector<Int3> nearest_material_coords(const Lattice& lattice, const Int3& gh
 // unit directions to the material points within two steps (along each axis). Beyond a box
 // face, away from edges, it is the face normal exactly (the sum is symmetric tangentially).
 Vec3 lattice_normal(const Lattice& lattice, const Int3& ghost);
+// The outward unit normal of the triangle nearest to x (ties: the lowest index), for the
+// ghosts of a body sampled from a mesh (BoxBody::surface, not empty).
+Vec3 mesh_normal(const std::vector<std::array<Vec3, 3>>& triangles, const Vec3& x);
 
 // The traction-free rule along a given outward normal n (used for every ghost of a shaped
 // body, with n = lattice_normal): w_g = mean over the nearest s of w_s + G_s (xi_g - xi_s),

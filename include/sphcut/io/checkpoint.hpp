@@ -32,7 +32,8 @@ struct Model;
 struct CompiledOperator;
 
 // 2: model edits and cutting stored (version 1 had neither and refused cut scenes).
-constexpr std::uint32_t checkpoint_format_version = 2;
+// 3: the scene's directory stored after its text (mesh paths of a resumed run).
+constexpr std::uint32_t checkpoint_format_version = 3;
 
 // A frame of the .pvd index: its time and file name (relative to the output directory).
 struct CheckpointFrame {
@@ -72,6 +73,9 @@ struct CheckpointCutting {
 struct Checkpoint {
   // The JSON text the run was started with; the scene is parsed from it on resume.
   std::string scene_text;
+  // The directory the scene's mesh paths are relative to (Scene::base_directory, absolute);
+  // a resumed run parses the text against it, wherever it is started from.
+  std::string scene_directory = ".";
   std::int64_t total_steps = 0;       // the step the run is to end at
   std::int64_t checkpoint_every = 0;  // steps between checkpoints; 0: none
   // Of the model built from the scene: a resumed run reports it without recomputing it.

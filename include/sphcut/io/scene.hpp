@@ -76,6 +76,9 @@ struct Scene {
   std::optional<SceneBodyMesh> body_mesh;  // none: a box body
   std::vector<SceneClamp> clamps;
   std::vector<SceneInstrument> instruments;
+  // What mesh paths were resolved against: parse_scene's base_directory made absolute
+  // (checkpoints store it, so that a resumed run finds the meshes from anywhere).
+  std::filesystem::path base_directory = ".";
 };
 
 // Thrown for any malformed scene; what() names the key path and the offending value,
