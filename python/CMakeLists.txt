@@ -20,7 +20,8 @@ pybind11_add_module(sphcut_python MODULE NO_EXTRAS
   cutting.cpp
   surface.cpp
   io.cpp
-  driver.cpp)
+  driver.cpp
+  instruments.cpp)
 set_target_properties(sphcut_python PROPERTIES OUTPUT_NAME sphcut
                                                LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(sphcut_python PRIVATE sphcut sphcut_warnings)

@@ -39,6 +39,7 @@ void bind_cutting(py::module_& m);
 void bind_surface(py::module_& m);
 void bind_io(py::module_& m);
 void bind_driver(py::module_& m);
+void bind_instruments(py::module_& m);
 
 // (n, 3) float64 view of `v` owned by `owner`; read-only unless `writable`.
 py::array vec3_view(std::vector<Vec3>& v, py::handle owner, bool writable);

@@ -50,6 +50,21 @@ void bind_driver(py::module_& m) {
       .def_readonly("material_volume", &SurfaceSummary::material_volume,
                     "Material and hybrid particles times dx^3.")
       .def_readonly("face_offset", &SurfaceSummary::face_offset, "Face offset used.");
+  // Clamps and instruments at the end of a run (python/instruments.cpp binds them).
+  py::class_<ClampSummary>(m, "ClampSummary", "A clamp at the end of a run.")
+      .def_readonly("name", &ClampSummary::name, "The clamp's name.")
+      .def_readonly("particles", &ClampSummary::particles, "Held particles.")
+      .def_property_readonly(
+          "reaction", [](const ClampSummary& c) { return vec3_copy({c.reaction}).attr("reshape")(3); },
+          "The force (3,) the tissue exerts on it at the last step.");
+  py::class_<InstrumentSummary>(m, "InstrumentSummary", "An instrument at the end of a run.")
+      .def_readonly("name", &InstrumentSummary::name, "The instrument's name.")
+      .def_readonly("type", &InstrumentSummary::type, "\"probe\", \"grasper\" or \"scalpel\".")
+      .def_readonly("held_particles", &InstrumentSummary::held_particles, "At the last step.")
+      .def_property_readonly(
+          "force", [](const InstrumentSummary& i) { return vec3_copy({i.force}).attr("reshape")(3); },
+          "The force (3,) the tissue exerts on it at the last step.")
+      .def_readonly("peak_force", &InstrumentSummary::peak_force, "Largest |force| of the run.");
   py::class_<RunSummary>(m, "RunSummary", "What a run did (summary.json holds the same).")
       .def_readonly("status", &RunSummary::status, "RunStatus.")
       .def_readonly("message", &RunSummary::message, "Why it diverged (empty otherwise).")
@@ -62,6 +77,9 @@ void bind_driver(py::module_& m) {
       .def_readonly("hybrid_particles", &RunSummary::hybrid_particles, "At the end.")
       .def_readonly("cutting", &RunSummary::cutting, "CutStatistics, or None without cutting.")
       .def_readonly("surface", &RunSummary::surface, "SurfaceSummary, or None.")
+      .def_readonly("clamps", &RunSummary::clamps, "ClampSummary of each scene clamp.")
+      .def_readonly("instruments", &RunSummary::instruments,
+                    "InstrumentSummary of each instrument (probes, graspers, then the scalpel).")
       .def_readonly("max_displacement", &RunSummary::max_displacement, "Largest |d|.")
       .def_readonly("kinetic_energy", &RunSummary::kinetic_energy, "At the end.")
       .def_readonly("elastic_energy", &RunSummary::elastic_energy, "At the end.")

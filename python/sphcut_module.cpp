@@ -30,6 +30,7 @@ RunError and CheckpointError (RuntimeErrors) for refused runs and unusable check
   bind_errors(m);
   bind_model_state(m);
   bind_cutting(m);
+  bind_instruments(m);
   bind_surface(m);
   bind_scene(m);
   bind_io(m);

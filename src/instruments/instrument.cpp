@@ -91,6 +91,16 @@ void BluntProbe::reshape(const Capsule& shape) {
   shape_ = shape;
 }
 
+void BluntProbe::set_path(InstrumentPath path) {
+  check(shape_, path);
+  held_.motion = std::move(path);
+}
+
+void Grasper::set_path(InstrumentPath path) {
+  check(jaws_, path);
+  held_.motion = std::move(path);
+}
+
 void BluntProbe::release() {
   changed_ = changed_ || !held_.particles.empty();
   held_.particles.clear();

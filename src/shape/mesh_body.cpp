@@ -59,8 +59,12 @@ MeshDiagnosis diagnose_mesh(const TriangleMesh& mesh) {
   return d;
 }
 
-std::vector<std::uint8_t> inside_flags(const TriangleMesh& mesh, const std::vector<Vec3>& points,
-                                       const std::string& name) {
+namespace {
+
+// The inside flags from the winding numbers `winding(mesh)` of the points.
+template <typename Winding>
+std::vector<std::uint8_t> flags_from(const TriangleMesh& mesh, const std::string& name,
+                                     const Winding& winding) {
   check_mesh(mesh, name);
   const MeshDiagnosis d = diagnose_mesh(mesh);
   Vec3 lo = mesh.vertices.front(), hi = lo;
@@ -74,7 +78,7 @@ std::vector<std::uint8_t> inside_flags(const TriangleMesh& mesh, const std::vect
     refuse(name, "the mesh encloses no volume (" + describe(d) +
                      "): it is flat, open or folded onto itself");
   const Real orientation = d.signed_volume > 0 ? 1.0 : -1.0;
-  std::vector<Real> w = winding_numbers(mesh, points);
+  const std::vector<Real> w = winding();
   std::vector<std::uint8_t> inside(points.size());
   std::size_t undefined = 0;
   for (std::size_t i = 0; i < w.size(); ++i) {
@@ -92,6 +96,13 @@ std::vector<std::uint8_t> inside_flags(const TriangleMesh& mesh, const std::vect
     refuse(name, m.str());
   }
   return inside;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> inside_flags(const TriangleMesh& mesh, const std::vector<Vec3>& points,
+                                       const std::string& name) {
+  return flags_from(mesh, name, [&] { return winding_numbers(mesh, points); });
 }
 
 BoxBody sample_mesh_body(const TriangleMesh& mesh, Real spacing, const std::string& name) {
@@ -122,13 +133,11 @@ BoxBody sample_mesh_body(const TriangleMesh& mesh, Real spacing, const std::stri
   }
   const Vec3 extent = body.extent();
   body.origin = 0.5 * (lo + hi) - 0.5 * extent;
-  std::vector<Vec3> points;
-  points.reserve(static_cast<std::size_t>(body.counts[0]) * body.counts[1] * body.counts[2]);
-  for (Index k = 0; k < body.counts[2]; ++k)
-    for (Index j = 0; j < body.counts[1]; ++j)
-      for (Index i = 0; i < body.counts[0]; ++i)
-        points.push_back(body.origin + spacing * Vec3(i + 0.5, j + 0.5, k + 0.5));
-  body.inside = inside_flags(mesh, points, name);
+  // The lattice's points (x fastest), culled: the same flags as inside_flags of the points.
+  body.inside = flags_from(mesh, name, [&] {
+    return lattice_winding_numbers(mesh, body.origin, spacing,
+                                   {body.counts[0], body.counts[1], body.counts[2]});
+  });
   // The triangles wound outward, for the ghosts' surface normals (BoxBody::surface).
   const bool inward = diagnose_mesh(mesh).signed_volume < 0;
   body.surface.reserve(mesh.triangles.size());

@@ -6,6 +6,8 @@
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/model_edit.hpp"
+#include "sphcut/shape/mesh_body.hpp"
+#include "../shape/test_meshes.hpp"
 
 namespace sphcut {
 namespace {
@@ -153,6 +155,45 @@ TEST(ShapedBody, ConvertingParticlesOfABallRelinksOnlyReachableGhosts) {
   for (Index p : column) EXPECT_GE(m.display_rule[p], 0);
   for (Index p : far) EXPECT_LT(m.display_rule[p], 0);
   for (const Mat3& b : m.op.blocks) ASSERT_TRUE(b.allFinite());
+}
+
+// The ghosts of a ball sampled from a sphere mesh (radius 0.5, 10 particles per diameter)
+// take their surface normal from the mesh's nearest triangle: much nearer the true
+// (radial) normal than the lattice estimate, which sees the staircase of the lattice.
+TEST(ShapedBody, MeshNormalsOfABallsGhostsAreNearerTheTrueNormalThanTheLatticeEstimate) {
+  const TriangleMesh sphere = test_meshes::uv_sphere(0.5, Vec3::Zero());
+  const BoxBody body = sample_mesh_body(sphere, 0.1, "sphere");
+  ASSERT_EQ(body.surface.size(), sphere.triangles.size());
+  const Lattice lat{body, 2};
+  const auto angle = [](const Vec3& a, const Vec3& b) {
+    return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / 3.14159265358979323846;
+  };
+  Real lattice_sum = 0, mesh_sum = 0, lattice_max = 0, mesh_max = 0;
+  Index ghosts = 0;
+  for (Index k = -2; k < body.counts[2] + 2; ++k)
+    for (Index j = -2; j < body.counts[1] + 2; ++j)
+      for (Index i = -2; i < body.counts[0] + 2; ++i) {
+        const Int3 g{i, j, k};
+        if (lat.is_material(g) || nearest_material_coords(lat, g).empty()) continue;
+        const Vec3 x = lat.position_of(g);
+        const Vec3 radial = x.normalized();
+        const Real e_lattice = angle(lattice_normal(lat, g), radial);
+        const Real e_mesh = angle(mesh_normal(body.surface, x), radial);
+        lattice_sum += e_lattice;
+        mesh_sum += e_mesh;
+        lattice_max = std::max(lattice_max, e_lattice);
+        mesh_max = std::max(mesh_max, e_mesh);
+        ++ghosts;
+      }
+  ASSERT_GT(ghosts, 0);
+  std::printf("%lld ghosts: normal error (degrees) lattice mean %.3f max %.3f, mesh mean %.3f "
+              "max %.3f\n",
+              static_cast<long long>(ghosts), lattice_sum / ghosts, lattice_max, mesh_sum / ghosts,
+              mesh_max);
+  // The mesh's facets are 7.5 degrees wide (48 x 24 segments), so the nearest facet's
+  // normal is within about half that of the radial direction, wherever the ghost is.
+  EXPECT_LT(mesh_max, 6.0);
+  EXPECT_LT(mesh_sum / ghosts, 0.5 * lattice_sum / ghosts);
 }
 
 }  // namespace

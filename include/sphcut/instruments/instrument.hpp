@@ -48,6 +48,9 @@ class BluntProbe {
   void reshape(const Capsule& shape);
   // Lets go of every held particle.
   void release();
+  // Moves along `path` from now on (a haptic device sets it each step); the held particles
+  // keep their offsets, so a path continuous with the old one moves them smoothly.
+  void set_path(InstrumentPath path);
 
  private:
   Capsule shape_;
@@ -68,6 +71,9 @@ class Grasper {
   const Clamp& held() const { return held_; }
   bool changed() const { return changed_; }
   Vec3 reaction(const Model& model, const State& state) const;
+  // As BluntProbe::set_path.
+  void set_path(InstrumentPath path);
+  bool closed() const { return closed_ && !opened_; }
 
  private:
   Capsule jaws_;
