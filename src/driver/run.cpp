@@ -814,7 +814,7 @@ RunSummary run_replay(const Replay& replay, const RunOptions& options) {
                    "): the replay file is what reproduces it");
   Scene scene = replay.scene;
   scene.steps = replay.steps;
-  scene.cutting = SceneCutting{replay.scalpel, {}};
+  scene.cutting = SceneCutting{replay.scalpel, {}, std::nullopt};
   return run_new(scene, std::string_view(), options, &replay);
 }
 

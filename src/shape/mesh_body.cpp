@@ -79,7 +79,7 @@ std::vector<std::uint8_t> flags_from(const TriangleMesh& mesh, const std::string
                      "): it is flat, open or folded onto itself");
   const Real orientation = d.signed_volume > 0 ? 1.0 : -1.0;
   const std::vector<Real> w = winding();
-  std::vector<std::uint8_t> inside(points.size());
+  std::vector<std::uint8_t> inside(w.size());
   std::size_t undefined = 0;
   for (std::size_t i = 0; i < w.size(); ++i) {
     const Real v = orientation * w[i];

@@ -2,6 +2,10 @@
 // and ghost_rules.hpp's linkGhost, lattice normal and traction-free rule along a normal.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+
 #include "sphcut/core/ghost_rules.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"

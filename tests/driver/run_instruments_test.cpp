@@ -31,9 +31,9 @@ std::string read(const fs::path& p) {
 nlohmann::json instrument_scene() {
   return nlohmann::json::parse(R"({
     "name": "instrumented_block",
-    "material": {"youngs_modulus": 1.0, "poisson_ratio": 0.3, "relaxation_time": 0.5, "density": 1.0},
+    "material": {"youngs_modulus": 1.0, "poisson_ratio": 0.3, "relaxation_time": 0.05, "density": 1.0},
     "body": {"particles": [6, 6, 4], "spacing": 0.1},
-    "time": {"dt": 0.02, "steps": 150},
+    "time": {"dt": 0.01, "steps": 300},
     "output": {"interval": 0},
     "clamps": [{"name": "bed", "region": {"half_space": {"point": [0, 0, 0.1], "normal": [0, 0, -1]}}}],
     "instruments": [
@@ -66,9 +66,9 @@ TEST(RunInstruments, WritesForcesPerStepAndIsThreadCountIndependent) {
   ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
   const std::string csv = read(one / "instruments.csv");
   EXPECT_EQ(csv.substr(0, csv.find('\n')), "step,time,instrument,fx,fy,fz");
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 151 * 3);  // header, steps 0..150
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 301 * 3);  // header, steps 0..300
   EXPECT_EQ(csv, read(two / "instruments.csv"));  // bit-identical for 1 and 2 threads
-  EXPECT_NE(csv.find("\n150,3,ball,"), std::string::npos) << csv.substr(csv.size() - 300);
+  EXPECT_NE(csv.find("\n300,3,ball,"), std::string::npos) << csv.substr(csv.size() - 300);
   ASSERT_EQ(a.instruments.size(), 3u);
   EXPECT_EQ(a.instruments[0].name, "ball");
   EXPECT_EQ(a.instruments[1].name, "jaws");

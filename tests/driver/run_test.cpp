@@ -263,7 +263,7 @@ TEST(Run, ResumedMeshSceneFindsItsMeshFromAnotherDirectory) {
     scene << R"({"name": "mesh_cube", "body": {"mesh": "meshes/cube.obj", "spacing": 0.25},
                  "material": {"youngs_modulus": 1, "poisson_ratio": 0.3, "relaxation_time": 0.5,
                               "density": 1},
-                 "gravity": [0, 0, -0.1], "time": {"dt": 0.02, "steps": 20},
+                 "gravity": [0, 0, -0.1], "time": {"dt": 0.01, "steps": 20},
                  "output": {"interval": 0}})";
   }
   const std::string text = read(dir / "scene.json");

@@ -108,6 +108,9 @@ TEST(PenetratingScalpel, PressedPastTheForceThresholdItCuts) {
   run(b, state, scalpel, session, 15, [&] {
     if (started < 0 && scalpel.cutting()) started = state.time;
     if (started < 0) force_before = scalpel.reaction(b.model, state).norm();
+    const Real f = scalpel.reaction(b.model, state).norm();
+    if (f > 0.005) std::printf("DEBUG t %.3f cutting %d held %zu force %.4g\n", state.time,
+                               scalpel.cutting(), scalpel.held().particles.size(), f);
   });
   session.finish(b.model, state);
   std::printf(

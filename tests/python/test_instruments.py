@@ -14,10 +14,10 @@ def block(**extra):
     """A 6 x 6 x 4 block of spacing 0.1 (top layer at z = 0.35), E = 1, on no bed."""
     d = {
         "name": "block",
-        "material": {"youngs_modulus": 1.0, "poisson_ratio": 0.3, "relaxation_time": 0.5,
+        "material": {"youngs_modulus": 1.0, "poisson_ratio": 0.3, "relaxation_time": 0.05,
                      "density": 1.0},
         "body": {"particles": [6, 6, 4], "spacing": 0.1},
-        "time": {"dt": 0.02, "steps": 100},
+        "time": {"dt": 0.01, "steps": 200},
         "output": {"interval": 0},
     }
     d.update(extra)
@@ -34,8 +34,9 @@ def test_regions_and_clamp_reaction_carries_the_weight():
     clamp = sphcut.Clamp(model, "bed", bed, sphcut.PrescribedMotion.constant([0, 0, 0]))
     state = sphcut.initial_state(model, scene)
     work = sphcut.ClampWorkspace()
-    # Settled after 40 time units (the slowest mode is about 1 time unit, T = 0.5 damps it).
-    sphcut.step_with_clamps(model, [clamp], state, scene.dt, scene.integrator, work, count=2000)
+    # Settled after 40 time units (the slowest mode is about 1 time unit; T = 0.05 damps it
+    # at about T w^2 = 2 per time unit).
+    sphcut.step_with_clamps(model, [clamp], state, scene.dt, scene.integrator, work, count=4000)
     f = sphcut.clamp_reaction(model, clamp, state)
     assert f.shape == (3,) and f.dtype == np.float64
     weight = model.count(sphcut.ParticleKind.MATERIAL) * model.particle_mass * 0.05
@@ -97,15 +98,15 @@ def test_probe_force_grows_with_depth_and_reproduces_the_run(tmp_path):
     probe = sphcut.BluntProbe(sphcut.Capsule.sphere([0.25, 0.25, 0.45], 0.09),
                               sphcut.PrescribedMotion.translation([(0, [0, 0, 0]),
                                                                    (2, [0, 0, -0.06])]))
-    forces = probe_loop(model, state, probe, [bed], scene.dt, 100)
-    assert forces.shape == (100, 3)
-    assert forces[10, 2] == 0  # t = 0.2: not in contact yet (contact from t = 1/3)
-    assert 0 < forces[50, 2] < forces[99, 2]  # pushed up, more the deeper
+    forces = probe_loop(model, state, probe, [bed], scene.dt, 200)
+    assert forces.shape == (200, 3)
+    assert forces[20, 2] == 0  # t = 0.21: not in contact yet (contact from t = 1/3)
+    assert 0 < forces[100, 2] < forces[199, 2]  # pushed up, more the deeper
     summary = sphcut.run(scene, str(tmp_path / "run"), threads=1)
     assert summary.instruments[0].name == "ball"
     with open(tmp_path / "run" / "instruments.csv") as f:
         rows = [r for r in csv.DictReader(f) if r["instrument"] == "ball"]
-    assert len(rows) == 101
+    assert len(rows) == 201
     ran = np.array([[float(r["fx"]), float(r["fy"]), float(r["fz"])] for r in rows[1:]])
     assert np.array_equal(ran, forces)
     assert np.array_equal(summary.instruments[0].force, forces[-1])
@@ -119,7 +120,7 @@ def test_grasper_lifts_what_it_closes_on():
                           sphcut.PrescribedMotion.translation([(0, [0, 0, 0]), (1, [0, 0, 0.05])]),
                           close_time=0)
     work = sphcut.ClampWorkspace()
-    for _ in range(60):
+    for _ in range(120):
         jaws.update(model, state, state.time + scene.dt)
         if jaws.changed:
             work.invalidate()
