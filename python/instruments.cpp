@@ -136,7 +136,7 @@ last.)")
         return index_array(particles_in(r, model));
       },
       py::arg("model"), py::arg("min"), py::arg("max"),
-      "Particles with state whose reference position lies in the box [min, max] (int64).");
+      "Particles with state whose reference position lies in the box [min, max] (int32, the library's Index).");
   m.def(
       "particles_in_sphere",
       [](const Model& model, const Vec3& centre, Real radius) {
@@ -145,7 +145,7 @@ last.)")
         return index_array(particles_in(r, model));
       },
       py::arg("model"), py::arg("centre"), py::arg("radius"),
-      "Particles with state whose reference position lies in the ball (int64).");
+      "Particles with state whose reference position lies in the ball (int32, the library's Index).");
   m.def(
       "particles_in_half_space",
       [](const Model& model, const Vec3& point, const Vec3& normal) {
@@ -154,7 +154,7 @@ last.)")
         return index_array(particles_in(r, model));
       },
       py::arg("model"), py::arg("point"), py::arg("normal"),
-      "Particles with state behind the plane: (xi - point) . normal <= 0 (int64).");
+      "Particles with state behind the plane: (xi - point) . normal <= 0 (int32, the library's Index).");
 
   py::class_<Clamp>(m, "Clamp", R"(Particles held to a prescribed motion (docs/shapes.md).
 
@@ -173,7 +173,7 @@ and deduplicated here). Step with step_with_clamps and read clamp_reaction.)")
       .def_readwrite("name", &Clamp::name, "The clamp's name (clamps.csv columns).")
       .def_property_readonly(
           "particles", [](const Clamp& c) { return index_array(c.particles); },
-          "The held particles, increasing (int64 copy).")
+          "The held particles, increasing (int32 copy).")
       .def_readwrite("motion", &Clamp::motion, "The prescribed motion (set it to move the clamp).");
 
   py::class_<ClampWorkspace>(m, "ClampWorkspace",

@@ -242,6 +242,13 @@ Real largest_imposed_displacement(const Scene& scene) {
       imposed = std::max(imposed, face.displacement.at(x).norm());
     }
   }
+  // Instruments drag or push the tissue as far as their paths go (a pressing scalpel as
+  // far as its tip travels).
+  for (const SceneInstrument& i : scene.instruments)
+    for (const AffineKeyframe& k : i.path.affine) imposed = std::max(imposed, k.field.offset.norm());
+  if (scene.cutting && scene.cutting->penetration)
+    for (const ScalpelKeyframe& k : scene.cutting->path.keyframes)
+      imposed = std::max(imposed, (k.tip - scene.cutting->path.keyframes.front().tip).norm());
   return imposed;
 }
 

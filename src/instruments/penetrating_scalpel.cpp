@@ -96,6 +96,10 @@ void PenetratingScalpel::before_step(const Model& model, const State& state, Rea
   contact_.reshape(
       Capsule{a, a + blade_.length * pose_at(path_, t_next).edge, push_radius(settings_, model)});
   contact_.update(model, state, t_next);
+  // A blade that approaches the tissue meets it at a depth of about its motion per step;
+  // particles found deeper than half the push radius were inside already (a cut went
+  // through them, or the path starts inside): they are not snapped onto the edge.
+  if (contact_.indentation() > 0.5 * push_radius(settings_, model)) contact_.release();
   changed_ = contact_.changed();
   pushed_ = pushed_ || !contact_.held().particles.empty();
 }

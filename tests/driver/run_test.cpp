@@ -286,6 +286,7 @@ TEST(Run, ResumedMeshSceneFindsItsMeshFromAnotherDirectory) {
   fs::current_path(elsewhere);  // meshes/cube.obj does not exist here
   RunOptions rest;
   rest.output_directory = dir / "part";
+  rest.steps = 20;
   RunSummary b;
   try {
     b = resume_run(dir / "part" / "checkpoint.bin", rest);

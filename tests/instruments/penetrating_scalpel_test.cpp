@@ -94,9 +94,10 @@ TEST(PenetratingScalpel, PressedFlatOnIndentsWithoutCuttingAndTheReactionGrows) 
 // exceeds the threshold, then lets go and cuts (the rest of the path sweeps a horizontal
 // cut surface at z = 0.22 into the block).
 TEST(PenetratingScalpel, PressedPastTheForceThresholdItCuts) {
-  // The force the flat-on push reaches at depth 0.06 (t = 8) in the test above is about
-  // 0.02; a threshold of 0.01 is crossed well inside the push and well above round-off.
-  const Real threshold = 0.01;
+  // The flat-on push of the test above meets the face with about 0.013 (6 particles taken up
+  // at once), eases to 0.0104 at depth 0.03 (t = 6.5) and reaches 0.021 at depth 0.06
+  // (t = 8): a threshold of 0.015 is crossed inside the push, after it has pushed a while.
+  const Real threshold = 0.015;
   Block b = block();
   State state = make_state(b.model);
   CuttingSettings cut;
@@ -108,9 +109,6 @@ TEST(PenetratingScalpel, PressedPastTheForceThresholdItCuts) {
   run(b, state, scalpel, session, 15, [&] {
     if (started < 0 && scalpel.cutting()) started = state.time;
     if (started < 0) force_before = scalpel.reaction(b.model, state).norm();
-    const Real f = scalpel.reaction(b.model, state).norm();
-    if (f > 0.005) std::printf("DEBUG t %.3f cutting %d held %zu force %.4g\n", state.time,
-                               scalpel.cutting(), scalpel.held().particles.size(), f);
   });
   session.finish(b.model, state);
   std::printf(
@@ -120,7 +118,7 @@ TEST(PenetratingScalpel, PressedPastTheForceThresholdItCuts) {
       static_cast<long long>(session.statistics().surfaces),
       static_cast<long long>(session.statistics().pairs_severed));
   EXPECT_TRUE(scalpel.pushed());
-  EXPECT_GT(started, 5.0);  // it pushed first: contact starts at t = 5
+  EXPECT_GT(started, 6.5);  // it pushed first: contact starts at t = 5.5
   EXPECT_LE(force_before, threshold);
   EXPECT_GT(scalpel.peak_force(), threshold);
   EXPECT_TRUE(scalpel.held().particles.empty());  // let go when it started to cut

@@ -28,7 +28,7 @@ def test_regions_and_clamp_reaction_carries_the_weight():
     scene = sphcut.Scene.from_dict(block(gravity=[0, 0, -0.05]))
     model = sphcut.Model(scene)
     bed = sphcut.particles_in_half_space(model, [0, 0, 0.1], [0, 0, -1])
-    assert bed.dtype == np.int64 and bed.shape == (36,)
+    assert bed.dtype == np.int32 and bed.shape == (36,)  # sphcut::Index
     assert np.array_equal(sphcut.particles_in_box(model, [0, 0, 0], [1, 1, 0.1]), bed)
     assert sphcut.particles_in_sphere(model, [0.05, 0.05, 0.05], 0.01).tolist() == [bed[0]]
     clamp = sphcut.Clamp(model, "bed", bed, sphcut.PrescribedMotion.constant([0, 0, 0]))

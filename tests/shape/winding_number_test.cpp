@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdio>
+
 #include "sphcut/io/mesh_import.hpp"
 #include "sphcut/shape/mesh_body.hpp"
 #include "test_meshes.hpp"
@@ -64,9 +67,17 @@ TEST(WindingNumber, CulledLatticeEvaluationClassifiesEveryPointAsBruteForce) {
       for (Index j = 0; j < body.counts[1]; ++j)
         for (Index i = 0; i < body.counts[0]; ++i)
           points.push_back(body.origin + c.spacing * Vec3(i + 0.5, j + 0.5, k + 0.5));
+    // Wall times are printed for docs/shapes.md, not asserted (tests assert no timings).
+    const auto t0 = std::chrono::steady_clock::now();
     const std::vector<Real> brute = winding_numbers(*c.mesh, points);
+    const auto t1 = std::chrono::steady_clock::now();
     const std::vector<Real> fast =
         lattice_winding_numbers(*c.mesh, body.origin, c.spacing, body.counts);
+    const auto t2 = std::chrono::steady_clock::now();
+    std::printf("%s: %zu points, %zu triangles: brute force %.3f s, culled %.3f s\n", c.name,
+                points.size(), c.mesh->triangles.size(),
+                std::chrono::duration<double>(t1 - t0).count(),
+                std::chrono::duration<double>(t2 - t1).count());
     ASSERT_EQ(fast.size(), brute.size());
     Index differ = 0, inside = 0;
     for (std::size_t p = 0; p < brute.size(); ++p) {
