@@ -169,7 +169,8 @@ and deduplicated here). Step with step_with_clamps and read clamp_reaction.)")
              return c;
            }),
            py::arg("model"), py::arg("name"), py::arg("particles"),
-           py::arg("motion") = PrescribedMotion{})
+           py::arg("motion") = PrescribedMotion{},
+           "Holds `particles` (particles with state of `model`) to `motion`.")
       .def_readwrite("name", &Clamp::name, "The clamp's name (clamps.csv columns).")
       .def_property_readonly(
           "particles", [](const Clamp& c) { return index_array(c.particles); },
@@ -219,7 +220,8 @@ and deduplicated here). Step with step_with_clamps and read clamp_reaction.)")
 
 Capsule(a, b, radius); Capsule.sphere(centre, radius) is a capsule with a == b.)")
       .def(py::init([](const Vec3& a, const Vec3& b, Real radius) { return Capsule{a, b, radius}; }),
-           py::arg("a"), py::arg("b"), py::arg("radius"))
+           py::arg("a"), py::arg("b"), py::arg("radius"),
+           "The points within `radius` of the segment a-b.")
       .def_static(
           "sphere", [](const Vec3& c, Real radius) { return Capsule{c, c, radius}; },
           py::arg("centre"), py::arg("radius"), "A ball: a capsule whose ends coincide.")
@@ -233,7 +235,8 @@ BluntProbe(shape, path): `shape` a Capsule at rest, `path` a PrescribedMotion.tr
 Per step: probe.update(model, state, t + dt); step_with_clamps(..., [..., probe.held], ...);
 probe.after_step(model, state); invalidate the workspace when `changed`. reaction() is the
 force the tissue exerts on it.)")
-      .def(py::init<const Capsule&, InstrumentPath>(), py::arg("shape"), py::arg("path"))
+      .def(py::init<const Capsule&, InstrumentPath>(), py::arg("shape"), py::arg("path"),
+           "A probe of `shape` (at rest) moving along `path` (PrescribedMotion.translation).")
       .def("update", &BluntProbe::update, py::arg("model"), py::arg("state"), py::arg("t_next"),
            "Takes up the particles that enter the probe at t_next.")
       .def("after_step", &BluntProbe::after_step, py::arg("model"), py::arg("state"),
@@ -259,7 +262,9 @@ Grasper(jaws, path, close_time, open_time=inf): per step grasper.update(model, s
 t + dt), then step_with_clamps with grasper.held.)")
       .def(py::init<const Capsule&, InstrumentPath, Real, Real>(), py::arg("jaws"),
            py::arg("path"), py::arg("close_time"),
-           py::arg("open_time") = std::numeric_limits<Real>::infinity())
+           py::arg("open_time") = std::numeric_limits<Real>::infinity(),
+           "Jaws of shape `jaws` moving along `path`, closing at close_time, opening at "
+           "open_time.")
       .def("update", &Grasper::update, py::arg("model"), py::arg("state"), py::arg("t_next"),
            "Closes (or opens) when t_next reaches the close (open) time.")
       .def_property_readonly("held", &Grasper::held, "The held particles, as a Clamp (the instrument's own, kept up to date).")
@@ -284,7 +289,8 @@ t + dt), then step_with_clamps with grasper.held.)")
              return s;
            }),
            py::arg("cutting_direction"), py::arg("force_threshold"),
-           py::arg("max_angle_degrees") = 30.0, py::arg("push_radius") = 0.0)
+           py::arg("max_angle_degrees") = 30.0, py::arg("push_radius") = 0.0,
+           "Checked settings; ValueError names a bad field.")
       .def_readonly("cutting_direction", &PenetrationSettings::cutting_direction,
                     "The way the sharp edge faces.")
       .def_readonly("force_threshold", &PenetrationSettings::force_threshold,
@@ -301,7 +307,8 @@ t + dt); step_with_clamps(..., [..., scalpel.held], ...); scalpel.after_step(mod
 session) (which cuts through the CuttingSession when the blade moves edge-first or the
 force exceeds the threshold).)")
       .def(py::init<const Model&, const PenetrationSettings&, const ScalpelPath&, const Blade&>(),
-           py::arg("model"), py::arg("settings"), py::arg("path"), py::arg("blade"))
+           py::arg("model"), py::arg("settings"), py::arg("path"), py::arg("blade"),
+           "A scripted scalpel (path, blade) that pushes before it cuts.")
       .def("before_step", &PenetratingScalpel::before_step, py::arg("model"), py::arg("state"),
            py::arg("t_next"), "The pressing blade takes up the particles it meets.")
       .def("after_step", &PenetratingScalpel::after_step, py::arg("model"), py::arg("state"),

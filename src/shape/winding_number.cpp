@@ -49,8 +49,9 @@ std::vector<Real> lattice_winding_numbers(const TriangleMesh& mesh, const Vec3& 
                                         static_cast<Real>(k) + 0.5));
   };
   const auto point_of = [&](std::size_t p) { return point(p % nx, (p / nx) % ny, p / (nx * ny)); };
-  // Near: inside a triangle's bounding box grown by one spacing (a superset of the points
-  // within one spacing of the mesh).
+  // Near: inside a triangle's bounding box grown by half a spacing (a superset of the points
+  // within half a spacing of the mesh). A lattice edge between two far points cannot meet a
+  // triangle: each of its points is within half a spacing of one of its ends.
   std::vector<std::uint8_t> near(total, 0);
   const auto clamp_index = [&](Real x, std::size_t n) {
     return static_cast<std::size_t>(std::clamp<Real>(x, 0, static_cast<Real>(n) - 1));
@@ -61,9 +62,11 @@ std::vector<Real> lattice_winding_numbers(const TriangleMesh& mesh, const Vec3& 
       lo = lo.cwiseMin(mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(c)])]);
       hi = hi.cwiseMax(mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(c)])]);
     }
-    // Lattice indices of the grown box (floor/ceil, then one more each way for round-off).
-    const Vec3 a = (lo - origin) / spacing - Vec3::Constant(1.5 + 1);
-    const Vec3 b = (hi - origin) / spacing + Vec3::Constant(0.5 + 1);
+    // Lattice indices i whose point origin + (i + 1/2) spacing lies within half a spacing of
+    // [lo, hi]: i >= (lo - origin) / spacing - 1 and i <= (hi - origin) / spacing; 1e-6 of a
+    // spacing more each way absorbs the round-off of the divisions (about 1e-12).
+    const Vec3 a = (lo - origin) / spacing - Vec3::Constant(1 + 1e-6);
+    const Vec3 b = (hi - origin) / spacing + Vec3::Constant(1e-6);
     const std::array<std::size_t, 3> first{clamp_index(std::floor(a.x()), nx),
                                            clamp_index(std::floor(a.y()), ny),
                                            clamp_index(std::floor(a.z()), nz)};

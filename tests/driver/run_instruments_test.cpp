@@ -35,7 +35,7 @@ nlohmann::json instrument_scene() {
     "body": {"particles": [6, 6, 4], "spacing": 0.1},
     "time": {"dt": 0.01, "steps": 300},
     "output": {"interval": 0},
-    "clamps": [{"name": "bed", "region": {"half_space": {"point": [0, 0, 0.1], "normal": [0, 0, -1]}}}],
+    "clamps": [{"name": "bed", "region": {"half_space": {"point": [0, 0, 0.1], "normal": [0, 0, 1]}}}],
     "instruments": [
       {"name": "ball", "type": "probe", "sphere": {"centre": [0.25, 0.25, 0.45], "radius": 0.09},
        "path": [{"time": 0, "translate": [0, 0, 0]}, {"time": 3, "translate": [0, 0, -0.06]}]},

@@ -27,7 +27,7 @@ def block(**extra):
 def test_regions_and_clamp_reaction_carries_the_weight():
     scene = sphcut.Scene.from_dict(block(gravity=[0, 0, -0.05]))
     model = sphcut.Model(scene)
-    bed = sphcut.particles_in_half_space(model, [0, 0, 0.1], [0, 0, -1])
+    bed = sphcut.particles_in_half_space(model, [0, 0, 0.1], [0, 0, 1])
     assert bed.dtype == np.int32 and bed.shape == (36,)  # sphcut::Index
     assert np.array_equal(sphcut.particles_in_box(model, [0, 0, 0], [1, 1, 0.1]), bed)
     assert sphcut.particles_in_sphere(model, [0.05, 0.05, 0.05], 0.01).tolist() == [bed[0]]
@@ -86,7 +86,7 @@ def test_probe_force_grows_with_depth_and_reproduces_the_run(tmp_path):
     """The probe of a scene pushed into the block, scripted here and run by sphcut.run:
     the same forces to the bit."""
     d = block(clamps=[{"name": "bed", "region": {"half_space": {"point": [0, 0, 0.1],
-                                                                "normal": [0, 0, -1]}}}],
+                                                                "normal": [0, 0, 1]}}}],
               instruments=[{"name": "ball", "type": "probe",
                             "sphere": {"centre": [0.25, 0.25, 0.45], "radius": 0.09},
                             "path": [{"time": 0, "translate": [0, 0, 0]},
@@ -94,7 +94,7 @@ def test_probe_force_grows_with_depth_and_reproduces_the_run(tmp_path):
     scene = sphcut.Scene.from_dict(d)
     model = sphcut.Model(scene)
     state = sphcut.initial_state(model, scene)
-    bed = sphcut.Clamp(model, "bed", sphcut.particles_in_half_space(model, [0, 0, 0.1], [0, 0, -1]))
+    bed = sphcut.Clamp(model, "bed", sphcut.particles_in_half_space(model, [0, 0, 0.1], [0, 0, 1]))
     probe = sphcut.BluntProbe(sphcut.Capsule.sphere([0.25, 0.25, 0.45], 0.09),
                               sphcut.PrescribedMotion.translation([(0, [0, 0, 0]),
                                                                    (2, [0, 0, -0.06])]))

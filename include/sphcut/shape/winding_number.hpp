@@ -20,7 +20,7 @@ std::vector<Real> winding_numbers(const TriangleMesh& mesh, const std::vector<Ve
 
 // w at the points origin + spacing (i + 1/2, j + 1/2, k + 1/2) of a lattice of `counts`
 // (x fastest), faster than winding_numbers for the same points: w is computed exactly at
-// the points near the mesh (inside some triangle's bounding box grown by one spacing), and
+// the points near the mesh (inside some triangle's bounding box grown by half a spacing), and
 // for each 6-connected component of the other points once, at its first point; where that
 // value is within 1e-6 of an integer (a closed mesh: w is constant between its sheets, and
 // no lattice edge between two far points crosses a triangle) the whole component takes it,
