@@ -55,14 +55,16 @@ void bind_driver(py::module_& m) {
       .def_readonly("name", &ClampSummary::name, "The clamp's name.")
       .def_readonly("particles", &ClampSummary::particles, "Held particles.")
       .def_property_readonly(
-          "reaction", [](const ClampSummary& c) { return vec3_copy({c.reaction}).attr("reshape")(3); },
+          "reaction",
+          [](const ClampSummary& c) { return vec3_copy({c.reaction}).attr("reshape")(3); },
           "The force (3,) the tissue exerts on it at the last step.");
   py::class_<InstrumentSummary>(m, "InstrumentSummary", "An instrument at the end of a run.")
       .def_readonly("name", &InstrumentSummary::name, "The instrument's name.")
       .def_readonly("type", &InstrumentSummary::type, "\"probe\", \"grasper\" or \"scalpel\".")
       .def_readonly("held_particles", &InstrumentSummary::held_particles, "At the last step.")
       .def_property_readonly(
-          "force", [](const InstrumentSummary& i) { return vec3_copy({i.force}).attr("reshape")(3); },
+          "force",
+          [](const InstrumentSummary& i) { return vec3_copy({i.force}).attr("reshape")(3); },
           "The force (3,) the tissue exerts on it at the last step.")
       .def_readonly("peak_force", &InstrumentSummary::peak_force, "Largest |force| of the run.");
   py::class_<RunSummary>(m, "RunSummary", "What a run did (summary.json holds the same).")

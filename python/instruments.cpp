@@ -32,7 +32,8 @@ py::array_t<Index> index_array(const std::vector<Index>& v) {
 
 std::vector<Index> particle_list(const Model& model, const py::object& values) {
   const auto a = py::array_t<Index, py::array::c_style | py::array::forcecast>::ensure(values);
-  if (!a || a.ndim() != 1) throw std::invalid_argument("particles: expected a 1-d array of indices");
+  if (!a || a.ndim() != 1)
+    throw std::invalid_argument("particles: expected a 1-d array of indices");
   std::vector<Index> v(a.data(), a.data() + a.size());
   std::sort(v.begin(), v.end());
   v.erase(std::unique(v.begin(), v.end()), v.end());
@@ -45,7 +46,8 @@ std::vector<Index> particle_list(const Model& model, const py::object& values) {
 
 // A translation path from [(time, [x, y, z]), ...].
 InstrumentPath path_of(const std::vector<std::pair<Real, Vec3>>& keyframes) {
-  if (keyframes.empty()) throw std::invalid_argument("path: needs at least 1 keyframe (time, translation)");
+  if (keyframes.empty())
+    throw std::invalid_argument("path: needs at least 1 keyframe (time, translation)");
   InstrumentPath p;
   p.affine.clear();
   for (const auto& [t, x] : keyframes) {
@@ -136,7 +138,8 @@ last.)")
         return index_array(particles_in(r, model));
       },
       py::arg("model"), py::arg("min"), py::arg("max"),
-      "Particles with state whose reference position lies in the box [min, max] (int32, the library's Index).");
+      "Particles with state whose reference position lies in the box [min, max] (int32, the "
+      "library's Index).");
   m.def(
       "particles_in_sphere",
       [](const Model& model, const Vec3& centre, Real radius) {
@@ -145,7 +148,8 @@ last.)")
         return index_array(particles_in(r, model));
       },
       py::arg("model"), py::arg("centre"), py::arg("radius"),
-      "Particles with state whose reference position lies in the ball (int32, the library's Index).");
+      "Particles with state whose reference position lies in the ball (int32, the library's "
+      "Index).");
   m.def(
       "particles_in_half_space",
       [](const Model& model, const Vec3& point, const Vec3& normal) {
@@ -154,7 +158,8 @@ last.)")
         return index_array(particles_in(r, model));
       },
       py::arg("model"), py::arg("point"), py::arg("normal"),
-      "Particles with state behind the plane: (xi - point) . normal <= 0 (int32, the library's Index).");
+      "Particles with state behind the plane: (xi - point) . normal <= 0 (int32, the library's "
+      "Index).");
 
   py::class_<Clamp>(m, "Clamp", R"(Particles held to a prescribed motion (docs/shapes.md).
 
@@ -219,11 +224,16 @@ and deduplicated here). Step with step_with_clamps and read clamp_reaction.)")
   py::class_<Capsule>(m, "Capsule", R"(The points within `radius` of the segment a-b.
 
 Capsule(a, b, radius); Capsule.sphere(centre, radius) is a capsule with a == b.)")
-      .def(py::init([](const Vec3& a, const Vec3& b, Real radius) { return Capsule{a, b, radius}; }),
+      .def(py::init([](const Vec3& a, const Vec3& b, Real radius) {
+             return Capsule{a, b, radius};
+           }),
            py::arg("a"), py::arg("b"), py::arg("radius"),
            "The points within `radius` of the segment a-b.")
       .def_static(
-          "sphere", [](const Vec3& c, Real radius) { return Capsule{c, c, radius}; },
+          "sphere",
+          [](const Vec3& c, Real radius) {
+            return Capsule{c, c, radius};
+          },
           py::arg("centre"), py::arg("radius"), "A ball: a capsule whose ends coincide.")
       .def_readwrite("a", &Capsule::a, "One end of the axis.")
       .def_readwrite("b", &Capsule::b, "The other end of the axis.")
@@ -241,7 +251,9 @@ force the tissue exerts on it.)")
            "Takes up the particles that enter the probe at t_next.")
       .def("after_step", &BluntProbe::after_step, py::arg("model"), py::arg("state"),
            "Lets go of the particles the tissue pulls off the probe.")
-      .def_property_readonly("held", &BluntProbe::held, "The held particles, as a Clamp (the instrument's own, kept up to date).")
+      .def_property_readonly(
+          "held", &BluntProbe::held,
+          "The held particles, as a Clamp (the instrument's own, kept up to date).")
       .def_property_readonly("changed", &BluntProbe::changed,
                              "Whether the held set changed in the last update/after_step.")
       .def_property_readonly("indentation", &BluntProbe::indentation,
@@ -260,14 +272,15 @@ force the tissue exerts on it.)")
 
 Grasper(jaws, path, close_time, open_time=inf): per step grasper.update(model, state,
 t + dt), then step_with_clamps with grasper.held.)")
-      .def(py::init<const Capsule&, InstrumentPath, Real, Real>(), py::arg("jaws"),
-           py::arg("path"), py::arg("close_time"),
-           py::arg("open_time") = std::numeric_limits<Real>::infinity(),
+      .def(py::init<const Capsule&, InstrumentPath, Real, Real>(), py::arg("jaws"), py::arg("path"),
+           py::arg("close_time"), py::arg("open_time") = std::numeric_limits<Real>::infinity(),
            "Jaws of shape `jaws` moving along `path`, closing at close_time, opening at "
            "open_time.")
       .def("update", &Grasper::update, py::arg("model"), py::arg("state"), py::arg("t_next"),
            "Closes (or opens) when t_next reaches the close (open) time.")
-      .def_property_readonly("held", &Grasper::held, "The held particles, as a Clamp (the instrument's own, kept up to date).")
+      .def_property_readonly(
+          "held", &Grasper::held,
+          "The held particles, as a Clamp (the instrument's own, kept up to date).")
       .def_property_readonly("changed", &Grasper::changed,
                              "Whether the held set changed in the last update.")
       .def_property_readonly("closed", &Grasper::closed, "Whether the jaws hold now.")
@@ -300,7 +313,8 @@ t + dt), then step_with_clamps with grasper.held.)")
       .def_readonly("push_radius", &PenetrationSettings::push_radius,
                     "Radius of the contact around the edge (0: half the spacing).");
 
-  py::class_<PenetratingScalpel>(m, "PenetratingScalpel", R"(A scripted scalpel that pushes before it cuts.
+  py::class_<PenetratingScalpel>(m, "PenetratingScalpel",
+                                 R"(A scripted scalpel that pushes before it cuts.
 
 PenetratingScalpel(model, settings, path, blade): per step scalpel.before_step(model, state,
 t + dt); step_with_clamps(..., [..., scalpel.held], ...); scalpel.after_step(model, state,

@@ -355,12 +355,12 @@ void ghost_rule(const GhostRuleContext& c, const Int3& ghost, const Int3& consul
     else
       // The surface normal: the mesh's where the body came from one (its nearest
       // triangle's), else the lattice estimate.
-      traction_free_rule_along(c, ghost,
-                               c.lattice.body.surface.empty()
-                                   ? lattice_normal(c.lattice, ghost)
-                                   : mesh_normal(c.lattice.body.surface,
-                                                 c.lattice.position_of(ghost)),
-                               nearest, terms);
+      traction_free_rule_along(
+          c, ghost,
+          c.lattice.body.surface.empty()
+              ? lattice_normal(c.lattice, ghost)
+              : mesh_normal(c.lattice.body.surface, c.lattice.position_of(ghost)),
+          nearest, terms);
     return;
   }
   const std::vector<OutsideFace> faces = faces_beyond(c.lattice, ghost);

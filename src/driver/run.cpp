@@ -245,7 +245,8 @@ Real largest_imposed_displacement(const Scene& scene) {
   // Instruments drag or push the tissue as far as their paths go (a pressing scalpel as
   // far as its tip travels).
   for (const SceneInstrument& i : scene.instruments)
-    for (const AffineKeyframe& k : i.path.affine) imposed = std::max(imposed, k.field.offset.norm());
+    for (const AffineKeyframe& k : i.path.affine)
+      imposed = std::max(imposed, k.field.offset.norm());
   if (scene.cutting && scene.cutting->penetration)
     for (const ScalpelKeyframe& k : scene.cutting->path.keyframes)
       imposed = std::max(imposed, (k.tip - scene.cutting->path.keyframes.front().tip).norm());
@@ -424,8 +425,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   clamps.start(model, state);
   InstrumentRun instruments(scene, model);  // none: as before
   if (instruments.active() && start.checkpoint_every > 0)
-    throw RunError("checkpoints do not store the instruments' contacts yet (scene \"" +
-                   scene.name + "\" has instruments or cutting.penetration): run without "
+    throw RunError("checkpoints do not store the instruments' contacts yet (scene \"" + scene.name +
+                   "\" has instruments or cutting.penetration): run without "
                    "--checkpoint-every");
   if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
     throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +

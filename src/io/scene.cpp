@@ -698,9 +698,9 @@ void parse_instruments(const json& v, std::vector<SceneInstrument>& out) {
     const Object o(v[i], path,
                    {"name", "type", "sphere", "capsule", "path", "close_time", "open_time"});
     SceneInstrument s;
-    s.kind = choice<InstrumentKind>(o.require("type"), o.path("type"),
-                                    {{"probe", InstrumentKind::Probe},
-                                     {"grasper", InstrumentKind::Grasper}});
+    s.kind = choice<InstrumentKind>(
+        o.require("type"), o.path("type"),
+        {{"probe", InstrumentKind::Probe}, {"grasper", InstrumentKind::Grasper}});
     s.name = std::string(s.kind == InstrumentKind::Probe ? "probe" : "grasper") + std::to_string(i);
     if (const json* x = o.find("name")) {
       s.name = string(*x, o.path("name"));
@@ -713,7 +713,8 @@ void parse_instruments(const json& v, std::vector<SceneInstrument>& out) {
     const json* sphere = o.find("sphere");
     const json* capsule = o.find("capsule");
     if ((sphere != nullptr) == (capsule != nullptr))
-      fail(path + ": give exactly one of \"sphere\" {\"centre\", \"radius\"} and \"capsule\" "
+      fail(path +
+           ": give exactly one of \"sphere\" {\"centre\", \"radius\"} and \"capsule\" "
            "{\"a\", \"b\", \"radius\"}");
     std::string radius_path;
     const json* radius = nullptr;
@@ -755,8 +756,7 @@ void parse_instruments(const json& v, std::vector<SceneInstrument>& out) {
       if (const json* x = o.find("open_time")) {
         s.open_time = number(*x, o.path("open_time"));
         if (!(s.open_time > s.close_time))
-          fail(o.path("open_time"), *x,
-               "must be later than close_time = " + show(s.close_time));
+          fail(o.path("open_time"), *x, "must be later than close_time = " + show(s.close_time));
       }
     }
     out.push_back(std::move(s));

@@ -142,7 +142,9 @@ BoxBody sample_mesh_body(const TriangleMesh& mesh, Real spacing, const std::stri
   const bool inward = diagnose_mesh(mesh).signed_volume < 0;
   body.surface.reserve(mesh.triangles.size());
   for (const auto& t : mesh.triangles) {
-    const auto v = [&](int k) { return mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])]; };
+    const auto v = [&](int k) {
+      return mesh.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])];
+    };
     body.surface.push_back(inward ? std::array<Vec3, 3>{v(0), v(2), v(1)}
                                   : std::array<Vec3, 3>{v(0), v(1), v(2)});
   }

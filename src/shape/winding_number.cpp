@@ -96,9 +96,9 @@ std::vector<Real> lattice_winding_numbers(const TriangleMesh& mesh, const Vec3& 
       queue.pop_back();
       members.back().push_back(q);
       const std::size_t i = q % nx, j = (q / nx) % ny, k = q / (nx * ny);
-      const std::size_t next[6] = {i > 0 ? q - 1 : q,          i + 1 < nx ? q + 1 : q,
-                                   j > 0 ? q - nx : q,         j + 1 < ny ? q + nx : q,
-                                   k > 0 ? q - nx * ny : q,    k + 1 < nz ? q + nx * ny : q};
+      const std::size_t next[6] = {i > 0 ? q - 1 : q,       i + 1 < nx ? q + 1 : q,
+                                   j > 0 ? q - nx : q,      j + 1 < ny ? q + nx : q,
+                                   k > 0 ? q - nx * ny : q, k + 1 < nz ? q + nx * ny : q};
       for (std::size_t r : next)
         if (!near[r] && component[r] < 0) {
           component[r] = id;

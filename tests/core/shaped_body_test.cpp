@@ -6,12 +6,12 @@
 #include <cmath>
 #include <cstdio>
 
+#include "../shape/test_meshes.hpp"
 #include "sphcut/core/ghost_rules.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/model_edit.hpp"
 #include "sphcut/shape/mesh_body.hpp"
-#include "../shape/test_meshes.hpp"
 
 namespace sphcut {
 namespace {
@@ -190,10 +190,11 @@ TEST(ShapedBody, MeshNormalsOfABallsGhostsAreNearerTheTrueNormalThanTheLatticeEs
         ++ghosts;
       }
   ASSERT_GT(ghosts, 0);
-  std::printf("%lld ghosts: normal error (degrees) lattice mean %.3f max %.3f, mesh mean %.3f "
-              "max %.3f\n",
-              static_cast<long long>(ghosts), lattice_sum / ghosts, lattice_max, mesh_sum / ghosts,
-              mesh_max);
+  std::printf(
+      "%lld ghosts: normal error (degrees) lattice mean %.3f max %.3f, mesh mean %.3f "
+      "max %.3f\n",
+      static_cast<long long>(ghosts), lattice_sum / ghosts, lattice_max, mesh_sum / ghosts,
+      mesh_max);
   // The mesh's facets are 7.5 degrees wide (48 x 24 segments), so the nearest facet's
   // normal is within about half that of the radial direction, wherever the ghost is.
   EXPECT_LT(mesh_max, 6.0);

@@ -951,19 +951,20 @@ TEST(SceneReject, InstrumentsAndPenetration) {
   EXPECT_TRUE(rejected_text(
       instrument(R"({"type": "grasper", "close_time": 2, "open_time": 1, )" + ball + "}"),
       {"instruments[0].open_time = 1: must be later than close_time = 2"}));
-  EXPECT_TRUE(rejected_text(
-      instrument(R"({"type": "probe", "path": [{"time": 1, "translate": [0, 0, 0]},
+  EXPECT_TRUE(
+      rejected_text(instrument(R"({"type": "probe", "path": [{"time": 1, "translate": [0, 0, 0]},
                                                {"time": 0, "translate": [0, 0, 0]}], )" +
-                 ball + "}"),
-      {"instruments[0].path[1].time = 0: keyframe times must increase"}));
+                               ball + "}"),
+                    {"instruments[0].path[1].time = 0: keyframe times must increase"}));
   EXPECT_TRUE(rejected_text(instrument(R"({"type": "probe", "name": "a,b", )" + ball + "}"),
                             {"instruments[0].name = \"a,b\": must be non-empty, without commas"}));
   EXPECT_TRUE(rejected_text(instrument(R"({"type": "probe", "name": "a", )" + ball +
                                        R"(}, {"type": "probe", "name": "a", )" + ball + "}"),
                             {"instruments[1].name = \"a\": a second instrument of this name"}));
   EXPECT_TRUE(rejected_text(
-      "{" + body + R"("time": {"integrator": "backward_euler"}, "instruments": [{"type": "probe", )" +
-          ball + "}]}",
+      "{" + body +
+          R"("time": {"integrator": "backward_euler"}, "instruments": [{"type": "probe", )" + ball +
+          "}]}",
       {"time.integrator", "instruments and cutting.penetration need an explicit integrator"}));
   auto penetration = [&](const std::string& settings) {
     return "{" + body + R"("cutting": {"blade": {"length": 1},
@@ -974,12 +975,13 @@ TEST(SceneReject, InstrumentsAndPenetration) {
   };
   EXPECT_TRUE(rejected_text(penetration(R"({"cutting_direction": [0, 0, -1]})"),
                             {"cutting.penetration", "missing required key \"force_threshold\""}));
-  EXPECT_TRUE(rejected_text(
-      penetration(R"({"cutting_direction": [0, 0, -1], "force_threshold": -1})"),
-      {"cutting.penetration.force_threshold = -1: must be > 0"}));
-  EXPECT_TRUE(rejected_text(
-      penetration(R"({"cutting_direction": [0, 3, 0], "force_threshold": 1})"),
-      {"cutting.penetration.cutting_direction = [0,3,0]: is parallel to the edge of cutting.path[0]"}));
+  EXPECT_TRUE(
+      rejected_text(penetration(R"({"cutting_direction": [0, 0, -1], "force_threshold": -1})"),
+                    {"cutting.penetration.force_threshold = -1: must be > 0"}));
+  EXPECT_TRUE(
+      rejected_text(penetration(R"({"cutting_direction": [0, 3, 0], "force_threshold": 1})"),
+                    {"cutting.penetration.cutting_direction = [0,3,0]: is parallel to the edge of "
+                     "cutting.path[0]"}));
   EXPECT_TRUE(rejected_text(
       penetration(
           R"({"cutting_direction": [0, 0, -1], "force_threshold": 1, "max_angle_degrees": 90})"),

@@ -50,7 +50,8 @@ TEST(WindingNumber, CulledLatticeEvaluationClassifiesEveryPointAsBruteForce) {
   TriangleMesh cavity = test_meshes::uv_sphere(0.5, Vec3::Zero(), 24, 12);
   const Index offset = static_cast<Index>(shell.vertices.size());
   shell.vertices.insert(shell.vertices.end(), cavity.vertices.begin(), cavity.vertices.end());
-  for (auto t : cavity.triangles) shell.triangles.push_back({t[0] + offset, t[2] + offset, t[1] + offset});
+  for (auto t : cavity.triangles)
+    shell.triangles.push_back({t[0] + offset, t[2] + offset, t[1] + offset});
   const TriangleMesh liver =
       read_mesh_file(std::filesystem::path(SPHCUT_SOURCE_DIR) / "scenes/meshes/liver.obj");
   struct Case {
@@ -82,8 +83,7 @@ TEST(WindingNumber, CulledLatticeEvaluationClassifiesEveryPointAsBruteForce) {
     Index differ = 0, inside = 0;
     for (std::size_t p = 0; p < brute.size(); ++p) {
       const auto defined = [](Real w) { return std::abs(w) <= 0.2 || std::abs(w - 1) <= 0.2; };
-      if ((fast[p] >= 0.5) != (brute[p] >= 0.5) || defined(fast[p]) != defined(brute[p]))
-        ++differ;
+      if ((fast[p] >= 0.5) != (brute[p] >= 0.5) || defined(fast[p]) != defined(brute[p])) ++differ;
       inside += brute[p] >= 0.5;
     }
     EXPECT_EQ(differ, 0) << c.name;

@@ -50,7 +50,7 @@ struct SceneInstrument {
   InstrumentKind kind = InstrumentKind::Probe;
   Capsule shape;
   InstrumentPath path;
-  Real close_time = 0;                                      // graspers
+  Real close_time = 0;                                     // graspers
   Real open_time = std::numeric_limits<Real>::infinity();  // graspers; infinity: never
 };
 
