@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "clamp_run.hpp"
+#include "instrument_run.hpp"
 #include "sphcut/core/diagnostics.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/state.hpp"
@@ -203,6 +204,16 @@ nlohmann::json summary_json(const Scene& scene, const RunSummary& r,
                         {"reaction", {c.reaction.x(), c.reaction.y(), c.reaction.z()}}});
     j["clamps"] = clamps;
   }
+  if (!r.instruments.empty()) {
+    nlohmann::json instruments = nlohmann::json::array();
+    for (const InstrumentSummary& i : r.instruments)
+      instruments.push_back({{"name", i.name},
+                             {"type", i.type},
+                             {"held_particles", i.held_particles},
+                             {"force", {i.force.x(), i.force.y(), i.force.z()}},
+                             {"peak_force", i.peak_force}});
+    j["instruments"] = instruments;
+  }
   if (r.cutting) {
     const CutStatistics& c = *r.cutting;
     j["cutting"] = {
@@ -246,6 +257,14 @@ Real largest_imposed_displacement(const Scene& scene) {
       imposed = std::max(imposed, face.displacement.at(x).norm());
     }
   }
+  // Instruments drag or push the tissue as far as their paths go (a pressing scalpel as
+  // far as its tip travels).
+  for (const SceneInstrument& i : scene.instruments)
+    for (const AffineKeyframe& k : i.path.affine)
+      imposed = std::max(imposed, k.field.offset.norm());
+  if (scene.cutting && scene.cutting->penetration)
+    for (const ScalpelKeyframe& k : scene.cutting->path.keyframes)
+      imposed = std::max(imposed, (k.tip - scene.cutting->path.keyframes.front().tip).norm());
   return imposed;
 }
 
@@ -419,6 +438,11 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   if (is_implicit(scene.integrator.kind)) r.solver.emplace();
   ClampRun clamps(scene, model);  // no clamps: plain steps, as before
   clamps.start(model, state);
+  InstrumentRun instruments(scene, model);  // none: as before
+  if (instruments.active() && start.checkpoint_every > 0)
+    throw RunError("checkpoints do not store the instruments' contacts yet (scene \"" + scene.name +
+                   "\" has instruments or cutting.penetration): run without "
+                   "--checkpoint-every");
   if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
     throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +
                           std::to_string(state.step));
@@ -471,6 +495,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   auto checkpoint_of = [&](const Snapshot& shot) {
     Checkpoint c;
     c.scene_text = start.scene_text;
+    c.scene_directory = scene.base_directory.string();
     c.total_steps = start.total;
     c.checkpoint_every = start.checkpoint_every;
     c.stability = start.stability;
@@ -512,6 +537,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   if (!start.resumed_from) {
     probes.record(state);
     clamps.record(model, state);
+    instruments.record(model, state);
     write_frame();
   }
   keep_good();
@@ -535,7 +561,14 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   };
   if (start.replay) apply_events();
   while (state.step < total) {
-    clamps.step(model, state, controls.dt, scene.integrator);
+    if (instruments.active()) instruments.before_step(model, state, state.time + controls.dt);
+    clamps.step(model, state, controls.dt, scene.integrator, instruments.held(),
+                instruments.changed());
+    // Contacts let go; a pressing scalpel (cutting.penetration) cuts or keeps pushing.
+    const bool instrument_edit =
+        instruments.active() &&
+        instruments.after_step(model, state,
+                               cutter && !cut_finished && !start.replay ? &*cutter : nullptr);
     if (r.solver) r.solver->add(state.solve, state.solver_work);
     const std::int64_t n = state.step;
     if (start.replay) {
@@ -546,7 +579,10 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       // path's last keyframe the blade rests and is no longer tested (the contact test
       // scans every particle).
       const ScalpelPath& path = scene.cutting->path;
-      bool edited = cutter->move_to(model, state, pose_at(path, state.time));
+      // A pressing scalpel (cutting.penetration) pushes until it cuts: it moves the session.
+      bool edited = instruments.penetrating()
+                        ? instrument_edit
+                        : cutter->move_to(model, state, pose_at(path, state.time));
       if (!cut_finished && state.time >= path.keyframes.back().time) {
         cut_finished = true;
         edited = cutter->finish(model, state) || edited;
@@ -605,6 +641,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     }
     probes.record(state);
     clamps.record(model, state);
+    instruments.record(model, state);
     // After the checks: a surface of non-finite positions would be refused.
     if (organ && surface_every > 0 && n % surface_every == 0) organ->update(model, state);
     if (frame) write_frame();
@@ -662,6 +699,10 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       r.clamps.push_back(
           {c.name, static_cast<Index>(c.particles.size()),
            state.acceleration_valid ? clamp_reaction(model, c, state) : Vec3::Zero()});
+  }
+  if (instruments.active()) {
+    write_file_atomically(dir / "instruments.csv", instruments.csv());
+    r.instruments = instruments.summary(model, state);
   }
   write_file_atomically(dir / "summary.json",
                         summary_json(scene, r, probes.particles(), threads).dump(2) + "\n");
@@ -798,7 +839,7 @@ RunSummary run_replay(const Replay& replay, const RunOptions& options) {
                    "): the replay file is what reproduces it");
   Scene scene = replay.scene;
   scene.steps = replay.steps;
-  scene.cutting = SceneCutting{replay.scalpel, {}};
+  scene.cutting = SceneCutting{replay.scalpel, {}, std::nullopt};
   return run_new(scene, std::string_view(), options, &replay);
 }
 
@@ -808,10 +849,15 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   const std::string name = file.string();
   Scene scene;
   try {
-    scene = parse_scene(c.scene_text);
+    // Mesh paths against the scene's own directory, not the current one.
+    scene = parse_scene(c.scene_text, c.scene_directory);
   } catch (const SceneError& e) {
     throw CheckpointError("checkpoint " + name + ": its scene does not parse: " + e.what());
   }
+  if (!scene.instruments.empty() || (scene.cutting && scene.cutting->penetration))
+    throw CheckpointError("checkpoint " + name +
+                          ": its scene has instruments or cutting.penetration, whose contacts a "
+                          "checkpoint does not store yet; run the scene again");
   if (scene.cutting.has_value() != c.cutting.has_value())
     throw CheckpointError("checkpoint " + name +
                           (scene.cutting ? ": its scene has \"cutting\" but it stores no cuts"
