@@ -67,6 +67,9 @@ void ViewerSession::save_replay() {
   // What the thread had not played yet goes to the next one.
   playback_.erase(playback_.begin(),
                   playback_.begin() + static_cast<std::ptrdiff_t>(thread_->playback_applied()));
+  // So does input that arrived in the same frame as the save (keys N, blade moves).
+  const std::deque<ReplayEvent> events = thread_->pending_events();
+  const std::int64_t single_steps = thread_->pending_single_steps();
   const Replay r = sim->recording();
   try {
     write_replay(record_path(), r);
@@ -76,6 +79,8 @@ void ViewerSession::save_replay() {
     status_ = e.what();
   }
   restart_with(std::move(sim));
+  for (const ReplayEvent& e : events) thread_->push(e);
+  for (std::int64_t k = 0; k < single_steps; ++k) thread_->single_step();
 }
 
 void ViewerSession::restart_with(std::unique_ptr<LiveSimulation> sim) {

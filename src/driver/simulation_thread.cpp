@@ -95,6 +95,16 @@ std::unique_ptr<LiveSimulation> SimulationThread::stop() {
   return std::move(simulation_);
 }
 
+std::deque<ReplayEvent> SimulationThread::pending_events() const {
+  const std::lock_guard lock(mutex_);
+  return queue_;
+}
+
+std::int64_t SimulationThread::pending_single_steps() const {
+  const std::lock_guard lock(mutex_);
+  return single_steps_;
+}
+
 SimulationFrame frame_of(const LiveSimulation& sim, OrganSurface* surface) {
   const Model& model = sim.model();
   const State& state = sim.state();

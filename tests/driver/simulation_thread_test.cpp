@@ -94,8 +94,12 @@ TEST(SimulationThread, FramesCarryTheSurfaceAndCountsAndStayAsPublished) {
   options.speed = 0;
   options.end_step = 20;
   options.surface = SurfaceSettings{};
+  // Paused until the first frame is taken: running, the thread may publish step 1 or 2
+  // before this thread gets to read it.
+  options.start_paused = true;
   SimulationThread thread(default_simulation(), options);
   const auto first = thread.latest();
+  thread.set_paused(false);
   const auto end = thread.wait_for_step(20);
   EXPECT_EQ(first->step, 0);  // an older frame is not changed by later ones
   EXPECT_EQ(end->step, 20);

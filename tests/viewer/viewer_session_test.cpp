@@ -58,6 +58,17 @@ TEST(ViewerSession, PauseStepAndRun) {
   EXPECT_EQ(s.refresh()->step, held);  // paused: no step taken
 }
 
+TEST(ViewerSession, StepsAskedForJustBeforeASaveAreStillTaken) {
+  const fs::path record = fs::temp_directory_path() / "sphcut_viewer_session_f2.replay.json";
+  ViewerSession s = session(record);
+  // N N N and F2 in one frame: the save stops the thread before it may have stepped.
+  for (int k = 0; k < 3; ++k) s.single_step();
+  s.save_replay();
+  ASSERT_TRUE(eventually(s, [](const SimulationFrame& f) { return f.step == 3; }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(s.refresh()->step, 3);  // not more: each step asked for is taken once
+}
+
 TEST(ViewerSession, PanelValuesReachTheSimulationAndItsRecording) {
   const fs::path record = fs::temp_directory_path() / "sphcut_viewer_session_panel.replay.json";
   fs::remove(record);

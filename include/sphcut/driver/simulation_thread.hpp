@@ -93,6 +93,10 @@ class SimulationThread {
   std::unique_ptr<LiveSimulation> stop();
   // How many of the playback events have been applied (final once stopped).
   std::size_t playback_applied() const { return next_playback_; }
+  // Input that arrived but was not played before stop(): events pushed and single steps
+  // asked for. A caller that restarts the simulation hands it to the next thread.
+  std::deque<ReplayEvent> pending_events() const;
+  std::int64_t pending_single_steps() const;
 
  private:
   void run();
