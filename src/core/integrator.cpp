@@ -5,6 +5,7 @@
 
 #include "sphcut/core/implicit_integrator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/nonlinear_force.hpp"
 #include "sphcut/core/parallel.hpp"
 
 namespace sphcut {
@@ -105,6 +106,10 @@ void integrate_step(const AccelerationFunction& acceleration, const std::vector<
 void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displacement,
                            const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
                            std::vector<Vec3>& acceleration) {
+  if (model.spec.material.model != MaterialModel::Linear) {
+    evaluate_nonlinear_acceleration(model, displacement, velocity, work, acceleration);
+    return;
+  }
   const CompiledOperator& op = model.op;
   const Real t = model.spec.material.relaxation_time;
   const Index rows = op.row_count();
@@ -118,6 +123,11 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
 
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
   if (is_implicit(settings.kind)) {
+    if (model.spec.material.model != MaterialModel::Linear)
+      throw std::invalid_argument(
+          "time.integrator: the implicit integrators need material.model \"linear\" for now "
+          "(the nonlinear models have no linearisation yet; use \"beeman\" or "
+          "\"euler_cromer\")");
     implicit_step(model, state, dt, settings);
     return;
   }

@@ -29,6 +29,18 @@ void validate(const Material& m) {
     reject("density", m.density, "density must be > 0");
 }
 
+const char* material_model_name(MaterialModel model) {
+  switch (model) {
+    case MaterialModel::Linear:
+      return "linear";
+    case MaterialModel::Corotational:
+      return "corotational";
+    case MaterialModel::NeoHookean:
+      return "neo_hookean";
+  }
+  return "unknown";
+}
+
 LameParameters lame_parameters(const Material& m) {
   const Real e = m.youngs_modulus, nu = m.poisson_ratio;
   return {nu * e / ((1 - 2 * nu) * (1 + nu)), e / (2 * (1 + nu))};

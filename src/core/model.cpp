@@ -71,6 +71,11 @@ void validate(const ModelSpec& spec) {
       throw std::invalid_argument(m.str());
     }
   }
+  if (spec.material.model != MaterialModel::Linear &&
+      spec.operator_kind != OperatorKind::Variational)
+    reject(std::string("material.model = \"") + material_model_name(spec.material.model) + "\"",
+           "the nonlinear models (\"corotational\", \"neo_hookean\") are built on the energy "
+           "cells of operator \"variational\"; use it, or material.model \"linear\"");
   if (!spec.gravity.allFinite()) reject("gravity", "must be finite");
   if (!spec.body.inside.empty())
     for (int f = 0; f < face_count; ++f)
@@ -92,7 +97,7 @@ std::size_t Model::memory_bytes() const {
          pairs.offsets.capacity() * sizeof(Index) + pairs.neighbor.capacity() * sizeof(Index) +
          pairs.block.capacity() * sizeof(Mat3) + pairs.gradient_weight.capacity() * sizeof(Vec3) +
          pairs.rule.capacity() * sizeof(Index) + pairs.severed.capacity() + rules.memory_bytes() +
-         op.memory_bytes();
+         op.memory_bytes() + deformation.memory_bytes();
 }
 
 Model build_model(const ModelSpec& spec) {
@@ -177,6 +182,8 @@ Model build_model(const ModelSpec& spec) {
   }
 
   model.op = compile_operator(model);
+  if (spec.material.model != MaterialModel::Linear)
+    model.deformation = compile_deformation_stencil(model);
   // Growth headroom of the vectors is memory the model never uses again.
   for (auto* v : {&model.op.columns, &model.op.rows, &model.op.offsets}) v->shrink_to_fit();
   model.op.blocks.shrink_to_fit();

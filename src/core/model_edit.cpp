@@ -48,6 +48,9 @@ std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centr
 
 void recompile(Model& model, const std::vector<Index>& rows, EditResult& result) {
   splice_rows(model.op, compile_operator_rows(model, rows), model.kind);
+  // The nonlinear models' energy cells: recompiled whole (docs/nonlinear.md).
+  if (model.spec.material.model != MaterialModel::Linear)
+    model.deformation = compile_deformation_stencil(model);
   result.rows_recompiled += static_cast<Index>(rows.size());
 }
 

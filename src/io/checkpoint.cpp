@@ -617,6 +617,8 @@ void apply_model_edits(Model& model, const ModelEdits& edits, const std::string&
     model.rules.add(terms, edits.rule_constants[rule]);
   }
   model.op = compile_operator(model);
+  if (model.spec.material.model != MaterialModel::Linear)
+    model.deformation = compile_deformation_stencil(model);
   if (!check_operator) return;
   const std::uint64_t checksum = operator_checksum(model.op);
   if (checksum != edits.operator_checksum) {

@@ -171,7 +171,8 @@ AffineField displacement(const json& v, const std::string& path) {
 }
 
 void parse_material(const json& v, Material& m) {
-  const Object o(v, "material", {"youngs_modulus", "poisson_ratio", "relaxation_time", "density"});
+  const Object o(v, "material",
+                 {"youngs_modulus", "poisson_ratio", "relaxation_time", "density", "model"});
   if (const json* x = o.find("youngs_modulus"))
     m.youngs_modulus = number(*x, o.path("youngs_modulus"));
   if (const json* x = o.find("poisson_ratio"))
@@ -179,6 +180,11 @@ void parse_material(const json& v, Material& m) {
   if (const json* x = o.find("relaxation_time"))
     m.relaxation_time = number(*x, o.path("relaxation_time"));
   if (const json* x = o.find("density")) m.density = number(*x, o.path("density"));
+  if (const json* x = o.find("model"))
+    m.model = choice<MaterialModel>(*x, o.path("model"),
+                                    {{"linear", MaterialModel::Linear},
+                                     {"corotational", MaterialModel::Corotational},
+                                     {"neo_hookean", MaterialModel::NeoHookean}});
 }
 
 // Largest mesh file read (a scene names it; fuzzed scenes must not read devices or more).
@@ -835,6 +841,11 @@ Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_
   if (!s.clamps.empty() && is_implicit(s.integrator.kind))
     fail("time.integrator", root.at("time").at("integrator"),
          "clamps need an explicit integrator (\"beeman\" or \"euler_cromer\") for now");
+  // The nonlinear material models have no linearisation for the implicit solve yet.
+  if (m.material.model != MaterialModel::Linear && is_implicit(s.integrator.kind))
+    fail("time.integrator", root.at("time").at("integrator"),
+         std::string("material.model \"") + material_model_name(m.material.model) +
+             "\" needs an explicit integrator (\"beeman\" or \"euler_cromer\") for now");
 
   // Physical ranges are the core's to judge; its field names match our key paths except
   // for the kernel ratio, which the scene nests under "kernel", and the particle counts,

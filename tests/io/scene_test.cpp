@@ -895,5 +895,27 @@ TEST(SceneReject, MeshBodiesAndClamps) {
       "a second clamp of this name"));
 }
 
+// --- material.model (docs/nonlinear.md) ---
+
+TEST(SceneParse, MaterialModel) {
+  EXPECT_EQ(parse_patched("{}").model.material.model, MaterialModel::Linear);  // the default
+  EXPECT_EQ(parse_patched(R"({"operator": "variational", "material": {"model": "corotational"}})")
+                .model.material.model,
+            MaterialModel::Corotational);
+  EXPECT_EQ(parse_patched(R"({"operator": "variational", "material": {"model": "neo_hookean"}})")
+                .model.material.model,
+            MaterialModel::NeoHookean);
+}
+
+TEST(SceneReject, MaterialModel) {
+  EXPECT_TRUE(rejected(R"({"material": {"model": "hyper"}})",
+                       {"material.model = \"hyper\"", "\"linear\", \"corotational\", \"neo_hookean\""}));
+  EXPECT_TRUE(rejected(R"({"operator": "corrected", "material": {"model": "corotational"}})",
+                       {"material.model = \"corotational\"", "operator \"variational\""}));
+  EXPECT_TRUE(rejected(R"({"operator": "variational", "material": {"model": "neo_hookean"},
+                           "time": {"integrator": "newmark"}})",
+                       {"time.integrator", "material.model \"neo_hookean\""}));
+}
+
 }  // namespace
 }  // namespace sphcut

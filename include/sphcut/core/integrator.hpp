@@ -51,7 +51,9 @@ using AccelerationFunction =
 void integrate_step(const AccelerationFunction& acceleration, const std::vector<Index>& active,
                     State& state, Real dt, const IntegratorSettings& settings);
 
-// a = K (d + T u) + c for the model (the compiled operator, Eqs. 2.16-2.18).
+// a = K (d + T u) + c for the model (the compiled operator, Eqs. 2.16-2.18). For a
+// nonlinear material model the forces of nonlinear_force.hpp instead, `work` then holding
+// their per-cell scratch (resized on first use).
 void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displacement,
                            const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
                            std::vector<Vec3>& acceleration);

@@ -7,6 +7,7 @@
 #include "sphcut/core/body.hpp"
 #include "sphcut/core/boundary.hpp"
 #include "sphcut/core/compiled_operator.hpp"
+#include "sphcut/core/deformation_gradient.hpp"
 #include "sphcut/core/material.hpp"
 #include "sphcut/core/source_rule.hpp"
 #include "sphcut/core/types.hpp"
@@ -70,6 +71,9 @@ struct Model {
   PairTable pairs;
   RuleTable rules;
   CompiledOperator op;
+  // The energy cells of the nonlinear material models (docs/nonlinear.md); empty for the
+  // linear model, whose forces are `op`.
+  DeformationStencil deformation;
 
   Index particle_count() const { return static_cast<Index>(kind.size()); }
   Index count(ParticleKind k) const;

@@ -1,0 +1,342 @@
+// Large deformations (issue 11, docs/nonlinear.md): the small-strain limit of the
+// nonlinear models, a slender cantilever under a large end load against the elastica
+// (Bisshopp and Drucker 1945), and a piece freed by a cut that falls and turns.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <cmath>
+#include <cstdio>
+
+#include "../core/nonlinear_test_support.hpp"
+#include "sphcut/core/compiled_operator.hpp"
+#include "sphcut/core/integrator.hpp"
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/nonlinear_force.hpp"
+#include "sphcut/core/stability.hpp"
+#include "sphcut/core/state.hpp"
+
+namespace sphcut {
+namespace {
+
+// Static equilibrium a(d) + f / m = 0 over the rows, by modified Newton: the linear
+// model's operator K (the same energy cells, symmetric negative definite with a fixed
+// face) factored once, d <- d - K^-1 (a(d) + f / m). Converges linearly at a rate set by
+// how far the tangent has turned from K (measured: ~30 iterations for the cantilever).
+struct StaticSolve {
+  std::vector<Vec3> d;
+  int iterations = 0;
+  bool converged = false;
+};
+StaticSolve solve_static(const Model& model, const Model& linear, const std::vector<Vec3>& load) {
+  const Index n = linear.op.row_count();
+  std::vector<Index> column_of(linear.particle_count(), -1);
+  for (Index r = 0; r < n; ++r) column_of[linear.op.rows[r]] = r;
+  std::vector<Eigen::Triplet<double>> entries;
+  for (Index r = 0; r < n; ++r)
+    for (Index e = linear.op.offsets[r]; e < linear.op.offsets[r + 1]; ++e)
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+          entries.emplace_back(3 * r + i, 3 * column_of[linear.op.columns[e]] + j,
+                               -linear.op.blocks[e](i, j));
+  Eigen::SparseMatrix<double> k(3 * n, 3 * n);
+  k.setFromTriplets(entries.begin(), entries.end());
+  const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(k);
+  EXPECT_EQ(ldlt.info(), Eigen::Success);
+
+  StaticSolve s;
+  s.d.assign(model.particle_count(), Vec3::Zero());
+  std::vector<Vec3> u(model.particle_count(), Vec3::Zero()), work(model.particle_count()),
+      a(model.particle_count(), Vec3::Zero());
+  Eigen::VectorXd residual(3 * n);
+  for (s.iterations = 1; s.iterations <= 400; ++s.iterations) {
+    evaluate_acceleration(model, s.d, u, work, a);
+    for (Index r = 0; r < n; ++r) {
+      const Index p = model.op.rows[r];
+      residual.segment<3>(3 * r) = a[p] + load[p] / model.particle_mass;
+    }
+    const Eigen::VectorXd step = ldlt.solve(residual);
+    Real largest_d = 0;
+    for (Index r = 0; r < n; ++r) {
+      s.d[model.op.rows[r]] += step.segment<3>(3 * r);
+      largest_d = std::max(largest_d, s.d[model.op.rows[r]].norm());
+    }
+    // Converged when the update is 1e-10 of the displacement: far below the 1 % and 5 %
+    // the tests compare.
+    if (step.cwiseAbs().maxCoeff() < 1e-10 * largest_d) {
+      s.converged = true;
+      break;
+    }
+  }
+  return s;
+}
+
+// A bar of length 20 and square section 2 (4 * refinement particles across), clamped at
+// x = 0, stress-free elsewhere, E = 1, nu = 0.3.
+ModelSpec bar(MaterialModel model, int refinement) {
+  ModelSpec s;
+  s.body.counts = {40 * refinement, 4 * refinement, 4 * refinement};
+  s.body.spacing = 0.5 / refinement;
+  s.material = {1.0, 0.3, 0.0, 1.0};
+  s.material.model = model;
+  s.boundaries.faces[static_cast<int>(Face::MinusX)].type = FaceType::Fixed;
+  return s;
+}
+
+// Mean displacement component over the particles of the free end (x index counts - 1).
+Real end_mean(const Model& m, const std::vector<Vec3>& d, int component) {
+  Real sum = 0;
+  int count = 0;
+  for (Index p : m.op.rows)
+    if (m.lattice.coord_of(p)[0] == m.spec.body.counts[0] - 1) {
+      sum += d[p][component];
+      ++count;
+    }
+  return sum / count;
+}
+
+std::vector<Vec3> end_load(const Model& m, const Vec3& total) {
+  std::vector<Vec3> f(m.particle_count(), Vec3::Zero());
+  int count = 0;
+  for (Index p : m.op.rows) count += m.lattice.coord_of(p)[0] == m.spec.body.counts[0] - 1;
+  for (Index p : m.op.rows)
+    if (m.lattice.coord_of(p)[0] == m.spec.body.counts[0] - 1) f[p] = total / count;
+  return f;
+}
+
+// The elastica of an inextensible cantilever with a dead end load, theta'' = -alpha cos
+// theta on s in [0, 1], theta(0) = 0, theta'(1) = 0 (Bisshopp and Drucker 1945): the tip's
+// transverse deflection over the length, by shooting on theta'(0) with RK4 (2000 steps:
+// error ~1e-12, far below the 5 % compared).
+Real elastica_deflection(Real alpha) {
+  auto shoot = [alpha](Real k, Real* deflection) {
+    const int steps = 2000;
+    const Real h = 1.0 / steps;
+    Real theta = 0, omega = k, y = 0;
+    for (int i = 0; i < steps; ++i) {
+      auto f = [alpha](Real t, Real o) {
+        return std::array<Real, 3>{o, -alpha * std::cos(t), std::sin(t)};
+      };
+      const auto k1 = f(theta, omega);
+      const auto k2 = f(theta + 0.5 * h * k1[0], omega + 0.5 * h * k1[1]);
+      const auto k3 = f(theta + 0.5 * h * k2[0], omega + 0.5 * h * k2[1]);
+      const auto k4 = f(theta + h * k3[0], omega + h * k3[1]);
+      theta += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]);
+      omega += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]);
+      y += h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]);
+    }
+    if (deflection) *deflection = y;
+    return omega;  // theta'(1), to be zero
+  };
+  Real lo = 0, hi = alpha;  // theta'(1) < 0 at k = 0, > 0 at k = alpha (cos <= 1)
+  for (int i = 0; i < 100; ++i) {
+    const Real mid = 0.5 * (lo + hi);
+    (shoot(mid, nullptr) < 0 ? lo : hi) = mid;
+  }
+  Real y = 0;
+  shoot(0.5 * (lo + hi), &y);
+  return y;
+}
+
+struct CantileverResult {
+  Real measured;  // tip deflection over the loaded length
+  Real elastica;  // Bisshopp-Drucker, plus the linear shear deflection
+  Real linear_beam;
+  bool converged;
+};
+
+// End load P = alpha E I / L_e^2 along -z, L_e = L - dx/2 (the loaded particles' x).
+CantileverResult cantilever(MaterialModel model, int refinement, Real alpha) {
+  const Model m = build_model(bar(model, refinement));
+  const Model linear = build_model(bar(MaterialModel::Linear, refinement));
+  const Real h = 2, e = 1, nu = 0.3, inertia = h * h * h * h / 12;
+  const Real length = 20 - 0.5 * m.spec.body.spacing;
+  const Real p = alpha * e * inertia / (length * length);
+  const StaticSolve s = solve_static(m, linear, end_load(m, Vec3(0, 0, -p)));
+  // Shear (Timoshenko, kappa = 5/6) adds P L / (kappa G A), 0.8 % of the deflection here.
+  const Real shear = p * length / (5.0 / 6 * e / (2 * (1 + nu)) * h * h) / length;
+  return {-end_mean(m, s.d, 2) / length, elastica_deflection(alpha) + shear, alpha / 3 + shear,
+          s.converged};
+}
+
+TEST(Elastica, ShootingMatchesBisshoppDrucker) {
+  // Bisshopp and Drucker's table: PL^2/EI = 1 gives a vertical tip deflection 0.3017 L.
+  EXPECT_NEAR(elastica_deflection(1.0), 0.3017, 5e-4);
+  EXPECT_NEAR(elastica_deflection(1e-4), 1e-4 / 3, 1e-10);  // the linear limit
+}
+
+// issue 11: alpha = 1 deflects the tip by 30 % of the length. Tolerances: 5 % against the
+// elastica at the fine refinement (issue 11); the error must fall with refinement.
+TEST(Cantilever, LargeDeflectionMatchesTheElastica) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
+    const CantileverResult coarse = cantilever(model, 1, 1.0);
+    const CantileverResult fine = cantilever(model, 2, 1.0);
+    ASSERT_TRUE(coarse.converged && fine.converged);
+    const Real e1 = coarse.measured / coarse.elastica - 1, e2 = fine.measured / fine.elastica - 1;
+    std::printf("%s: tip %.4f / elastica %.4f (%+.1f %%), fine %.4f / %.4f (%+.1f %%)\n",
+                material_model_name(model), coarse.measured, coarse.elastica, 100 * e1,
+                fine.measured, fine.elastica, 100 * e2);
+    EXPECT_LT(std::abs(e2), 0.05);
+    EXPECT_LT(std::abs(e2), std::abs(e1));
+  }
+}
+
+// Characterisation: the linear model ignores the shortening of the lever arm and follows
+// beam theory, alpha / 3, over the elastica (+10 % in theory).
+TEST(Cantilever, LinearModelOvershootsTheElastica) {
+  const CantileverResult r = cantilever(MaterialModel::Linear, 2, 1.0);
+  std::printf("linear: tip %.4f / elastica %.4f, linear beam theory %.4f\n", r.measured, r.elastica,
+              r.linear_beam);
+  EXPECT_GT(r.measured, 1.05 * r.elastica);
+}
+
+// Small strains (issue 11): the nonlinear models within 1 % of the linear one on a gravity
+// sag (tip deflection 3e-5 of the length) and a uniaxial stretch by 1e-4.
+TEST(SmallStrainLimit, GravitySagMatchesTheLinearModel) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
+    ModelSpec s = bar(model, 1);
+    s.gravity = Vec3(0, 0, -1e-6);
+    ModelSpec l = s;
+    l.material.model = MaterialModel::Linear;
+    const Model m = build_model(s), linear = build_model(l);
+    const std::vector<Vec3> none(m.particle_count(), Vec3::Zero());
+    const StaticSolve nl = solve_static(m, linear, none), lin = solve_static(linear, linear, none);
+    ASSERT_TRUE(nl.converged && lin.converged);
+    const Real tip = end_mean(m, nl.d, 2), tip_linear = end_mean(linear, lin.d, 2);
+    std::printf("%s: sag %.6e, linear %.6e\n", material_model_name(model), tip, tip_linear);
+    EXPECT_NEAR(tip, tip_linear, 0.01 * std::abs(tip_linear));
+  }
+}
+
+TEST(SmallStrainLimit, UniaxialStretchMatchesTheLinearModel) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
+    ModelSpec s = bar(model, 1);
+    s.body.counts = {20, 4, 4};
+    FaceCondition& pulled = s.boundaries.faces[static_cast<int>(Face::PlusX)];
+    pulled.type = FaceType::Fixed;
+    pulled.displacement.offset = Vec3(1e-4 * s.body.extent().x(), 0, 0);
+    ModelSpec l = s;
+    l.material.model = MaterialModel::Linear;
+    const Model m = build_model(s), linear = build_model(l);
+    const std::vector<Vec3> none(m.particle_count(), Vec3::Zero());
+    const StaticSolve nl = solve_static(m, linear, none), lin = solve_static(linear, linear, none);
+    ASSERT_TRUE(nl.converged && lin.converged);
+    // Lateral contraction: the mean y displacement of the +y half of the middle section.
+    auto lateral = [](const Model& mm, const std::vector<Vec3>& d) {
+      Real sum = 0;
+      for (Index p : mm.op.rows) {
+        const Int3 c = mm.lattice.coord_of(p);
+        if (c[0] == mm.spec.body.counts[0] / 2 && c[1] >= mm.spec.body.counts[1] / 2)
+          sum += d[p].y();
+      }
+      return sum;
+    };
+    const Real axial = end_mean(m, nl.d, 0), axial_linear = end_mean(linear, lin.d, 0);
+    const Real side = lateral(m, nl.d), side_linear = lateral(linear, lin.d);
+    std::printf("%s: end %.6e (linear %.6e), lateral %.6e (linear %.6e)\n",
+                material_model_name(model), axial, axial_linear, side, side_linear);
+    EXPECT_NEAR(axial, axial_linear, 0.01 * std::abs(axial_linear));
+    EXPECT_NEAR(side, side_linear, 0.01 * std::abs(side_linear));
+    EXPECT_LT(side_linear, 0);  // it does contract
+  }
+}
+
+// A piece freed by a full cut (issue 11): a bar 8 x 3 x 3 clamped at x = 0, cut through at
+// its middle; the free half falls under gravity spinning about y at omega. Energy (kinetic
+// + elastic + gravity) of the whole body over two quarter turns, undamped, explicit Beeman.
+struct FreedPiece {
+  Real turned;         // angle of the piece at the end, radians
+  Real largest_gain;   // max over the run of E(t) - E(0), over E(0)
+  Real strain_at_end;  // elastic energy at the end, over the initial kinetic energy
+  Real initial_kinetic;
+};
+
+Real kinetic_energy(const Model& m, const State& s) {
+  Real k = 0;
+  for (Index p : m.op.rows) k += 0.5 * m.particle_mass * s.velocity[p].squaredNorm();
+  return k;
+}
+
+Real elastic_energy(const Model& m, const std::vector<Vec3>& d) {
+  if (m.spec.material.model != MaterialModel::Linear) return nonlinear_elastic_energy(m, d);
+  std::vector<Vec3> kd(d.size(), Vec3::Zero());
+  apply(m.op, d, kd, false);  // E = -1/2 m d . K d (K = -Hessian / m)
+  Real e = 0;
+  for (Index p : m.op.rows) e -= 0.5 * m.particle_mass * d[p].dot(kd[p]);
+  return e;
+}
+
+FreedPiece freed_piece(MaterialModel model) {
+  ModelSpec spec;
+  spec.body.counts = {8, 3, 3};
+  spec.body.spacing = 0.5;
+  spec.material = {50.0, 0.3, 0.0, 1.0};
+  spec.material.model = model;
+  spec.gravity = Vec3(0, 0, -1.0);
+  spec.boundaries.faces[static_cast<int>(Face::MinusX)].type = FaceType::Fixed;
+  Model m = build_model(spec);
+  testing::cut_at_x(m, 2.0);  // between lattice x = 1.75 and 2.25
+  State s = make_state(m);
+  const Vec3 centre(3.0, 0.75, 0.75);
+  const Real omega = 0.4;  // centrifugal strain rho omega^2 r^2 / E ~ 1e-2
+  for (Index p : m.op.rows)
+    if (m.reference_position[p].x() > 2.0)
+      s.velocity[p] = Vec3(0, omega, 0).cross(m.reference_position[p] - centre);
+  auto energy = [&](const State& st) {
+    Real g = 0;
+    for (Index p : m.op.rows) g -= m.particle_mass * spec.gravity.dot(st.displacement[p]);
+    return kinetic_energy(m, st) + elastic_energy(m, st.displacement) + g;
+  };
+  FreedPiece r{};
+  r.initial_kinetic = kinetic_energy(m, s);
+  const Real e0 = energy(s);
+  const Real dt = 0.25 * estimate_stability(m).dt_beeman;
+  const Real duration = 3.14159265358979323846 / omega;  // half a turn
+  IntegratorSettings settings;
+  settings.startup = StartupKind::Extrapolated;
+  const int steps = static_cast<int>(duration / dt);
+  for (int i = 0; i < steps; ++i) {
+    step(m, s, dt, settings);
+    r.largest_gain = std::max(r.largest_gain, (energy(s) - e0) / e0);
+  }
+  // The piece's angle: of its x-axis chord between the mean of its two end layers.
+  Vec3 near = Vec3::Zero(), far = Vec3::Zero();
+  for (Index p : m.op.rows) {
+    const Int3 c = m.lattice.coord_of(p);
+    const Vec3 x = m.reference_position[p] + s.displacement[p];
+    if (c[0] == 4) near += x;
+    if (c[0] == 7) far += x;
+  }
+  const Vec3 chord = far - near;
+  r.turned = std::atan2(-chord.z(), chord.x());
+  if (r.turned < 0) r.turned += 2 * 3.14159265358979323846;
+  r.strain_at_end = elastic_energy(m, s.displacement) / r.initial_kinetic;
+  return r;
+}
+
+// Measured (corotational and Neo-Hookean): the piece turns by pi (the rotation omega t),
+// the energy stays within 1e-4 of its start (Beeman's error at dt = dt_max / 4), its strain
+// energy at the end is ~1e-3 of the spin's kinetic energy. Tolerances: 1e-3 for the gain, a
+// quarter of the elastic energy the spin would put into the linear model (below).
+TEST(FreedPiece, FallsAndTurnsWithoutGainingEnergy) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
+    const FreedPiece r = freed_piece(model);
+    std::printf("%s: turned %.3f rad, largest energy gain %.2e, strain energy %.2e\n",
+                material_model_name(model), r.turned, r.largest_gain, r.strain_at_end);
+    EXPECT_NEAR(r.turned, 3.14159265358979323846, 0.1);
+    EXPECT_LT(r.largest_gain, 1e-3);
+    EXPECT_LT(r.strain_at_end, 0.05);
+  }
+}
+
+// Characterisation: with the linear model the turned piece is strained (a rotation by pi is
+// a strain of -2 on reference positions), taking most of the spin's energy.
+TEST(FreedPiece, LinearModelStrainsATurningPiece) {
+  const FreedPiece r = freed_piece(MaterialModel::Linear);
+  std::printf("linear: turned %.3f rad, largest energy gain %.2e, strain energy %.2e\n", r.turned,
+              r.largest_gain, r.strain_at_end);
+  EXPECT_GT(r.strain_at_end, 0.2);
+}
+
+}  // namespace
+}  // namespace sphcut
