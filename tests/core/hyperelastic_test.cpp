@@ -13,6 +13,10 @@ const Mat3 kStretch =
 const Mat3 kRotation = Eigen::AngleAxisd(1.1, Vec3(1, 2, -0.5).normalized()).toRotationMatrix();
 const Mat3 kGeneral = (Mat3() << 1.1, 0.3, -0.2, -0.1, 0.8, 0.25, 0.15, -0.3, 1.3).finished();
 
+std::string model_name(const ::testing::TestParamInfo<MaterialModel>& p) {
+  return material_model_name(p.param);
+}
+
 class Models : public ::testing::TestWithParam<MaterialModel> {};
 
 TEST(PolarRotation, RecoversTheRotationOfRS) {
@@ -84,9 +88,7 @@ TEST_P(Models, LinearisesToHooke) {
 
 INSTANTIATE_TEST_SUITE_P(Nonlinear, Models,
                          ::testing::Values(MaterialModel::Corotational, MaterialModel::NeoHookean),
-                         [](const auto& info) {
-                           return std::string(material_model_name(info.param));
-                         });
+                         model_name);
 
 TEST(Hyperelastic, LinearModelIsRefused) {
   EXPECT_THROW(first_piola_stress(MaterialModel::Linear, kLame, 0, Mat3::Identity(), Mat3::Zero()),

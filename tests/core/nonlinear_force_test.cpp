@@ -60,6 +60,10 @@ ModelSpec loaded_box(MaterialModel model) {
   return s;
 }
 
+std::string model_name(const ::testing::TestParamInfo<MaterialModel>& p) {
+  return material_model_name(p.param);
+}
+
 class NonlinearModels : public ::testing::TestWithParam<MaterialModel> {};
 
 // Rigid rotation by 90 degrees of a free body (issue 11): zero force to round-off with the
@@ -105,19 +109,27 @@ TEST_P(NonlinearModels, SmallDisplacementsGiveTheLinearForces) {
     Model linear = build_model(loaded_box(MaterialModel::Linear));
     Model nonlinear = build_model(loaded_box(GetParam()));
     if (cut) {
-      cut_at_x(linear, 1.1);
-      cut_at_x(nonlinear, 1.1);
+      EXPECT_GT(cut_at_x(linear, 1.1).pairs_severed, 0);
+      EXPECT_GT(cut_at_x(nonlinear, 1.1).pairs_severed, 0);
     }
     const std::vector<Vec3> d = random_field(linear, 1e-6, 1);
     const std::vector<Vec3> u = random_field(linear, 1e-6, 2);
     const std::vector<Vec3> a_lin = acceleration_of(linear, d, u);
     const std::vector<Vec3> a_nl = acceleration_of(nonlinear, d, u);
-    Real diff = 0;
-    for (Index p : linear.op.rows) diff = std::max(diff, (a_lin[p] - a_nl[p]).norm());
-    const Real elastic = largest(linear, a_lin, linear.spec.gravity);
-    std::printf("cut %d: elastic |a| %.3e, nonlinear - linear %.3e\n", cut, elastic, diff);
-    EXPECT_GT(elastic, 1e-7);
-    EXPECT_LT(diff, 1e-4 * elastic);
+    // Over every row, and over the hybrids alone (the particles next to the cut).
+    for (const bool hybrids : {false, true}) {
+      Real diff = 0, elastic = 0;
+      for (Index p : linear.op.rows) {
+        if (hybrids && linear.kind[p] != ParticleKind::Hybrid) continue;
+        diff = std::max(diff, (a_lin[p] - a_nl[p]).norm());
+        elastic = std::max(elastic, (a_lin[p] - linear.spec.gravity).norm());
+      }
+      if (hybrids && !cut) continue;
+      std::printf("cut %d, %s: elastic |a| %.3e, nonlinear - linear %.3e\n", cut,
+                  hybrids ? "hybrids" : "all rows", elastic, diff);
+      EXPECT_GT(elastic, 1e-7);
+      EXPECT_LT(diff, 1e-4 * elastic);
+    }
   }
 }
 
@@ -144,8 +156,9 @@ TEST_P(NonlinearModels, ForcesAreTheEnergyGradient) {
 
 // Hourglass control (issue 11): the odd-even pattern d = eps (-1)^(i+j+k) e that a
 // central deformation gradient cannot see (F = I exactly on the interior stencil) has
-// energy and is pushed back. Its stiffness, E / |d|^2, is compared with that of a smooth
-// stretch of the same amplitude: measured ~0.6 of it; required > 0.05.
+// energy and is pushed back. Its energy is compared with that of a smooth stretch of the
+// same amplitude: measured 8.7 times it (both models: the hourglass term is linear);
+// required > 0.05 times, i.e. the mode is not close to zero-energy.
 TEST_P(NonlinearModels, HourglassModeIsResisted) {
   const Model m = build_model(free_box(GetParam(), {6, 6, 6}));
   const Real eps = 1e-3;
@@ -168,7 +181,7 @@ TEST_P(NonlinearModels, HourglassModeIsResisted) {
 
 // Determinism: 1 and 2 threads give the same bits (a body above the parallel threshold).
 TEST_P(NonlinearModels, ThreadCountDoesNotChangeTheForces) {
-  ModelSpec s = free_box(GetParam(), {18, 17, 15});
+  ModelSpec s = free_box(GetParam(), {17, 16, 16});
   s.material.relaxation_time = 0.2;
   const Model m = build_model(s);
   ASSERT_GT(m.op.row_count(), 4096);
@@ -184,9 +197,7 @@ TEST_P(NonlinearModels, ThreadCountDoesNotChangeTheForces) {
 
 INSTANTIATE_TEST_SUITE_P(Force, NonlinearModels,
                          ::testing::Values(MaterialModel::Corotational, MaterialModel::NeoHookean),
-                         [](const auto& info) {
-                           return std::string(material_model_name(info.param));
-                         });
+                         model_name);
 
 TEST(NonlinearForce, NeedsTheVariationalOperator) {
   ModelSpec s = free_box(MaterialModel::Corotational);

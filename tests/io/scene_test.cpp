@@ -908,8 +908,9 @@ TEST(SceneParse, MaterialModel) {
 }
 
 TEST(SceneReject, MaterialModel) {
-  EXPECT_TRUE(rejected(R"({"material": {"model": "hyper"}})",
-                       {"material.model = \"hyper\"", "\"linear\", \"corotational\", \"neo_hookean\""}));
+  EXPECT_TRUE(
+      rejected(R"({"material": {"model": "hyper"}})",
+               {"material.model = \"hyper\"", "\"linear\", \"corotational\", \"neo_hookean\""}));
   EXPECT_TRUE(rejected(R"({"operator": "corrected", "material": {"model": "corotational"}})",
                        {"material.model = \"corotational\"", "operator \"variational\""}));
   EXPECT_TRUE(rejected(R"({"operator": "variational", "material": {"model": "neo_hookean"},

@@ -4,12 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <Eigen/SparseCholesky>
 #include <cmath>
 #include <cstdio>
 
 #include "../core/nonlinear_test_support.hpp"
 #include "sphcut/core/compiled_operator.hpp"
+#include "sphcut/core/deformation_gradient.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/nonlinear_force.hpp"
@@ -242,13 +244,13 @@ TEST(SmallStrainLimit, UniaxialStretchMatchesTheLinearModel) {
 }
 
 // A piece freed by a full cut (issue 11): a bar 8 x 3 x 3 clamped at x = 0, cut through at
-// its middle; the free half falls under gravity spinning about y at omega. Energy (kinetic
-// + elastic + gravity) of the whole body over two quarter turns, undamped, explicit Beeman.
+// its middle; the free half falls under gravity spinning about y at omega, undamped,
+// explicit Beeman, for half a turn. Energy: kinetic + elastic + gravity of the whole body.
 struct FreedPiece {
-  Real turned;         // angle of the piece at the end, radians
-  Real largest_gain;   // max over the run of E(t) - E(0), over E(0)
-  Real strain_at_end;  // elastic energy at the end, over the initial kinetic energy
-  Real initial_kinetic;
+  Real turned;        // angle of the piece at the end, radians
+  Real largest_gain;  // max over the run of E(t) - E(0), over the largest kinetic energy
+  Real largest_loss;  // max over the run of E(0) - E(t), likewise
+  Real piece_strain;  // largest |sigma_i(F) - 1| over the piece's cells at the end
 };
 
 Real kinetic_energy(const Model& m, const State& s) {
@@ -271,14 +273,17 @@ FreedPiece freed_piece(MaterialModel model) {
   spec.body.counts = {8, 3, 3};
   spec.body.spacing = 0.5;
   spec.material = {50.0, 0.3, 0.0, 1.0};
-  spec.material.model = model;
+  spec.material.model = MaterialModel::Corotational;  // the stencil, for the strain measure
   spec.gravity = Vec3(0, 0, -1.0);
   spec.boundaries.faces[static_cast<int>(Face::MinusX)].type = FaceType::Fixed;
-  Model m = build_model(spec);
-  testing::cut_at_x(m, 2.0);  // between lattice x = 1.75 and 2.25
+  ModelSpec run_spec = spec;
+  run_spec.material.model = model;
+  Model measure = build_model(spec), m = build_model(run_spec);
+  testing::cut_at_x(measure, 2.0);
+  EXPECT_GT(testing::cut_at_x(m, 2.0).pairs_severed, 0);  // between x = 1.75 and 2.25
   State s = make_state(m);
   const Vec3 centre(3.0, 0.75, 0.75);
-  const Real omega = 0.4;  // centrifugal strain rho omega^2 r^2 / E ~ 1e-2
+  const Real omega = 0.4;  // centrifugal strain rho omega^2 r^2 / E ~ 3e-3
   for (Index p : m.op.rows)
     if (m.reference_position[p].x() > 2.0)
       s.velocity[p] = Vec3(0, omega, 0).cross(m.reference_position[p] - centre);
@@ -288,8 +293,8 @@ FreedPiece freed_piece(MaterialModel model) {
     return kinetic_energy(m, st) + elastic_energy(m, st.displacement) + g;
   };
   FreedPiece r{};
-  r.initial_kinetic = kinetic_energy(m, s);
   const Real e0 = energy(s);
+  Real largest_kinetic = kinetic_energy(m, s), gain = 0, loss = 0;
   const Real dt = 0.25 * estimate_stability(m).dt_beeman;
   const Real duration = 3.14159265358979323846 / omega;  // half a turn
   IntegratorSettings settings;
@@ -297,9 +302,14 @@ FreedPiece freed_piece(MaterialModel model) {
   const int steps = static_cast<int>(duration / dt);
   for (int i = 0; i < steps; ++i) {
     step(m, s, dt, settings);
-    r.largest_gain = std::max(r.largest_gain, (energy(s) - e0) / e0);
+    const Real e = energy(s);
+    gain = std::max(gain, e - e0);
+    loss = std::max(loss, e0 - e);
+    largest_kinetic = std::max(largest_kinetic, kinetic_energy(m, s));
   }
-  // The piece's angle: of its x-axis chord between the mean of its two end layers.
+  r.largest_gain = gain / largest_kinetic;
+  r.largest_loss = loss / largest_kinetic;
+  // The piece's angle: of the chord between the centres of its two end layers.
   Vec3 near = Vec3::Zero(), far = Vec3::Zero();
   for (Index p : m.op.rows) {
     const Int3 c = m.lattice.coord_of(p);
@@ -310,32 +320,41 @@ FreedPiece freed_piece(MaterialModel model) {
   const Vec3 chord = far - near;
   r.turned = std::atan2(-chord.z(), chord.x());
   if (r.turned < 0) r.turned += 2 * 3.14159265358979323846;
-  r.strain_at_end = elastic_energy(m, s.displacement) / r.initial_kinetic;
+  // The true strain of the piece, the same measure for every model.
+  const DeformationStencil& st = measure.deformation;
+  for (Index c = 0; c < st.cell_count(); ++c) {
+    if (measure.reference_position[st.cells[c]].x() < 2.0) continue;
+    const Mat3 f = Mat3::Identity() + displacement_gradient(st, c, s.displacement);
+    const Vec3 sigma = Eigen::JacobiSVD<Mat3>(f).singularValues();
+    r.piece_strain = std::max(r.piece_strain, (sigma - Vec3::Ones()).cwiseAbs().maxCoeff());
+  }
   return r;
 }
 
-// Measured (corotational and Neo-Hookean): the piece turns by pi (the rotation omega t),
-// the energy stays within 1e-4 of its start (Beeman's error at dt = dt_max / 4), its strain
-// energy at the end is ~1e-3 of the spin's kinetic energy. Tolerances: 1e-3 for the gain, a
-// quarter of the elastic energy the spin would put into the linear model (below).
+// Measured (corotational and Neo-Hookean): see docs/nonlinear.md. Tolerances: the piece
+// turns by omega t = pi within 0.1 rad (its centrifugal stretch and the wobble it starts
+// with); the energy gains at most 1e-3 of the largest kinetic energy (Beeman's energy
+// error at dt = dt_max / 4 is far below); the piece's strain stays below 0.05 (the spin's
+// centrifugal strain is ~3e-3).
 TEST(FreedPiece, FallsAndTurnsWithoutGainingEnergy) {
   for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
     const FreedPiece r = freed_piece(model);
-    std::printf("%s: turned %.3f rad, largest energy gain %.2e, strain energy %.2e\n",
-                material_model_name(model), r.turned, r.largest_gain, r.strain_at_end);
+    std::printf("%s: turned %.3f rad, energy gain %.2e, loss %.2e, piece strain %.2e\n",
+                material_model_name(model), r.turned, r.largest_gain, r.largest_loss,
+                r.piece_strain);
     EXPECT_NEAR(r.turned, 3.14159265358979323846, 0.1);
     EXPECT_LT(r.largest_gain, 1e-3);
-    EXPECT_LT(r.strain_at_end, 0.05);
+    EXPECT_LT(r.piece_strain, 0.05);
   }
 }
 
-// Characterisation: with the linear model the turned piece is strained (a rotation by pi is
-// a strain of -2 on reference positions), taking most of the spin's energy.
+// Characterisation: the linear model resists the rotation (a turn by pi is a strain of -2
+// on reference positions): the piece is strained by order one and turns less.
 TEST(FreedPiece, LinearModelStrainsATurningPiece) {
   const FreedPiece r = freed_piece(MaterialModel::Linear);
-  std::printf("linear: turned %.3f rad, largest energy gain %.2e, strain energy %.2e\n", r.turned,
-              r.largest_gain, r.strain_at_end);
-  EXPECT_GT(r.strain_at_end, 0.2);
+  std::printf("linear: turned %.3f rad, energy gain %.2e, loss %.2e, piece strain %.2e\n", r.turned,
+              r.largest_gain, r.largest_loss, r.piece_strain);
+  EXPECT_GT(r.piece_strain, 0.2);
 }
 
 }  // namespace
