@@ -21,16 +21,20 @@
 namespace sphcut {
 namespace {
 
-// Static equilibrium a(d) + f / m = 0 over the rows, by modified Newton: the linear
-// model's operator K (the same energy cells, symmetric negative definite with a fixed
-// face) factored once, d <- d - K^-1 (a(d) + f / m). Converges linearly at a rate set by
-// how far the tangent has turned from K (measured: ~30 iterations for the cantilever).
+// Static equilibrium r(d) = a(d) + f / m = 0 over the rows, by Newton's method with the
+// load applied in `increments` equal steps. Each Newton step solves J delta = r, J = -da/dd
+// (symmetric: the forces derive from an energy), by conjugate gradients on Jacobian-vector
+// products by forward differences, preconditioned by the linear model's operator -K (the
+// same energy cells at rest, factored once). Converged when |r| is 1e-7 of its value at
+// rest (far below the 1 % and 5 % compared).
 struct StaticSolve {
   std::vector<Vec3> d;
-  int iterations = 0;
+  int newton_steps = 0;
+  int products = 0;  // force evaluations of the Jacobian-vector products
   bool converged = false;
 };
-StaticSolve solve_static(const Model& model, const Model& linear, const std::vector<Vec3>& load) {
+StaticSolve solve_static(const Model& model, const Model& linear, const std::vector<Vec3>& load,
+                         int increments = 1) {
   const Index n = linear.op.row_count();
   std::vector<Index> column_of(linear.particle_count(), -1);
   for (Index r = 0; r < n; ++r) column_of[linear.op.rows[r]] = r;
@@ -47,29 +51,64 @@ StaticSolve solve_static(const Model& model, const Model& linear, const std::vec
   EXPECT_EQ(ldlt.info(), Eigen::Success);
 
   StaticSolve s;
-  s.d.assign(model.particle_count(), Vec3::Zero());
-  std::vector<Vec3> u(model.particle_count(), Vec3::Zero()), work(model.particle_count()),
-      a(model.particle_count(), Vec3::Zero());
-  Eigen::VectorXd residual(3 * n);
-  for (s.iterations = 1; s.iterations <= 400; ++s.iterations) {
-    evaluate_acceleration(model, s.d, u, work, a);
-    for (Index r = 0; r < n; ++r) {
-      const Index p = model.op.rows[r];
-      residual.segment<3>(3 * r) = a[p] + load[p] / model.particle_mass;
-    }
-    const Eigen::VectorXd step = ldlt.solve(residual);
+  const std::size_t particles = static_cast<std::size_t>(model.particle_count());
+  s.d.assign(particles, Vec3::Zero());
+  std::vector<Vec3> zero(particles, Vec3::Zero()), work(particles), a(particles, Vec3::Zero()),
+      shifted(particles, Vec3::Zero());
+  auto acceleration = [&](const std::vector<Vec3>& d, Eigen::VectorXd& out) {
+    evaluate_acceleration(model, d, zero, work, a);
+    for (Index r = 0; r < n; ++r) out.segment<3>(3 * r) = a[model.op.rows[r]];
+  };
+  Eigen::VectorXd f(3 * n), a0(3 * n), a1(3 * n), residual(3 * n);
+  for (Index r = 0; r < n; ++r) f.segment<3>(3 * r) = load[model.op.rows[r]] / model.particle_mass;
+  auto add = [&](std::vector<Vec3>& d, const Eigen::VectorXd& x, Real scale) {
+    for (Index r = 0; r < n; ++r) d[model.op.rows[r]] += scale * x.segment<3>(3 * r);
+  };
+  // J v by forward differences around s.d, with a(s.d) = a0.
+  auto jacobian_times = [&](const Eigen::VectorXd& v) {
+    const Real norm = v.norm();
+    if (norm == 0) return Eigen::VectorXd(Eigen::VectorXd::Zero(3 * n));
     Real largest_d = 0;
-    for (Index r = 0; r < n; ++r) {
-      s.d[model.op.rows[r]] += step.segment<3>(3 * r);
-      largest_d = std::max(largest_d, s.d[model.op.rows[r]].norm());
-    }
-    // Converged when the update is 1e-10 of the displacement: far below the 1 % and 5 %
-    // the tests compare.
-    if (step.cwiseAbs().maxCoeff() < 1e-10 * largest_d) {
-      s.converged = true;
-      break;
+    for (const Vec3& x : s.d) largest_d = std::max(largest_d, x.norm());
+    const Real eps = 1e-7 * std::max(1.0, largest_d) / norm;
+    shifted = s.d;
+    add(shifted, v, eps);
+    acceleration(shifted, a1);
+    ++s.products;
+    return Eigen::VectorXd(-(a1 - a0) / eps);
+  };
+  acceleration(s.d, a0);
+  // 1e-7 of the residual at rest: above the round-off of forces that cancel to 1e-6 of
+  // their terms (the gravity sag), far below the 1 % and 5 % compared.
+  const Real tolerance = 1e-7 * (a0 + f).norm();
+  for (int inc = 1; inc <= increments; ++inc) {
+    const Real fraction = static_cast<Real>(inc) / increments;
+    for (int newton = 0; newton < 40; ++newton) {
+      acceleration(s.d, a0);
+      residual = a0 + fraction * f;
+      if (!residual.allFinite()) return s;
+      if (residual.norm() <= (inc == increments ? tolerance : 1e-4 * f.norm())) break;
+      ++s.newton_steps;
+      // Preconditioned CG on J delta = residual, to 1e-2 of |residual| (inexact Newton).
+      Eigen::VectorXd delta = Eigen::VectorXd::Zero(3 * n), r = residual;
+      Eigen::VectorXd z = ldlt.solve(r), p = z;
+      Real rz = r.dot(z);
+      for (int it = 0; it < 300 && r.norm() > 1e-2 * residual.norm(); ++it) {
+        const Eigen::VectorXd jp = jacobian_times(p);
+        const Real alpha = rz / p.dot(jp);
+        delta += alpha * p;
+        r -= alpha * jp;
+        z = ldlt.solve(r);
+        const Real rz_next = r.dot(z);
+        p = z + (rz_next / rz) * p;
+        rz = rz_next;
+      }
+      add(s.d, delta, 1.0);
     }
   }
+  acceleration(s.d, a0);
+  residual = a0 + f;
+  s.converged = residual.allFinite() && residual.norm() <= tolerance;
   return s;
 }
 
@@ -154,7 +193,9 @@ CantileverResult cantilever(MaterialModel model, int refinement, Real alpha) {
   const Real h = 2, e = 1, nu = 0.3, inertia = h * h * h * h / 12;
   const Real length = 20 - 0.5 * m.spec.body.spacing;
   const Real p = alpha * e * inertia / (length * length);
-  const StaticSolve s = solve_static(m, linear, end_load(m, Vec3(0, 0, -p)));
+  const StaticSolve s = solve_static(m, linear, end_load(m, Vec3(0, 0, -p)), 2);
+  std::printf("  refinement %d: %d Newton steps, %d Jacobian products\n", refinement,
+              s.newton_steps, s.products);
   // Shear (Timoshenko, kappa = 5/6) adds P L / (kappa G A), 0.8 % of the deflection here.
   const Real shear = p * length / (5.0 / 6 * e / (2 * (1 + nu)) * h * h) / length;
   return {-end_mean(m, s.d, 2) / length, elastica_deflection(alpha) + shear, alpha / 3 + shear,
@@ -169,18 +210,24 @@ TEST(Elastica, ShootingMatchesBisshoppDrucker) {
 
 // issue 11: alpha = 1 deflects the tip by 30 % of the length. Tolerances: 5 % against the
 // elastica at the fine refinement (issue 11); the error must fall with refinement.
-TEST(Cantilever, LargeDeflectionMatchesTheElastica) {
-  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
-    const CantileverResult coarse = cantilever(model, 1, 1.0);
-    const CantileverResult fine = cantilever(model, 2, 1.0);
-    ASSERT_TRUE(coarse.converged && fine.converged);
-    const Real e1 = coarse.measured / coarse.elastica - 1, e2 = fine.measured / fine.elastica - 1;
-    std::printf("%s: tip %.4f / elastica %.4f (%+.1f %%), fine %.4f / %.4f (%+.1f %%)\n",
-                material_model_name(model), coarse.measured, coarse.elastica, 100 * e1,
-                fine.measured, fine.elastica, 100 * e2);
-    EXPECT_LT(std::abs(e2), 0.05);
-    EXPECT_LT(std::abs(e2), std::abs(e1));
-  }
+void expect_elastica(MaterialModel model) {
+  const CantileverResult coarse = cantilever(model, 1, 1.0);
+  const CantileverResult fine = cantilever(model, 2, 1.0);
+  ASSERT_TRUE(coarse.converged && fine.converged);
+  const Real e1 = coarse.measured / coarse.elastica - 1, e2 = fine.measured / fine.elastica - 1;
+  std::printf("%s: tip %.4f / elastica %.4f (%+.1f %%), fine %.4f / %.4f (%+.1f %%)\n",
+              material_model_name(model), coarse.measured, coarse.elastica, 100 * e1, fine.measured,
+              fine.elastica, 100 * e2);
+  EXPECT_LT(std::abs(e2), 0.05);
+  EXPECT_LT(std::abs(e2), std::abs(e1));
+}
+
+TEST(Cantilever, CorotationalLargeDeflectionMatchesTheElastica) {
+  expect_elastica(MaterialModel::Corotational);
+}
+
+TEST(Cantilever, NeoHookeanLargeDeflectionMatchesTheElastica) {
+  expect_elastica(MaterialModel::NeoHookean);
 }
 
 // Characterisation: the linear model ignores the shortening of the lever arm and follows
@@ -193,7 +240,7 @@ TEST(Cantilever, LinearModelOvershootsTheElastica) {
 }
 
 // Small strains (issue 11): the nonlinear models within 1 % of the linear one on a gravity
-// sag (tip deflection 3e-5 of the length) and a uniaxial stretch by 1e-4.
+// sag (tip deflection 3.4e-3 of the length) and a uniaxial stretch by 1e-4.
 TEST(SmallStrainLimit, GravitySagMatchesTheLinearModel) {
   for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
     ModelSpec s = bar(model, 1);
