@@ -209,34 +209,45 @@ TEST(Elastica, ShootingMatchesBisshoppDrucker) {
 }
 
 // issue 11: alpha = 1 deflects the tip by 30 % of the length. Tolerances: 5 % against the
-// elastica at the fine refinement (issue 11); the error must fall with refinement.
-void expect_elastica(MaterialModel model) {
-  const CantileverResult coarse = cantilever(model, 1, 1.0);
-  const CantileverResult fine = cantilever(model, 2, 1.0);
+// elastica with 8 particles across (issue 11); the error must fall with refinement.
+// Measured: +12.2 % with 4 across, +2.9 % with 8 (docs/nonlinear.md). The slowest test of
+// the file (the preconditioner's solves with 8 across): the Neo-Hookean model is checked
+// against this one at 4 across instead of a second refinement series.
+TEST(Cantilever, CorotationalLargeDeflectionMatchesTheElastica) {
+  const CantileverResult coarse = cantilever(MaterialModel::Corotational, 1, 1.0);
+  const CantileverResult fine = cantilever(MaterialModel::Corotational, 2, 1.0);
   ASSERT_TRUE(coarse.converged && fine.converged);
   const Real e1 = coarse.measured / coarse.elastica - 1, e2 = fine.measured / fine.elastica - 1;
-  std::printf("%s: tip %.4f / elastica %.4f (%+.1f %%), fine %.4f / %.4f (%+.1f %%)\n",
-              material_model_name(model), coarse.measured, coarse.elastica, 100 * e1, fine.measured,
-              fine.elastica, 100 * e2);
+  std::printf("corotational: tip %.4f / elastica %.4f (%+.1f %%), fine %.4f / %.4f (%+.1f %%)\n",
+              coarse.measured, coarse.elastica, 100 * e1, fine.measured, fine.elastica, 100 * e2);
   EXPECT_LT(std::abs(e2), 0.05);
   EXPECT_LT(std::abs(e2), std::abs(e1));
 }
 
-TEST(Cantilever, CorotationalLargeDeflectionMatchesTheElastica) {
-  expect_elastica(MaterialModel::Corotational);
-}
-
-TEST(Cantilever, NeoHookeanLargeDeflectionMatchesTheElastica) {
-  expect_elastica(MaterialModel::NeoHookean);
+// The Neo-Hookean model at 30 % deflection (strains ~1e-2) is within 1 % of the
+// corotational one at the same resolution (measured: 0.06 %; both +2.9 % from the
+// elastica with 8 across in a run of both series).
+TEST(Cantilever, NeoHookeanAgreesWithCorotationalAtLargeDeflection) {
+  const CantileverResult nh = cantilever(MaterialModel::NeoHookean, 1, 1.0);
+  const CantileverResult co = cantilever(MaterialModel::Corotational, 1, 1.0);
+  ASSERT_TRUE(nh.converged && co.converged);
+  std::printf("neo_hookean: tip %.4f, corotational %.4f, elastica %.4f\n", nh.measured, co.measured,
+              nh.elastica);
+  EXPECT_NEAR(nh.measured, co.measured, 0.01 * co.measured);
 }
 
 // Characterisation: the linear model ignores the shortening of the lever arm and follows
-// beam theory, alpha / 3, over the elastica (+10 % in theory).
+// beam theory, alpha / 3, which is 10 % over the elastica; at the same resolution it
+// deflects more than the corotational model by about that (measured: 1.136 times, 4
+// across). Required: more than 1.05 times.
 TEST(Cantilever, LinearModelOvershootsTheElastica) {
-  const CantileverResult r = cantilever(MaterialModel::Linear, 2, 1.0);
-  std::printf("linear: tip %.4f / elastica %.4f, linear beam theory %.4f\n", r.measured, r.elastica,
-              r.linear_beam);
-  EXPECT_GT(r.measured, 1.05 * r.elastica);
+  const CantileverResult lin = cantilever(MaterialModel::Linear, 1, 1.0);
+  const CantileverResult co = cantilever(MaterialModel::Corotational, 1, 1.0);
+  ASSERT_TRUE(lin.converged && co.converged);
+  std::printf("linear: tip %.4f, corotational %.4f (ratio %.3f; beam theory / elastica %.3f)\n",
+              lin.measured, co.measured, lin.measured / co.measured,
+              lin.linear_beam / lin.elastica);
+  EXPECT_GT(lin.measured, 1.05 * co.measured);
 }
 
 // Small strains (issue 11): the nonlinear models within 1 % of the linear one on a gravity
