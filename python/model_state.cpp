@@ -135,12 +135,19 @@ void bind_model_state(py::module_& m) {
       .def_readwrite("kind", &IntegratorSettings::kind, "IntegratorKind.")
       .def_readwrite("startup", &IntegratorSettings::startup, "StartupKind.");
 
+  py::enum_<MaterialModel>(m, "MaterialModel",
+                           "Constitutive model (scene key material.model, docs/nonlinear.md).")
+      .value("LINEAR", MaterialModel::Linear)
+      .value("COROTATIONAL", MaterialModel::Corotational)
+      .value("NEO_HOOKEAN", MaterialModel::NeoHookean);
   py::class_<Material>(m, "Material", "Linear viscoelastic material (Hooke + Kelvin-Voigt).")
       .def(py::init<>(), "The thesis material: E = 0.7, nu = 0.3, T = 0.2, rho = 1.")
       .def_readwrite("youngs_modulus", &Material::youngs_modulus, "E.")
       .def_readwrite("poisson_ratio", &Material::poisson_ratio, "nu, in (-1, 0.5).")
       .def_readwrite("relaxation_time", &Material::relaxation_time, "Kelvin-Voigt T, >= 0.")
       .def_readwrite("density", &Material::density, "rho, > 0.")
+      .def_readwrite("model", &Material::model,
+                     "MaterialModel: LINEAR (the default) or a rotation-invariant one.")
       .def(
           "__repr__",
           [](const Material& mt) {
