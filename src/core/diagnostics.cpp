@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/nonlinear_force.hpp"
 #include "sphcut/core/state.hpp"
 
 namespace sphcut {
@@ -21,6 +22,8 @@ Mat3 displacement_gradient(const Model& model, const std::vector<Vec3>& w, Index
 }
 
 Real elastic_energy(const Model& model, const State& state) {
+  if (model.spec.material.model != MaterialModel::Linear)
+    return nonlinear_elastic_energy(model, state.displacement);
   const LameParameters& l = model.lame;
   Real sum = 0;
   for (Index p : model.op.rows) {

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "nonlinear_test_support.hpp"
+#include "sphcut/core/diagnostics.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 
@@ -152,6 +153,20 @@ TEST_P(NonlinearModels, ForcesAreTheEnergyGradient) {
   const Real fd =
       (nonlinear_elastic_energy(m, plus) - nonlinear_elastic_energy(m, minus)) / (2 * step);
   EXPECT_NEAR(-power, fd, 1e-6 * std::abs(fd));
+}
+
+// The diagnostics' elastic energy is the model's own (here, of a 90 degree rotation: zero).
+TEST_P(NonlinearModels, DiagnosticElasticEnergyIsTheModels) {
+  const Model m = build_model(free_box(GetParam()));
+  State s = make_state(m);
+  s.displacement = random_field(m, 0.1, 7);
+  EXPECT_EQ(elastic_energy(m, s), nonlinear_elastic_energy(m, s.displacement));
+  const Mat3 q = Eigen::AngleAxisd(0.5 * 3.14159265358979323846, Vec3::UnitZ()).toRotationMatrix();
+  s.displacement = rigid_rotation(m, q, body_centre(m));
+  // Round-off: the Neo-Hookean psi takes tr(F^T F) - 3 and J - alpha differences of O(1)
+  // terms, ~1e-16 mu per cell; 1e-12 of mu V per cell leaves a wide margin.
+  const Real scale = m.lame.mu * m.particle_volume * m.deformation.cell_count();
+  EXPECT_LT(std::abs(elastic_energy(m, s)), 1e-12 * scale);
 }
 
 // Hourglass control (issue 11): the odd-even pattern d = eps (-1)^(i+j+k) e that a

@@ -59,3 +59,12 @@ def test_scene_errors_carry_the_messages_the_cli_prints(cli, tmp_path, small_sce
     done = subprocess.run([cli, "info", str(bad)], capture_output=True, text=True)
     assert done.returncode == 2
     assert done.stderr == f"sphcut: {error.value}\n"
+
+
+def test_material_model_key(small_scene_dict):
+    small_scene_dict["operator"] = "variational"
+    small_scene_dict["material"]["model"] = "neo_hookean"
+    assert sphcut.Scene.from_dict(small_scene_dict).material.model == sphcut.MaterialModel.NEO_HOOKEAN
+    small_scene_dict["material"]["model"] = "hyper"
+    with pytest.raises(sphcut.SceneError, match=r'material\.model = "hyper"'):
+        sphcut.Scene.from_dict(small_scene_dict)

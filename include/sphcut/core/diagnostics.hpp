@@ -11,7 +11,8 @@ struct State;
 
 Real kinetic_energy(const Model& model, const State& state);
 // Sum over material particles of V (mu eps:eps + lambda/2 tr(eps)^2), with the strain
-// from the corrected gradient of the displacement (ghost rules included).
+// from the corrected gradient of the displacement (ghost rules included). For a nonlinear
+// material model its energy instead (nonlinear_elastic_energy, docs/nonlinear.md).
 Real elastic_energy(const Model& model, const State& state);
 Real max_displacement(const Model& model, const State& state);
 // Displacement gradient at a material particle (corrected SPH gradient, ghosts included).
