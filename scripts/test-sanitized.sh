@@ -46,8 +46,12 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 #   against elasticity theory. What they run (the variational operator, its boundary
 #   rules, the time step) stays under the sanitizers through the VariationalOperator.*,
 #   Cantilever.*, ShippedScenes/* and the other UniaxialStretch and WaveSpeed tests.
+# - Cantilever.CorotationalLargeDeflectionMatchesTheElastica: the nonlinear model's large-
+#   deflection run against the elastica (34 s in Release, its own static Newton solve at 8
+#   particles across). The nonlinear force path stays here through Nonlinear/*, Force/*,
+#   FreedPiece.*, SmallStrainLimit.* and the other Cantilever tests.
 # SPHCUT_SANITIZE_ALL=1 runs them too (about 6 more minutes on an idle machine).
-slow='^(VtkOutput\.WritesHundredThousandParticlesQuickly|UniaxialStretch\.VariationalOperatorGivesAxialAndLateralStrain|WaveSpeed\.VariationalOperatorAtSixCellPulse)$'
+slow='^(Cantilever\.CorotationalLargeDeflectionMatchesTheElastica|VtkOutput\.WritesHundredThousandParticlesQuickly|UniaxialStretch\.VariationalOperatorGivesAxialAndLateralStrain|WaveSpeed\.VariationalOperatorAtSixCellPulse)$'
 exclude=()
 [[ "${SPHCUT_SANITIZE_ALL:-0}" == 1 ]] || exclude=(-E "${slow}")
 # The viewer's tests (label "gl") run here too, under Xvfb, except the two that drive the

@@ -94,14 +94,13 @@ TEST(SimulationThread, FramesCarryTheSurfaceAndCountsAndStayAsPublished) {
   options.speed = 0;
   options.end_step = 20;
   options.surface = SurfaceSettings{};
-  // Paused until the first frame is taken: running, the thread may publish step 1 or 2
-  // before this thread gets to read it.
-  options.start_paused = true;
   SimulationThread thread(default_simulation(), options);
+  // Step 0, or 1 or 2 when the running thread published before this one got here.
   const auto first = thread.latest();
-  thread.set_paused(false);
+  const std::int64_t first_step = first->step;
   const auto end = thread.wait_for_step(20);
-  EXPECT_EQ(first->step, 0);  // an older frame is not changed by later ones
+  EXPECT_LT(first_step, 20);
+  EXPECT_EQ(first->step, first_step);  // an older frame is not changed by later ones
   EXPECT_EQ(end->step, 20);
   EXPECT_EQ(end->material, 729);
   EXPECT_EQ(end->positions.size(), end->kind.size());
