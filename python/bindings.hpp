@@ -13,6 +13,9 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -51,6 +54,20 @@ py::array_t<Real> vec3_copy(const std::vector<Vec3>& v);
 void assign_vec3(std::vector<Vec3>& v, const py::object& values, const std::string& what);
 // An (n, 3) array as a vector of Vec3 (copy); `rows` < 0: any n.
 std::vector<Vec3> to_vec3(const py::object& values, const std::string& what, py::ssize_t rows);
+
+// Throws std::invalid_argument (ValueError) "NAME = VALUE: RULE" unless `ok`: every range
+// check of the module's arguments names the argument and the value it got.
+template <class Number>
+void require(bool ok, const std::string& name, Number value, const std::string& rule) {
+  if (!ok) throw std::invalid_argument(name + " = " + std::to_string(value) + ": " + rule);
+}
+// The two checks that several bindings share.
+inline void require_count(std::int64_t count) {
+  require(count >= 0, "count", count, "must be >= 0");
+}
+inline void require_dt(Real dt) {
+  require(std::isfinite(dt) && dt > 0, "dt", dt, "must be finite and > 0");
+}
 
 // Throws std::invalid_argument (ValueError) unless the state has one entry per particle of
 // the model: a state of another model would read outside its arrays.

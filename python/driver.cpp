@@ -11,13 +11,9 @@ namespace {
 RunOptions options_of(const std::filesystem::path& out, std::optional<std::int64_t> steps,
                       int threads, bool force, std::optional<std::int64_t> checkpoint_every,
                       std::int64_t energy_check_every, const py::object& progress) {
-  if (steps && *steps < 0)
-    throw std::invalid_argument("steps = " + std::to_string(*steps) + ": must be >= 0");
-  if (threads < 0)
-    throw std::invalid_argument("threads = " + std::to_string(threads) + ": must be >= 0");
-  if (energy_check_every < 0)
-    throw std::invalid_argument("energy_check_every = " + std::to_string(energy_check_every) +
-                                ": must be >= 0");
+  if (steps) require(*steps >= 0, "steps", *steps, "must be >= 0");
+  require(threads >= 0, "threads", threads, "must be >= 0");
+  require(energy_check_every >= 0, "energy_check_every", energy_check_every, "must be >= 0");
   RunOptions o;
   o.output_directory = out;
   o.steps = steps;

@@ -196,13 +196,8 @@ and deduplicated here). Step with step_with_clamps and read clamp_reaction.)")
          const IntegratorSettings& settings, ClampWorkspace& workspace, std::int64_t count) {
         check_matches(model, state);
         check_clamps(model, clamps);
-        if (!(dt > 0) || !std::isfinite(dt))
-          throw std::invalid_argument("dt = " + std::to_string(dt) + ": must be finite and > 0");
-        if (count < 0)
-          throw std::invalid_argument("count = " + std::to_string(count) + ": must be >= 0");
-        if (is_implicit(settings.kind))
-          throw std::invalid_argument(
-              "integrator: clamps need an explicit integrator (beeman or euler_cromer)");
+        require_dt(dt);
+        require_count(count);
         py::gil_scoped_release release;
         for (std::int64_t i = 0; i < count; ++i)
           step_with_clamps(model, clamps, state, dt, settings, workspace);

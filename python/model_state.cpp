@@ -83,11 +83,6 @@ void check_particle(const Model& model, Index particle) {
                           std::to_string(model.particle_count()) + ")");
 }
 
-void check_dt(Real dt) {
-  if (!std::isfinite(dt) || dt <= 0)
-    throw std::invalid_argument("dt = " + std::to_string(dt) + ": must be finite and > 0");
-}
-
 // A property of one of State's d and u: a writable view; assignment copies into it (same
 // shape) and marks the acceleration stale.
 template <std::vector<Vec3> State::*Field>
@@ -342,9 +337,8 @@ call mark_topology_change() for the same. Ghost entries stay zero.)");
       [](const Model& mo, State& s, Real dt, const IntegratorSettings& settings,
          std::int64_t count) {
         check_matches(mo, s);
-        check_dt(dt);
-        if (count < 0)
-          throw std::invalid_argument("count = " + std::to_string(count) + ": must be >= 0");
+        require_dt(dt);
+        require_count(count);
         py::gil_scoped_release release;
         for (std::int64_t i = 0; i < count; ++i) step(mo, s, dt, settings);
       },

@@ -2,10 +2,13 @@
 // the model and initial state built from them.
 #include <fstream>
 #include <sstream>
+#include <type_traits>
+#include <variant>
 
 #include "bindings.hpp"
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/default_scene.hpp"
+#include "sphcut/shape/region.hpp"
 
 namespace sphcut::python {
 
@@ -30,6 +33,42 @@ PyScene from_file(const std::filesystem::path& path) {
   return s;
 }
 
+// A clamp's region as the scene's JSON spells it: {"box": {"min": .., "max": ..}} and so
+// on; a mesh region gives its name (the file it was read from), not its triangles.
+py::dict region_dict(const Region& region) {
+  py::dict d;
+  std::visit(
+      [&](const auto& r) {
+        using R = std::decay_t<decltype(r)>;
+        py::dict inner;
+        if constexpr (std::is_same_v<R, BoxRegion>) {
+          inner["min"] = r.min;
+          inner["max"] = r.max;
+          d["box"] = inner;
+        } else if constexpr (std::is_same_v<R, SphereRegion>) {
+          inner["centre"] = r.centre;
+          inner["radius"] = r.radius;
+          d["sphere"] = inner;
+        } else if constexpr (std::is_same_v<R, HalfSpaceRegion>) {
+          inner["point"] = r.point;
+          inner["normal"] = r.normal;
+          d["half_space"] = inner;
+        } else {
+          inner["name"] = r.name;
+          inner["triangles"] = r.mesh.triangles.size();
+          d["mesh"] = inner;
+        }
+      },
+      region);
+  return d;
+}
+
+// The instrument a scene entry describes, ready to step (as the run loop builds it).
+py::object make_instrument(const SceneInstrument& s) {
+  if (s.kind == InstrumentKind::Probe) return py::cast(BluntProbe(s.shape, s.path));
+  return py::cast(Grasper(s.shape, s.path, s.close_time, s.open_time));
+}
+
 PyScene from_dict(const py::dict& d) {
   const std::string text = py::module_::import("json").attr("dumps")(d).cast<std::string>();
   return from_text(text);
@@ -43,7 +82,41 @@ void bind_scene(py::module_& m) {
       .def_readonly("position", &Probe::position, "Where it is (3,).");
   py::class_<SceneCutting>(m, "SceneCutting", "A scene's scripted scalpel (key \"cutting\").")
       .def_readonly("settings", &SceneCutting::settings, "CuttingSettings.")
-      .def_readonly("path", &SceneCutting::path, "ScalpelPath.");
+      .def_readonly("path", &SceneCutting::path, "ScalpelPath.")
+      .def_readonly("penetration", &SceneCutting::penetration,
+                    "PenetrationSettings (key \"cutting.penetration\"), or None: the blade "
+                    "cuts wherever it meets the body.");
+  py::class_<SceneClamp>(m, "SceneClamp",
+                         "A scene's clamp (key \"clamps\"): a region and its motion.")
+      .def_readonly("name", &SceneClamp::name, "Its name (clamps.csv columns NAME_fx, ...).")
+      .def_property_readonly(
+          "region", [](const SceneClamp& c) { return region_dict(c.region); },
+          "The region as the scene spells it, e.g. {'box': {'min': ..., 'max': ...}}.")
+      .def_readonly("motion", &SceneClamp::motion, "PrescribedMotion.")
+      .def(
+          "clamp",
+          [](const SceneClamp& c, const Model& model) {
+            Clamp clamp;
+            clamp.name = c.name;
+            clamp.particles = particles_in(c.region, model);
+            clamp.motion = c.motion;
+            return clamp;
+          },
+          py::arg("model"),
+          "A Clamp holding the particles of `model` in the region, as the run loop makes it.");
+  py::enum_<InstrumentKind>(m, "InstrumentKind", "What a scene's instrument is.")
+      .value("PROBE", InstrumentKind::Probe, "A blunt probe (\"probe\").")
+      .value("GRASPER", InstrumentKind::Grasper, "A grasper (\"grasper\").");
+  py::class_<SceneInstrument>(m, "SceneInstrument",
+                              "A scene's instrument (key \"instruments\"): a probe or a grasper.")
+      .def_readonly("name", &SceneInstrument::name, "Its name (instruments.csv).")
+      .def_readonly("kind", &SceneInstrument::kind, "InstrumentKind.")
+      .def_readonly("shape", &SceneInstrument::shape, "Capsule at rest.")
+      .def_readonly("path", &SceneInstrument::path, "Its translation over time (PrescribedMotion).")
+      .def_readonly("close_time", &SceneInstrument::close_time, "When a grasper closes.")
+      .def_readonly("open_time", &SceneInstrument::open_time, "When a grasper opens (inf: never).")
+      .def("make", &make_instrument,
+           "A BluntProbe or Grasper of this entry, ready to step, as the run loop makes it.");
 
   py::class_<PyScene>(m, "Scene", R"(A parsed and validated scene (docs/scene-format.md).
 
@@ -94,6 +167,11 @@ scene from it, so that the JSON text a run stores in its checkpoints is the scen
       .def_property_readonly(
           "surface", [](const PyScene& s) { return s.scene.surface; },
           "SurfaceSettings, or None when the scene writes no surface.")
+      .def_property_readonly(
+          "clamps", [](const PyScene& s) { return s.scene.clamps; }, "SceneClamps (a list).")
+      .def_property_readonly(
+          "instruments", [](const PyScene& s) { return s.scene.instruments; },
+          "SceneInstruments (a list).")
       .def(
           "__repr__", [](const PyScene& s) { return "<sphcut.Scene '" + s.scene.name + "'>"; },
           "Short description.");

@@ -28,12 +28,10 @@ void bind_solver(py::module_& m) {
                              "Linear solver of the implicit integrators (scene key time.solver).")
       .def(py::init([](KrylovMethod method, Real tolerance, int max_iterations,
                        PreconditionerKind preconditioner) {
-             if (!(tolerance >= 1e-14 && tolerance < 1))
-               throw std::invalid_argument("tolerance = " + std::to_string(tolerance) +
-                                           ": must lie in [1e-14, 1) (relative residual)");
-             if (max_iterations < 1 || max_iterations > 100000)
-               throw std::invalid_argument("max_iterations = " + std::to_string(max_iterations) +
-                                           ": must lie in [1, 100000]");
+             require(tolerance >= 1e-14 && tolerance < 1, "tolerance", tolerance,
+                     "must lie in [1e-14, 1) (relative residual)");
+             require(max_iterations >= 1 && max_iterations <= 100000, "max_iterations",
+                     max_iterations, "must lie in [1, 100000]");
              SolverSettings s;
              s.method = method;
              s.tolerance = tolerance;

@@ -25,10 +25,8 @@ INPUT may be a run directory, its surface.pvd, or a single surface_NNNNNN.vtp;
 """
 
 import argparse
-import json
 import os
 import re
-import sys
 import xml.etree.ElementTree as ET
 
 import matplotlib
@@ -38,14 +36,19 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
+import vtk_figure  # noqa: E402
+from vtk_figure import (draw_box, pvd_frames, read_array, read_vtu,  # noqa: E402
+                        reference_box, save, set_equal_view, time_title, time_value)
+
 # Light mostly from above, a little from the front (-y) and the right (+x): tops
 # brightest, front faces lit, side faces (the cut faces among them) darker; flesh-like grey.
 LIGHT = np.array([0.1, -0.5, 0.85])
 BASE_COLOUR = np.array([0.86, 0.72, 0.66])
+TOOL = "render_surface"
 
 
 def fail(message):
-    sys.exit(f"render_surface: {message}")
+    vtk_figure.fail(TOOL, message)
 
 
 def step_of(path):
@@ -54,20 +57,9 @@ def step_of(path):
     return int(match.group(1)) if match else None
 
 
-def pvd_frames(pvd_path):
-    """[(path, time)] of the datasets listed in a .pvd, in time order."""
-    root = ET.parse(pvd_path).getroot()
-    datasets = root.findall("./Collection/DataSet")
-    if not datasets:
-        fail(f"{pvd_path} lists no frames")
-    frames = [(os.path.join(os.path.dirname(pvd_path), d.get("file")),
-               float(d.get("timestep", "nan"))) for d in datasets]
-    return sorted(frames, key=lambda f: f[1])
-
-
 def pick_frame(pvd_path, step):
     """(path, time) of the frame at `step` (None: the last frame) of a .pvd."""
-    frames = pvd_frames(pvd_path)
+    frames = pvd_frames(pvd_path, TOOL)
     if step is None:
         return frames[-1]
     for path, time in frames:
@@ -77,29 +69,18 @@ def pick_frame(pvd_path, step):
     fail(f"{pvd_path} has no frame at step {step} (steps: {steps})")
 
 
-def read_array(element, dtype=float):
-    """An ASCII VTK DataArray as a numpy array shaped (tuples, components)."""
-    if element is None:
-        fail("missing DataArray")
-    if element.get("format", "ascii") != "ascii":
-        fail("only ASCII VTK files are supported")
-    values = np.array((element.text or "").split(), dtype=dtype)
-    components = int(element.get("NumberOfComponents", "1"))
-    return values.reshape(-1, components)
-
-
 def read_vtp(path):
     """(points, triangles as index triples, point normals or None, time or None)."""
     root = ET.parse(path).getroot()
     piece = root.find("./PolyData/Piece")
     if piece is None:
         fail(f"{path} is not a VTK PolyData file")
-    points = read_array(piece.find("./Points/DataArray"))
+    points = read_array(piece.find("./Points/DataArray"), TOOL)
     polys = {a.get("Name"): a for a in piece.findall("./Polys/DataArray")}
     if "connectivity" not in polys or "offsets" not in polys:
         fail(f"{path} has no Polys connectivity/offsets")
-    connectivity = read_array(polys["connectivity"], dtype=np.int64)[:, 0]
-    offsets = read_array(polys["offsets"], dtype=np.int64)[:, 0]
+    connectivity = read_array(polys["connectivity"], TOOL, dtype=np.int64)[:, 0]
+    offsets = read_array(polys["offsets"], TOOL, dtype=np.int64)[:, 0]
     sizes = np.diff(np.concatenate(([0], offsets)))
     if np.any(sizes != 3):
         fail(f"{path}: only triangle meshes are supported")
@@ -107,60 +88,21 @@ def read_vtp(path):
     normals = None
     for a in piece.findall("./PointData/DataArray"):
         if a.get("Name") == "Normals":
-            normals = read_array(a)
-    time = None
-    for a in root.findall("./PolyData/FieldData/DataArray"):
-        if a.get("Name") == "TimeValue":
-            time = float(read_array(a)[0, 0])
-    return points, triangles, normals, time
+            normals = read_array(a, TOOL)
+    return points, triangles, normals, time_value(root, "PolyData", TOOL)
 
 
-def read_vtu(path):
-    """Points and point-data arrays of an ASCII .vtu."""
-    root = ET.parse(path).getroot()
-    piece = root.find("./UnstructuredGrid/Piece")
-    if piece is None:
-        fail(f"{path} is not a VTK UnstructuredGrid file")
-    points = read_array(piece.find("./Points/DataArray"))
-    arrays = {a.get("Name"): read_array(a) for a in piece.findall("./PointData/DataArray")}
-    return points, arrays
-
-
-def lattice_spacing(reference):
-    """Smallest non-zero gap between distinct reference coordinates along any axis."""
-    gaps = []
-    for axis in range(3):
-        values = np.unique(np.round(reference[:, axis], 9))
-        if len(values) > 1:
-            gaps.append(np.min(np.diff(values)))
-    return min(gaps) if gaps else 0.0
-
-
-def reference_box(vtu):
+def outline_of(vtu):
     """(lo, hi) of the undeformed body from a particles .vtu, or None."""
     if not os.path.isfile(vtu):
         return None
-    points, arrays = read_vtu(vtu)
+    points, arrays, _ = read_vtu(vtu, TOOL)
     if "displacement" not in arrays or "kind" not in arrays:
         return None
     material = arrays["kind"][:, 0] == 0
     if not np.any(material):
         return None
-    reference = points[material] - arrays["displacement"][material]
-    half = 0.5 * lattice_spacing(reference)
-    return reference.min(axis=0) - half, reference.max(axis=0) + half
-
-
-def box_edges(lo, hi):
-    """The 12 edges of an axis-aligned box as pairs of corners."""
-    corners = [np.array([x, y, z]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-               for z in (lo[2], hi[2])]
-    edges = []
-    for i, a in enumerate(corners):
-        for b in corners[i + 1:]:
-            if np.count_nonzero(a != b) == 1:
-                edges.append((a, b))
-    return edges
+    return reference_box(points[material] - arrays["displacement"][material])
 
 
 def count_pieces(n_points, triangles):
@@ -194,15 +136,6 @@ def face_normals(points, triangles, point_normals):
     return n / length[:, None]
 
 
-def scene_name(run_dir):
-    summary = os.path.join(run_dir, "summary.json")
-    try:
-        with open(summary, encoding="utf-8") as f:
-            return json.load(f)["scene"]
-    except (OSError, ValueError, KeyError):
-        return os.path.basename(os.path.normpath(run_dir)) or "sphcut surface"
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("input", help="run directory, surface.pvd or a surface .vtp frame")
@@ -232,7 +165,7 @@ def main():
         vtp = args.input
         pvd = os.path.join(os.path.dirname(os.path.abspath(vtp)), "surface.pvd")
         if os.path.isfile(pvd):  # the .vtp itself carries no time
-            for path, t in pvd_frames(pvd):
+            for path, t in pvd_frames(pvd, TOOL):
                 if os.path.basename(path) == os.path.basename(vtp):
                     time = t
     run_dir = os.path.dirname(os.path.abspath(vtp))
@@ -261,37 +194,22 @@ def main():
     if not args.no_outline:
         step = step_of(vtp)
         if step is not None:
-            box = reference_box(os.path.join(run_dir, f"particles_{step:06d}.vtu"))
+            box = outline_of(os.path.join(run_dir, f"particles_{step:06d}.vtu"))
     if box is not None:
         lo, hi = box
-        for a, b in box_edges(lo, hi):
-            ax.plot(*zip(a, b), color="0.35", linewidth=0.7, linestyle="-")
+        draw_box(ax, lo, hi, linewidth=0.7)
         all_lo, all_hi = np.minimum(all_lo, lo), np.maximum(all_hi, hi)
-
-    # Equal aspect: the same scale on all three axes, over the union of both shapes.
-    centre = 0.5 * (all_lo + all_hi)
-    radius = 0.5 * np.max(all_hi - all_lo)
-    ax.set_xlim(centre[0] - radius, centre[0] + radius)
-    ax.set_ylim(centre[1] - radius, centre[1] + radius)
-    ax.set_zlim(centre[2] - radius, centre[2] + radius)
-    ax.set_box_aspect((1, 1, 1))
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
-    ax.view_init(elev=args.elev, azim=args.azim)
+    # Over the union of both shapes.
+    set_equal_view(ax, all_lo, all_hi, args.elev, args.azim)
 
     title = args.title
     if title is None:
-        title = scene_name(run_dir)
-        if time is not None:
-            title += f", t = {time:.4g}"
+        title = time_title(run_dir, "sphcut surface", time)
         title += f": surface, {pieces} piece{'s' if pieces != 1 else ''}"
         if box is not None:
             title += " (lines: reference body)"
     ax.set_title(title)
-    fig.tight_layout()
-    os.makedirs(os.path.dirname(os.path.abspath(args.output)), exist_ok=True)
-    fig.savefig(args.output, dpi=args.dpi)
+    save(fig, args.output, args.dpi)
     print(f"render_surface: wrote {args.output} from {vtp} "
           f"({len(triangles)} triangles, {pieces} piece{'s' if pieces != 1 else ''})")
 

@@ -5,6 +5,7 @@ file(GLOB_RECURSE SPHCUT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_D
 # xvfb-run, built only with the viewer.
 list(FILTER SPHCUT_TEST_SOURCES EXCLUDE REGEX "/viewer/")
 add_executable(sphcut_tests ${SPHCUT_TEST_SOURCES})
+target_include_directories(sphcut_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(sphcut_tests PRIVATE sphcut GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json sphcut_warnings)
 target_compile_definitions(sphcut_tests PRIVATE SPHCUT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 SPHCUT_CLI="$<TARGET_FILE:sphcut_cli>")

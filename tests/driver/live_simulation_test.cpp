@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "test_support.hpp"
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/checkpoint.hpp"
 #include "sphcut/io/default_scene.hpp"
@@ -19,13 +20,7 @@ namespace sphcut {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test_support::read_file;
 
 bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
@@ -72,9 +67,9 @@ TEST(LiveSimulation, ReplayOfASceneGivesItsRunBitForBit) {
   EXPECT_TRUE(same_bits(run.displacement, played.displacement));
   EXPECT_TRUE(same_bits(run.velocity, played.velocity));
   EXPECT_EQ(run.kind, played.kind);
-  EXPECT_EQ(read(base / "run" / "probes.csv"), read(base / "replay" / "probes.csv"));
-  EXPECT_EQ(read(base / "run" / "cut_surfaces_000200.vtp"),
-            read(base / "replay" / "cut_surfaces_000200.vtp"));
+  EXPECT_EQ(read_file(base / "run" / "probes.csv"), read_file(base / "replay" / "probes.csv"));
+  EXPECT_EQ(read_file(base / "run" / "cut_surfaces_000200.vtp"),
+            read_file(base / "replay" / "cut_surfaces_000200.vtp"));
 }
 
 ReplayEvent pose(const Vec3& tip, const Vec3& edge) {

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "test_support.hpp"
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/scene.hpp"
 
@@ -17,13 +18,7 @@ namespace sphcut {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test_support::read_file;
 
 // A 6 x 4 x 4 block of spacing 0.25 with its -x end clamped by a half-space and the +x
 // end lifted by a clamp moving between keyframes, under gravity.
@@ -62,13 +57,13 @@ TEST(RunClamps, WritesReactionsPerStepAndIsThreadCountIndependent) {
   ASSERT_EQ(a.clamps.size(), 2u);
   EXPECT_EQ(a.clamps[0].name, "root");
   EXPECT_EQ(a.clamps[0].particles, 4 * 4);  // the layer x = 0.125, behind the plane x = 0.3
-  const std::string csv = read(one / "clamps.csv");
+  const std::string csv = read_file(one / "clamps.csv");
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
             "step,time,root_fx,root_fy,root_fz,lift_fx,lift_fy,lift_fz");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 62);  // header, step 0, 60 steps
-  EXPECT_EQ(csv, read(two / "clamps.csv"));                 // bit-identical for 1 and 2 threads
-  EXPECT_EQ(read(one / "probes.csv"), read(two / "probes.csv"));
-  const auto summary = nlohmann::json::parse(read(one / "summary.json"));
+  EXPECT_EQ(csv, read_file(two / "clamps.csv"));            // bit-identical for 1 and 2 threads
+  EXPECT_EQ(read_file(one / "probes.csv"), read_file(two / "probes.csv"));
+  const auto summary = nlohmann::json::parse(read_file(one / "summary.json"));
   EXPECT_EQ(summary["clamps"][1]["name"], "lift");
   // The lifted end pulls the block up: the tissue pulls the lift clamp down.
   EXPECT_LT(a.clamps[1].reaction.z(), 0);
@@ -129,8 +124,8 @@ TEST(RunClamps, ImplicitIntegratorsHoldTheClampsThroughACut) {
       ASSERT_TRUE(a.solver && a.cutting);
       EXPECT_GT(a.cutting->pairs_severed, 0);
       EXPECT_EQ(a.solver->unconverged, 0);
-      EXPECT_EQ(read(one / "clamps.csv"), read(two / "clamps.csv"));
-      EXPECT_EQ(read(one / "probes.csv"), read(two / "probes.csv"));
+      EXPECT_EQ(read_file(one / "clamps.csv"), read_file(two / "clamps.csv"));
+      EXPECT_EQ(read_file(one / "probes.csv"), read_file(two / "probes.csv"));
       for (std::size_t c = 0; c < 2; ++c) {
         const Vec3 ra = a.clamps[c].reaction, re = reference.clamps[c].reaction;
         std::printf("%s %s clamp %zu: reaction %.6g %.6g %.6g, explicit %.6g %.6g %.6g\n",
@@ -149,7 +144,7 @@ TEST(RunClamps, ImplicitIntegratorsHoldTheClampsThroughACut) {
 // its explicit step through the whole cut.
 TEST(RunClamps, LiverSceneRunsImplicitThroughTheCut) {
   const fs::path scene_file = fs::path(SPHCUT_SOURCE_DIR) / "scenes" / "liver_clamped_si.json";
-  nlohmann::json j = nlohmann::json::parse(read(scene_file));
+  nlohmann::json j = nlohmann::json::parse(read_file(scene_file));
   j["body"]["mesh"] = (fs::path(SPHCUT_SOURCE_DIR) / "scenes" / "meshes" / "liver.obj").string();
   j["time"]["integrator"] = "newmark";
   j["time"]["dt"] = 0.01;

@@ -6,19 +6,14 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "test_support.hpp"
 #include "sphcut/driver/run.hpp"
 
 namespace sphcut {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test_support::read_file;
 
 // The thesis cube (prestretched by d = 0.1 x between its clamped x faces, no gravity) and
 // a vertical blade, longer than the cube is high, swept along y through the plane x = 1.0
@@ -67,17 +62,17 @@ TEST(RunCutting, ScriptedVerticalCutSplitsTheBodyAndReportsIt) {
   EXPECT_GT(r.hybrid_particles, 0);
   EXPECT_GE(r.cutting->seconds, 0);
 
-  const nlohmann::json summary = nlohmann::json::parse(read(dir / "summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(read_file(dir / "summary.json"));
   EXPECT_EQ(summary["cutting"]["cut_surfaces"], r.cutting->surfaces);
   EXPECT_EQ(summary["cutting"]["hybrid_particles"], r.hybrid_particles);
   EXPECT_EQ(summary["cutting"]["method"], "split");
   // One cut-surface file per frame, indexed; the last one holds every surface.
-  const std::string last = read(dir / "cut_surfaces_000400.vtp");
+  const std::string last = read_file(dir / "cut_surfaces_000400.vtp");
   EXPECT_NE(last.find("NumberOfPolys=\"" + std::to_string(r.cutting->surfaces) + "\""),
             std::string::npos);
-  EXPECT_NE(read(dir / "cut_surfaces.pvd").find("cut_surfaces_000000.vtp"), std::string::npos);
+  EXPECT_NE(read_file(dir / "cut_surfaces.pvd").find("cut_surfaces_000000.vtp"), std::string::npos);
   // Hybrids are a kind of their own in the particle output.
-  const std::string vtu = read(dir / "particles_000400.vtu");
+  const std::string vtu = read_file(dir / "particles_000400.vtu");
   const std::size_t kinds = vtu.find("Name=\"kind\"");
   ASSERT_NE(kinds, std::string::npos);
   const std::string values = vtu.substr(kinds, vtu.find("</DataArray>", kinds) - kinds);

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "test_support.hpp"
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/checkpoint.hpp"
 #include "sphcut/io/default_scene.hpp"
@@ -15,19 +16,8 @@ namespace sphcut {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path fresh_directory(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("sphcut_run_implicit_test_" + name);
-  fs::remove_all(dir);
-  return dir;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test_support::fresh_directory;
+using test_support::read_file;
 
 // The default scene (thesis vertical cut, variational operator, organ surface) at 6^3
 // particles of spacing 0.375 with dt = 0.05: the blade meets the body at step 3, leaves it
@@ -57,7 +47,8 @@ TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
       const std::string text = implicit_scene_text(integrator, preconditioner);
       const Scene scene = parse_scene(text);
       RunOptions whole;
-      whole.output_directory = fresh_directory("whole_" + integrator + preconditioner);
+      whole.output_directory =
+          fresh_directory("run_implicit_test", "whole_" + integrator + preconditioner);
       whole.checkpoint_every = 10;
       const RunSummary a = run_scene(scene, text, whole);
       ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
@@ -72,7 +63,7 @@ TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
       EXPECT_EQ(a.solver->method, KrylovMethod::ConjugateGradient);
 
       const nlohmann::json summary =
-          nlohmann::json::parse(read(whole.output_directory / "summary.json"));
+          nlohmann::json::parse(read_file(whole.output_directory / "summary.json"));
       EXPECT_EQ(summary["integrator"], integrator);
       EXPECT_EQ(summary["solver"]["method"], "cg");
       EXPECT_EQ(summary["solver"]["preconditioner"], preconditioner);
@@ -83,7 +74,7 @@ TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
       }
       EXPECT_EQ(summary["solver"]["tolerance"], 1e-9);
       EXPECT_EQ(summary["solver"]["iterations_total"], a.solver->iterations_total);
-      const std::string csv = read(whole.output_directory / "probes.csv");
+      const std::string csv = read_file(whole.output_directory / "probes.csv");
       EXPECT_NE(csv.find(",solver_iterations,solver_residual\n"), std::string::npos);
       EXPECT_NE(csv.find("\n0,0,"), std::string::npos);
 
@@ -93,8 +84,8 @@ TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
       for (const std::int64_t stop : {10, 20, 30}) {
         SCOPED_TRACE(stop);
         RunOptions part = whole;
-        part.output_directory =
-            fresh_directory("part_" + integrator + preconditioner + std::to_string(stop));
+        part.output_directory = fresh_directory(
+            "run_implicit_test", "part_" + integrator + preconditioner + std::to_string(stop));
         part.steps = stop;
         ASSERT_EQ(run_scene(scene, text, part).steps, stop);
         RunOptions rest;
@@ -103,10 +94,10 @@ TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
         const RunSummary b = resume_run(part.output_directory / "checkpoint.bin", rest);
         ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
         for (const char* f : {"probes.csv", "checkpoint.bin", "particles_000040.vtu"})
-          EXPECT_TRUE(read(whole.output_directory / f) == read(part.output_directory / f))
+          EXPECT_TRUE(read_file(whole.output_directory / f) == read_file(part.output_directory / f))
               << f << " differs";
         const nlohmann::json sb =
-            nlohmann::json::parse(read(part.output_directory / "summary.json"));
+            nlohmann::json::parse(read_file(part.output_directory / "summary.json"));
         for (const char* key : {"max_displacement", "kinetic_energy", "elastic_energy"})
           EXPECT_EQ(summary[key], sb[key]) << key;
         EXPECT_EQ(sb["solver"]["solves"], 40 - stop);
@@ -140,7 +131,7 @@ TEST(RunImplicit, LargeStepIsNotRefused) {
   j["time"]["steps"] = 10;
   const std::string text = j.dump();
   RunOptions o;
-  o.output_directory = fresh_directory("large_step");
+  o.output_directory = fresh_directory("run_implicit_test", "large_step");
   const RunSummary r = run_scene(parse_scene(text), text, o);
   ASSERT_EQ(r.status, RunStatus::Completed) << r.message;
   EXPECT_EQ(r.solver->unconverged, 0);

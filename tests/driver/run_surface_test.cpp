@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "test_support.hpp"
 #include "sphcut/driver/run.hpp"
 #include "sphcut/io/default_scene.hpp"
 
@@ -13,19 +14,8 @@ namespace sphcut {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path fresh_directory(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("sphcut_run_surface_" + name);
-  fs::remove_all(dir);
-  return dir;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test_support::fresh_directory;
+using test_support::read_file;
 
 RunSummary run(const Scene& scene, const fs::path& dir, std::int64_t steps) {
   RunOptions options;
@@ -38,13 +28,13 @@ TEST(RunSurface, DefaultSceneWritesTheSurfaceOfEveryFrameInEveryFormat) {
   Scene scene = default_scene();
   ASSERT_TRUE(scene.surface);
   scene.surface->formats = {MeshFormat::Vtp, MeshFormat::Obj, MeshFormat::Ply};
-  const fs::path dir = fresh_directory("formats");
+  const fs::path dir = fresh_directory("run_surface", "formats");
   const RunSummary r = run(scene, dir, 100);
   ASSERT_EQ(r.status, RunStatus::Completed) << r.message;
   for (const char* step : {"000000", "000050", "000100"})
     for (const char* ext : {".vtp", ".obj", ".ply"})
       EXPECT_TRUE(fs::exists(dir / (std::string("surface_") + step + ext))) << step << ext;
-  const std::string pvd = read(dir / "surface.pvd");
+  const std::string pvd = read_file(dir / "surface.pvd");
   EXPECT_NE(pvd.find("surface_000050.vtp"), std::string::npos);
   EXPECT_EQ(pvd.find(".obj"), std::string::npos);  // the index lists the VTK files only
 
@@ -52,7 +42,7 @@ TEST(RunSurface, DefaultSceneWritesTheSurfaceOfEveryFrameInEveryFormat) {
   EXPECT_EQ(r.surface->updates, 3);  // at the frames (update every = 0)
   EXPECT_TRUE(r.surface->closed_manifold);
   EXPECT_GT(r.surface->triangles, 100);
-  const nlohmann::json s = nlohmann::json::parse(read(dir / "summary.json"))["surface"];
+  const nlohmann::json s = nlohmann::json::parse(read_file(dir / "summary.json"))["surface"];
   EXPECT_EQ(s["triangles"], r.surface->triangles);
   EXPECT_EQ(s["components"], r.surface->components);
   EXPECT_EQ(s["closed_manifold"], true);
@@ -63,7 +53,7 @@ TEST(RunSurface, DefaultSceneWritesTheSurfaceOfEveryFrameInEveryFormat) {
 TEST(RunSurface, AFullCutMakesTwoClosedSurfacesAndAnIncisionOne) {
   // The default scene: the uncut, prestretched cube is one closed surface.
   Scene scene = default_scene();
-  const RunSummary before = run(scene, fresh_directory("uncut"), 0);
+  const RunSummary before = run(scene, fresh_directory("run_surface", "uncut"), 0);
   ASSERT_TRUE(before.surface);
   EXPECT_EQ(before.surface->components, 1);
   EXPECT_TRUE(before.surface->closed_manifold);
@@ -71,7 +61,7 @@ TEST(RunSurface, AFullCutMakesTwoClosedSurfacesAndAnIncisionOne) {
   // By t = 2 the blade (through the body from t = 0.2 to 1.1) has cut it in two and the
   // prestretch has opened the gap to about 0.9 spacings: two closed surfaces. (Later the
   // pieces sag unequally and, with no contact between them, their corners may overlap.)
-  const RunSummary cut = run(scene, fresh_directory("cut"), 200);
+  const RunSummary cut = run(scene, fresh_directory("run_surface", "cut"), 200);
   ASSERT_EQ(cut.status, RunStatus::Completed) << cut.message;
   ASSERT_TRUE(cut.surface);
   EXPECT_EQ(cut.surface->components, 2);
@@ -80,7 +70,7 @@ TEST(RunSurface, AFullCutMakesTwoClosedSurfacesAndAnIncisionOne) {
   // An incision: the blade's edge starts at mid-height, so only the top half is cut; the
   // cut opens but the body stays one piece.
   for (ScalpelKeyframe& k : scene.cutting->path.keyframes) k.tip.z() = 1.125;
-  const RunSummary incision = run(scene, fresh_directory("incision"), 200);
+  const RunSummary incision = run(scene, fresh_directory("run_surface", "incision"), 200);
   ASSERT_EQ(incision.status, RunStatus::Completed) << incision.message;
   ASSERT_TRUE(incision.surface);
   ASSERT_GT(incision.hybrid_particles, 0);
@@ -100,11 +90,11 @@ TEST(RunSurface, ResumedRunWritesTheSameSurfacesInEveryUpdateMode) {
     const std::string text = j.dump();
     const Scene scene = parse_scene(text);
     RunOptions whole;
-    whole.output_directory = fresh_directory(std::string("whole_") + mode);
+    whole.output_directory = fresh_directory("run_surface", std::string("whole_") + mode);
     whole.checkpoint_every = 25;
     ASSERT_EQ(run_scene(scene, text, whole).status, RunStatus::Completed);
     RunOptions part = whole;
-    part.output_directory = fresh_directory(std::string("part_") + mode);
+    part.output_directory = fresh_directory("run_surface", std::string("part_") + mode);
     part.steps = 25;
     ASSERT_EQ(run_scene(scene, text, part).status, RunStatus::Completed);
     RunOptions rest;
@@ -112,13 +102,14 @@ TEST(RunSurface, ResumedRunWritesTheSameSurfacesInEveryUpdateMode) {
     rest.steps = 60;
     const RunSummary b = resume_run(part.output_directory / "checkpoint.bin", rest);
     ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
-    EXPECT_EQ(read(whole.output_directory / "surface.pvd"),
-              read(part.output_directory / "surface.pvd"));
+    EXPECT_EQ(read_file(whole.output_directory / "surface.pvd"),
+              read_file(part.output_directory / "surface.pvd"));
     for (int step = 0; step <= 60; step += 5) {
       char name[32];
       std::snprintf(name, sizeof name, "surface_%06d.vtp", step);
       ASSERT_TRUE(fs::exists(whole.output_directory / name)) << name;
-      EXPECT_TRUE(read(whole.output_directory / name) == read(part.output_directory / name))
+      EXPECT_TRUE(read_file(whole.output_directory / name) ==
+                  read_file(part.output_directory / name))
           << mode << ": " << name << " differs";
     }
   }

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "test_support.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/io/checkpoint.hpp"
@@ -28,19 +29,8 @@ namespace sphcut {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path fresh_directory(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("sphcut_run_test_" + name);
-  fs::remove_all(dir);
-  return dir;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test_support::fresh_directory;
+using test_support::read_file;
 
 // The default scene's JSON text with some keys replaced: a checkpoint needs the text.
 std::string scene_text(const std::function<void(nlohmann::json&)>& edit) {
@@ -67,13 +57,13 @@ std::string cut_scene_text(const std::function<void(nlohmann::json&)>& edit) {
 
 // Every file a .pvd index lists must be the same in both directories; returns how many.
 int expect_same_frames(const fs::path& a, const fs::path& b, const char* index) {
-  const std::string pvd = read(a / index);
+  const std::string pvd = read_file(a / index);
   int frames = 0;
   for (std::size_t at = pvd.find("file=\""); at != std::string::npos;
        at = pvd.find("file=\"", at + 1)) {
     const std::size_t begin = at + 6;
     const std::string file = pvd.substr(begin, pvd.find('"', begin) - begin);
-    EXPECT_TRUE(read(a / file) == read(b / file)) << file << " differs";
+    EXPECT_TRUE(read_file(a / file) == read_file(b / file)) << file << " differs";
     ++frames;
   }
   return frames;
@@ -87,7 +77,7 @@ void expect_same_outputs(const fs::path& a, const fs::path& b) {
   for (const char* f : {"probes.csv", "particles.pvd", "checkpoint.bin", "cut_surfaces.pvd"}) {
     if (!cut && std::string(f) == "cut_surfaces.pvd") continue;
     ASSERT_TRUE(fs::exists(a / f)) << a / f;
-    EXPECT_TRUE(read(a / f) == read(b / f)) << f << " differs";
+    EXPECT_TRUE(read_file(a / f) == read_file(b / f)) << f << " differs";
   }
   EXPECT_GT(expect_same_frames(a, b, "particles.pvd"), 1);
   if (cut) {
@@ -97,11 +87,12 @@ void expect_same_outputs(const fs::path& a, const fs::path& b) {
   const bool surface = fs::exists(a / "surface.pvd");
   EXPECT_EQ(surface, fs::exists(b / "surface.pvd"));
   if (surface) {
-    EXPECT_TRUE(read(a / "surface.pvd") == read(b / "surface.pvd")) << "surface.pvd differs";
+    EXPECT_TRUE(read_file(a / "surface.pvd") == read_file(b / "surface.pvd"))
+        << "surface.pvd differs";
     EXPECT_GT(expect_same_frames(a, b, "surface.pvd"), 1);
   }
-  const nlohmann::json sa = nlohmann::json::parse(read(a / "summary.json"));
-  const nlohmann::json sb = nlohmann::json::parse(read(b / "summary.json"));
+  const nlohmann::json sa = nlohmann::json::parse(read_file(a / "summary.json"));
+  const nlohmann::json sb = nlohmann::json::parse(read_file(b / "summary.json"));
   for (const char* key : {"status", "steps", "simulated_time", "max_displacement", "kinetic_energy",
                           "elastic_energy", "frames", "stability", "particles"})
     EXPECT_EQ(sa[key], sb[key]) << key;  // doubles round-trip in JSON: equal means identical
@@ -117,7 +108,7 @@ void expect_same_outputs(const fs::path& a, const fs::path& b) {
 TEST(Run, DefaultSceneWritesEveryOutput) {
   Scene scene = default_scene();
   RunOptions options;
-  options.output_directory = fresh_directory("default");
+  options.output_directory = fresh_directory("run_test", "default");
   options.steps = 100;
   const RunSummary r = run_scene(scene, options);
   EXPECT_EQ(r.status, RunStatus::Completed);
@@ -130,7 +121,7 @@ TEST(Run, DefaultSceneWritesEveryOutput) {
                         "particles.pvd", "probes.csv", "summary.json"})
     EXPECT_TRUE(fs::exists(dir / f)) << f;
   EXPECT_EQ(r.frames, 3);
-  const nlohmann::json summary = nlohmann::json::parse(read(dir / "summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(read_file(dir / "summary.json"));
   EXPECT_EQ(summary["status"], "completed");
   EXPECT_EQ(summary["particles"]["material"], 729);
   EXPECT_EQ(summary["particles"]["ghost"], 1468);
@@ -140,7 +131,7 @@ TEST(Run, DefaultSceneWritesEveryOutput) {
        {"wall_time_s", "steps_per_second", "max_displacement", "kinetic_energy", "elastic_energy"})
     EXPECT_TRUE(summary[key].is_number()) << key;
   // probes.csv: header plus one line per step, including step 0.
-  const std::string csv = read(dir / "probes.csv");
+  const std::string csv = read_file(dir / "probes.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 102);
   EXPECT_EQ(csv.rfind("step,time,center_dx,center_dy,center_dz,top_center_dx", 0), 0u);
 }
@@ -150,7 +141,7 @@ TEST(Run, RefusesTimeStepAboveStabilityLimitUnlessForced) {
   scene.dt = 1.0;
   scene.steps = 5;
   RunOptions options;
-  options.output_directory = fresh_directory("refuse");
+  options.output_directory = fresh_directory("run_test", "refuse");
   try {
     run_scene(scene, options);
     FAIL() << "expected a RunError";
@@ -169,7 +160,7 @@ TEST(Run, DivergenceStopsAtOnceNamingStepAndParticleAndKeepsOutput) {
   scene.steps = 100000;
   scene.output_interval = 1;
   RunOptions options;
-  options.output_directory = fresh_directory("diverge");
+  options.output_directory = fresh_directory("run_test", "diverge");
   options.force = true;
   const RunSummary r = run_scene(scene, options);
   ASSERT_EQ(r.status, RunStatus::Diverged);
@@ -181,7 +172,7 @@ TEST(Run, DivergenceStopsAtOnceNamingStepAndParticleAndKeepsOutput) {
   const fs::path& dir = options.output_directory;
   EXPECT_EQ(r.frames, r.steps);  // frames 0 .. steps-1
   EXPECT_TRUE(fs::exists(dir / "particles.pvd"));
-  const nlohmann::json summary = nlohmann::json::parse(read(dir / "summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(read_file(dir / "summary.json"));
   EXPECT_EQ(summary["status"], "diverged");
   EXPECT_EQ(summary["message"], r.message);
   // A Scene without its text cannot be checkpointed, and the message says so.
@@ -196,7 +187,7 @@ TEST(Run, RunawayDisplacementStopsTheRunBeforeOverflow) {
   scene.steps = 500;  // measured: |d| ~ 1e278 at step 500, still finite
   scene.output_interval = 0;
   RunOptions options;
-  options.output_directory = fresh_directory("runaway");
+  options.output_directory = fresh_directory("run_test", "runaway");
   options.force = true;
   const RunSummary r = run_scene(scene, options);
   ASSERT_EQ(r.status, RunStatus::Diverged);
@@ -213,14 +204,14 @@ TEST(Run, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
   });
   const Scene scene = parse_scene(text);
   RunOptions whole;
-  whole.output_directory = fresh_directory("resume_whole");
+  whole.output_directory = fresh_directory("run_test", "resume_whole");
   whole.checkpoint_every = 30;
   const RunSummary a = run_scene(scene, text, whole);
   ASSERT_EQ(a.status, RunStatus::Completed);
   EXPECT_EQ(a.checkpoints, 4);  // steps 30, 60, 90 and the last
 
   RunOptions part = whole;
-  part.output_directory = fresh_directory("resume_part");
+  part.output_directory = fresh_directory("run_test", "resume_part");
   part.steps = 60;
   ASSERT_EQ(run_scene(scene, text, part).steps, 60);
   EXPECT_EQ(read_checkpoint(part.output_directory / "checkpoint.bin").state.step, 60);
@@ -235,8 +226,8 @@ TEST(Run, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
   EXPECT_EQ(b.checkpoints, 2);  // 90 and 100: the stored interval
   EXPECT_EQ(b.frames, a.frames);
   expect_same_outputs(whole.output_directory, part.output_directory);
-  EXPECT_EQ(nlohmann::json::parse(read(part.output_directory / "summary.json"))["resumed_from"],
-            60);
+  EXPECT_EQ(
+      nlohmann::json::parse(read_file(part.output_directory / "summary.json"))["resumed_from"], 60);
 
   rest.steps = 50;
   try {
@@ -251,7 +242,7 @@ TEST(Run, ResumedRunIsBitIdenticalToAnUninterruptedOne) {
 // resumed from another current directory: the resumed run finds the mesh where the scene
 // is (the checkpoint stores the scene's directory) and continues bit for bit.
 TEST(Run, ResumedMeshSceneFindsItsMeshFromAnotherDirectory) {
-  const fs::path dir = fresh_directory("resume_mesh_scene");
+  const fs::path dir = fresh_directory("run_test", "resume_mesh_scene");
   fs::create_directories(dir / "meshes");
   {
     // The unit cube, wound outward.
@@ -266,7 +257,7 @@ TEST(Run, ResumedMeshSceneFindsItsMeshFromAnotherDirectory) {
                  "gravity": [0, 0, -0.1], "time": {"dt": 0.01, "steps": 20},
                  "output": {"interval": 0}})";
   }
-  const std::string text = read(dir / "scene.json");
+  const std::string text = read_file(dir / "scene.json");
   const Scene scene = load_scene(dir / "scene.json");
   EXPECT_EQ(scene.base_directory, fs::absolute(dir).lexically_normal());
   RunOptions whole;
@@ -280,7 +271,7 @@ TEST(Run, ResumedMeshSceneFindsItsMeshFromAnotherDirectory) {
   part.checkpoint_every = 10;
   ASSERT_EQ(run_scene(scene, text, part).steps, 10);
 
-  const fs::path elsewhere = fresh_directory("resume_mesh_elsewhere");
+  const fs::path elsewhere = fresh_directory("run_test", "resume_mesh_elsewhere");
   fs::create_directories(elsewhere);
   const fs::path previous = fs::current_path();
   fs::current_path(elsewhere);  // meshes/cube.obj does not exist here
@@ -297,7 +288,7 @@ TEST(Run, ResumedMeshSceneFindsItsMeshFromAnotherDirectory) {
   fs::current_path(previous);
   ASSERT_EQ(b.status, RunStatus::Completed) << b.message;
   EXPECT_EQ(b.steps, 20);
-  EXPECT_EQ(read(dir / "whole" / "probes.csv"), read(dir / "part" / "probes.csv"));
+  EXPECT_EQ(read_file(dir / "whole" / "probes.csv"), read_file(dir / "part" / "probes.csv"));
   expect_same_frames(dir / "whole", dir / "part", "particles.pvd");
 }
 
@@ -320,7 +311,7 @@ TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
     });
     const Scene scene = parse_scene(text);
     RunOptions whole;
-    whole.output_directory = fresh_directory("cut_whole_" + method);
+    whole.output_directory = fresh_directory("run_test", "cut_whole_" + method);
     whole.checkpoint_every = 30;
     const RunSummary a = run_scene(scene, text, whole);
     ASSERT_EQ(a.status, RunStatus::Completed) << a.message;
@@ -336,7 +327,8 @@ TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
     for (const std::int64_t stop : stops) {
       SCOPED_TRACE(stop);
       RunOptions part = whole;
-      part.output_directory = fresh_directory("cut_part_" + method + std::to_string(stop));
+      part.output_directory =
+          fresh_directory("run_test", "cut_part_" + method + std::to_string(stop));
       part.steps = stop;
       ASSERT_EQ(run_scene(scene, text, part).steps, stop);
       const Checkpoint c = read_checkpoint(part.output_directory / "checkpoint.bin");
@@ -369,7 +361,7 @@ TEST(Run, CutSceneResumedBeforeDuringAndAfterTheCutIsBitIdentical) {
 TEST(Run, CutCheckpointThatDoesNotFitItsSceneIsRefused) {
   const std::string text = cut_scene_text([](nlohmann::json& j) { j["time"]["steps"] = 60; });
   RunOptions options;
-  options.output_directory = fresh_directory("cut_mismatch");
+  options.output_directory = fresh_directory("run_test", "cut_mismatch");
   options.checkpoint_every = 60;
   ASSERT_EQ(run_scene(parse_scene(text), text, options).status, RunStatus::Completed);
   const fs::path& dir = options.output_directory;
@@ -408,7 +400,7 @@ TEST(Run, CutCheckpointThatDoesNotFitItsSceneIsRefused) {
   m = with_scene([](nlohmann::json& j) { j.erase("cutting"); });
   EXPECT_NE(m.find("it stores cuts but its scene has no \"cutting\""), std::string::npos) << m;
 
-  const std::string bytes = read(dir / "checkpoint.bin");
+  const std::string bytes = read_file(dir / "checkpoint.bin");
   std::ofstream(dir / "short.bin", std::ios::binary) << bytes.substr(0, bytes.size() - 1000);
   m = refusal(dir / "short.bin");
   EXPECT_NE(m.find("short.bin is truncated: expected " + std::to_string(bytes.size())),
@@ -424,7 +416,7 @@ TEST(Run, CutCheckpointThatDoesNotFitItsSceneIsRefused) {
 
 TEST(Run, CheckpointsNeedTheSceneText) {
   RunOptions options;
-  options.output_directory = fresh_directory("no_text");
+  options.output_directory = fresh_directory("run_test", "no_text");
   options.checkpoint_every = 10;
   EXPECT_THROW(run_scene(default_scene(), options), RunError);
 }
@@ -442,7 +434,7 @@ TEST(Run, UnstableSceneStopsWithThePromisedMessageAndKeepsTheLastGoodState) {
   });
   const Scene scene = parse_scene(text);
   RunOptions options;
-  options.output_directory = fresh_directory("unstable");
+  options.output_directory = fresh_directory("run_test", "unstable");
   options.force = true;
   const RunSummary r = run_scene(scene, text, options);
   ASSERT_EQ(r.status, RunStatus::Diverged);
@@ -488,7 +480,7 @@ TEST(Run, UnstableCutSceneKeepsTheLastGoodStateWithItsCuts) {
     j["output"]["interval"] = 100;
   });
   RunOptions options;
-  options.output_directory = fresh_directory("unstable_cut");
+  options.output_directory = fresh_directory("run_test", "unstable_cut");
   options.force = true;
   const RunSummary r = run_scene(parse_scene(text), text, options);
   ASSERT_EQ(r.status, RunStatus::Diverged);
@@ -557,7 +549,7 @@ TEST(Run, NearestMaterialParticleSnapsProbes) {
 
 // The CLI end to end: exit codes and messages for success, a bad scene and a refusal.
 TEST(Cli, RunInfoAndErrors) {
-  const fs::path dir = fresh_directory("cli");
+  const fs::path dir = fresh_directory("run_test", "cli");
   fs::create_directories(dir);
   const std::string cli = SPHCUT_CLI;
   auto status = [](const std::string& cmd) {
@@ -567,20 +559,20 @@ TEST(Cli, RunInfoAndErrors) {
   EXPECT_EQ(status(cli + " run --steps 20 --out " + (dir / "out").string() + " 2>/dev/null"), 0);
   EXPECT_TRUE(fs::exists(dir / "out" / "summary.json"));
   EXPECT_EQ(status(cli + " info > " + (dir / "info.txt").string()), 0);
-  const std::string info = read(dir / "info.txt");
+  const std::string info = read_file(dir / "info.txt");
   EXPECT_NE(info.find("729 material, 1468 ghost, 2197 total"), std::string::npos) << info;
   EXPECT_NE(info.find("stable dt"), std::string::npos) << info;
 
   std::ofstream(dir / "bad.json") << R"({"material": {"poisson_ratio": 0.5}})";
   EXPECT_EQ(
       status(cli + " run " + (dir / "bad.json").string() + " 2> " + (dir / "err.txt").string()), 2);
-  EXPECT_NE(read(dir / "err.txt").find("material.poisson_ratio = 0.5"), std::string::npos);
+  EXPECT_NE(read_file(dir / "err.txt").find("material.poisson_ratio = 0.5"), std::string::npos);
 
   std::ofstream(dir / "fast.json") << R"({"time": {"dt": 1.0, "steps": 3}})";
   EXPECT_EQ(status(cli + " run " + (dir / "fast.json").string() + " --out " +
                    (dir / "fast").string() + " 2> " + (dir / "err2.txt").string()),
             2);
-  EXPECT_NE(read(dir / "err2.txt").find("largest stable explicit step"), std::string::npos);
+  EXPECT_NE(read_file(dir / "err2.txt").find("largest stable explicit step"), std::string::npos);
 }
 
 pid_t spawn(const std::vector<std::string>& args, const fs::path& out, const fs::path& err) {
@@ -610,7 +602,7 @@ int wait_status(pid_t pid) {
 Checkpoint expect_killed_run_resumes_bit_identically(const std::string& name,
                                                      const std::string& scene_text,
                                                      std::int64_t total, std::int64_t every) {
-  const fs::path dir = fresh_directory(name);
+  const fs::path dir = fresh_directory("run_test", name);
   fs::create_directories(dir);
   std::ofstream(dir / "scene.json") << scene_text;
   const std::string cli = SPHCUT_CLI;
@@ -649,11 +641,12 @@ Checkpoint expect_killed_run_resumes_bit_identically(const std::string& name,
   const int resumed_status = resumed > 0 ? wait_status(resumed) : -1;
   const int whole_status = wait_status(whole);
   EXPECT_TRUE(WIFEXITED(resumed_status) && WEXITSTATUS(resumed_status) == 0)
-      << read(dir / "resumed.err");
-  EXPECT_TRUE(WIFEXITED(whole_status) && WEXITSTATUS(whole_status) == 0) << read(dir / "whole.err");
-  EXPECT_NE(read(dir / "resumed.out").find("resumed at step " + std::to_string(at.state.step)),
+      << read_file(dir / "resumed.err");
+  EXPECT_TRUE(WIFEXITED(whole_status) && WEXITSTATUS(whole_status) == 0)
+      << read_file(dir / "whole.err");
+  EXPECT_NE(read_file(dir / "resumed.out").find("resumed at step " + std::to_string(at.state.step)),
             std::string::npos)
-      << read(dir / "resumed.out");
+      << read_file(dir / "resumed.out");
   expect_same_outputs(dir / "whole", dir / "killed");
   return at;
 }
@@ -688,7 +681,7 @@ TEST(Cli, KilledCutRunResumedMidCutIsBitIdentical) {
 // Exit codes and messages of checkpointing: SCENE with --resume, a corrupt checkpoint, a
 // target below the checkpoint, and a blow-up.
 TEST(Cli, ResumeErrorsAndBlowUpExitCodes) {
-  const fs::path dir = fresh_directory("cli_resume");
+  const fs::path dir = fresh_directory("run_test", "cli_resume");
   fs::create_directories(dir);
   const std::string cli = SPHCUT_CLI;
   auto status = [](const std::string& cmd) {
@@ -703,24 +696,25 @@ TEST(Cli, ResumeErrorsAndBlowUpExitCodes) {
   ASSERT_EQ(status(cli + " run " + scene + " --out " + out + " --checkpoint-every 10 > " +
                    (dir / "stdout.txt").string() + err),
             0);
-  EXPECT_NE(read(dir / "stdout.txt").find("checkpoint.bin"), std::string::npos);
+  EXPECT_NE(read_file(dir / "stdout.txt").find("checkpoint.bin"), std::string::npos);
   const fs::path checkpoint = dir / "out" / "checkpoint.bin";
   ASSERT_TRUE(fs::exists(checkpoint));
 
   EXPECT_EQ(status(cli + " run " + scene + " --resume " + checkpoint.string() + err), 108);
-  EXPECT_NE(read(dir / "err.txt").find("give no SCENE with it"), std::string::npos)
-      << read(dir / "err.txt");
+  EXPECT_NE(read_file(dir / "err.txt").find("give no SCENE with it"), std::string::npos)
+      << read_file(dir / "err.txt");
 
   EXPECT_EQ(status(cli + " run --resume " + checkpoint.string() + " --steps 5" + err), 2);
-  EXPECT_NE(read(dir / "err.txt").find("already at step 20"), std::string::npos)
-      << read(dir / "err.txt");
+  EXPECT_NE(read_file(dir / "err.txt").find("already at step 20"), std::string::npos)
+      << read_file(dir / "err.txt");
 
-  std::string bytes = read(checkpoint);
+  std::string bytes = read_file(checkpoint);
   bytes[bytes.size() / 2] = static_cast<char>(bytes[bytes.size() / 2] ^ 1);
   std::ofstream(dir / "corrupt.bin", std::ios::binary) << bytes;
   EXPECT_EQ(status(cli + " run --resume " + (dir / "corrupt.bin").string() + err), 4);
-  EXPECT_NE(read(dir / "err.txt").find("checksum mismatch: the file is corrupt"), std::string::npos)
-      << read(dir / "err.txt");
+  EXPECT_NE(read_file(dir / "err.txt").find("checksum mismatch: the file is corrupt"),
+            std::string::npos)
+      << read_file(dir / "err.txt");
 
   std::ofstream(dir / "unstable.json") << scene_text([](nlohmann::json& j) {
     j["body"]["particles"] = {6, 6, 6};
@@ -731,7 +725,7 @@ TEST(Cli, ResumeErrorsAndBlowUpExitCodes) {
   EXPECT_EQ(status(cli + " run " + (dir / "unstable.json").string() + " --force --out " +
                    (dir / "unstable").string() + " > /dev/null" + err),
             3);
-  const std::string stopped = read(dir / "err.txt");
+  const std::string stopped = read_file(dir / "err.txt");
   EXPECT_NE(stopped.find("sphcut: run stopped: energy growth at step "), std::string::npos)
       << stopped;
   EXPECT_NE(stopped.find("last_good_checkpoint.bin"), std::string::npos) << stopped;

@@ -22,6 +22,8 @@
 #include <utility>
 #include <vector>
 
+#include "test_support.hpp"
+
 namespace sphcut {
 namespace {
 
@@ -29,46 +31,10 @@ namespace fs = std::filesystem;
 
 constexpr MeshFormat all_formats[] = {MeshFormat::Obj, MeshFormat::Ply, MeshFormat::Vtp};
 
-// A fresh directory per test (named after it and the pid, so parallel ctest runs do not
-// collide), removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() / ("sphcut_" + std::string(info->test_suite_name()) + "_" +
-                                         info->name() + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-std::string read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-std::vector<std::string> entries(const fs::path& dir) {
-  std::vector<std::string> names;
-  for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename());
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
-std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (const char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
+using test_support::entries;
+using test_support::read_file;
+using test_support::shell_quote;
+using test_support::TempDir;
 
 // A closed latitude-longitude sphere (so indices run to several digits) with values of long
 // binary expansions, and a few vertices replaced by values that expose any loss: -0, a

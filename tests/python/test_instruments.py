@@ -82,15 +82,20 @@ def probe_loop(model, state, probe, clamps, dt, steps):
     return np.array(forces)
 
 
+def probe_scene():
+    """The block on a clamped bed with a ball probe pushed 0.06 into it over 2 time units."""
+    bed = {"half_space": {"point": [0, 0, 0.1], "normal": [0, 0, 1]}}
+    ball = {"name": "ball", "type": "probe",
+            "sphere": {"centre": [0.25, 0.25, 0.45], "radius": 0.09},
+            "path": [{"time": 0, "translate": [0, 0, 0]},
+                     {"time": 2, "translate": [0, 0, -0.06]}]}
+    return block(clamps=[{"name": "bed", "region": bed}], instruments=[ball])
+
+
 def test_probe_force_grows_with_depth_and_reproduces_the_run(tmp_path):
     """The probe of a scene pushed into the block, scripted here and run by sphcut.run:
     the same forces to the bit."""
-    d = block(clamps=[{"name": "bed", "region": {"half_space": {"point": [0, 0, 0.1],
-                                                                "normal": [0, 0, 1]}}}],
-              instruments=[{"name": "ball", "type": "probe",
-                            "sphere": {"centre": [0.25, 0.25, 0.45], "radius": 0.09},
-                            "path": [{"time": 0, "translate": [0, 0, 0]},
-                                     {"time": 2, "translate": [0, 0, -0.06]}]}])
+    d = probe_scene()
     scene = sphcut.Scene.from_dict(d)
     model = sphcut.Model(scene)
     state = sphcut.initial_state(model, scene)
@@ -110,6 +115,49 @@ def test_probe_force_grows_with_depth_and_reproduces_the_run(tmp_path):
     ran = np.array([[float(r["fx"]), float(r["fy"]), float(r["fz"])] for r in rows[1:]])
     assert np.array_equal(ran, forces)
     assert np.array_equal(summary.instruments[0].force, forces[-1])
+
+
+def test_scene_clamps_and_instruments_are_what_the_run_steps(tmp_path):
+    """A scene's clamps and instruments as Python sees them, built into a Clamp and a probe,
+    step exactly as sphcut.run does."""
+    scene = sphcut.Scene.from_dict(probe_scene())
+    assert [c.name for c in scene.clamps] == ["bed"]
+    region = scene.clamps[0].region["half_space"]
+    assert region["point"].tolist() == [0, 0, 0.1] and region["normal"].tolist() == [0, 0, 1]
+    assert scene.clamps[0].motion.displacement([1, 2, 3], 5).tolist() == [0, 0, 0]
+    (ball,) = scene.instruments
+    assert ball.name == "ball" and ball.kind == sphcut.InstrumentKind.PROBE
+    assert ball.shape.radius == 0.09 and ball.shape.a.tolist() == [0.25, 0.25, 0.45]
+    assert scene.cutting is None
+    model = sphcut.Model(scene)
+    state = sphcut.initial_state(model, scene)
+    bed = scene.clamps[0].clamp(model)
+    assert bed.particles.shape == (36,)
+    forces = probe_loop(model, state, ball.make(), [bed], scene.dt, 200)
+    sphcut.run(scene, str(tmp_path / "run"), threads=1)
+    with open(tmp_path / "run" / "instruments.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r["instrument"] == "ball"]
+    ran = np.array([[float(r["fx"]), float(r["fy"]), float(r["fz"])] for r in rows[1:]])
+    assert np.array_equal(ran, forces)
+
+
+def test_implicit_step_with_clamps_carries_the_weight():
+    """Clamps with an implicit integrator (their rows eliminated): backward Euler at 10x the
+    explicit example's dt settles the block on its bed, which then carries its weight."""
+    d = block(gravity=[0, 0, -0.05])
+    d["time"] = {"dt": 0.1, "steps": 400, "integrator": "backward_euler",
+                 "solver": {"tolerance": 1e-10}}
+    scene = sphcut.Scene.from_dict(d)
+    model = sphcut.Model(scene)
+    bed = sphcut.Clamp(model, "bed", sphcut.particles_in_half_space(model, [0, 0, 0.1], [0, 0, 1]))
+    state = sphcut.initial_state(model, scene)
+    work = sphcut.ClampWorkspace()
+    sphcut.step_with_clamps(model, [bed], state, scene.dt, scene.integrator, work, count=400)
+    weight = model.count(sphcut.ParticleKind.MATERIAL) * model.particle_mass * 0.05
+    # 40 time units: backward Euler's numerical damping (relaxation time T + dt) has removed
+    # the sway; 1 % as in the explicit case above.
+    assert sphcut.clamp_reaction(model, bed, state)[2] == pytest.approx(-weight, rel=0.01)
+    assert np.all(state.displacement[bed.particles] == 0)
 
 
 def test_grasper_lifts_what_it_closes_on():

@@ -4,22 +4,13 @@
 # Viewer.MouseDragsTheBladeThroughTheBody (viewer_test.cpp).
 # Usage: drag_blade.sh SPHCUT SCENE OUT_DIR
 set -euo pipefail
+# shellcheck source=viewer_window.sh
+source "$(dirname "$0")/viewer_window.sh"
 cli="$1" scene="$2" out="$3"
 "${cli}" view "${scene}" --width 800 --height 600 --record "${out}/drag.replay.json" \
   --screenshot "${out}/drag.png" >"${out}/view.log" 2>&1 &
 pid=$!
-window=""
-for _ in $(seq 100); do  # up to 10 s for the window to appear
-  window=$(xdotool search --name '^sphcut$' 2>/dev/null | head -1 || true)
-  [[ -n "${window}" ]] && break
-  sleep 0.1
-done
-if [[ -z "${window}" ]]; then
-  kill "${pid}" 2>/dev/null || true
-  echo "drag_blade: no viewer window" >&2
-  cat "${out}/view.log" >&2
-  exit 1
-fi
+window=$(wait_for_window drag_blade "${pid}" "${out}/view.log")
 sleep 1
 # The blade waits below the body's front; drag it right, then up through the body.
 xdotool mousemove --window "${window}" 380 520 mousedown 3
@@ -32,17 +23,4 @@ xdotool mousemove --window "${window}" 600 300 mousedown 1 mousemove --window "$
 sleep 0.5
 xdotool windowfocus --sync "${window}" 2>/dev/null || true
 xdotool key Escape
-# Esc goes to the focused window (XTEST); should it not arrive, SIGTERM, on which the viewer
-# closes as on Esc (writing its replay and screenshot).
-for _ in $(seq 30); do
-  kill -0 "${pid}" 2>/dev/null || break
-  sleep 0.1
-done
-if kill -0 "${pid}" 2>/dev/null; then
-  echo "drag_blade: Esc did not close the viewer; SIGTERM"
-  kill -TERM "${pid}" 2>/dev/null || true
-else
-  echo "drag_blade: Esc closed the viewer"
-fi
-wait "${pid}"
-cat "${out}/view.log"
+wait_for_exit drag_blade "${pid}" "${out}/view.log" 30

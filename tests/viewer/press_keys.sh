@@ -5,23 +5,14 @@
 # Viewer.KeysStepScreenshotRecordAndQuit (viewer_test.cpp).
 # Usage: press_keys.sh SPHCUT SCENE OUT_DIR
 set -euo pipefail
+# shellcheck source=viewer_window.sh
+source "$(dirname "$0")/viewer_window.sh"
 cli="$1" scene="$2" out="$3"
 cd "${out}"  # P writes screenshot_NNN.png into the working directory
 "${cli}" view "${scene}" --paused --width 640 --height 480 --record "${out}/keys.replay.json" \
   --movie-dir "${out}/movie" >"${out}/view.log" 2>&1 &
 pid=$!
-window=""
-for _ in $(seq 100); do  # up to 10 s for the window to appear
-  window=$(xdotool search --name '^sphcut$' 2>/dev/null | head -1 || true)
-  [[ -n "${window}" ]] && break
-  sleep 0.1
-done
-if [[ -z "${window}" ]]; then
-  kill "${pid}" 2>/dev/null || true
-  echo "press_keys: no viewer window" >&2
-  cat "${out}/view.log" >&2
-  exit 1
-fi
+window=$(wait_for_window press_keys "${pid}" "${out}/view.log")
 sleep 1
 # The pointer over the scene, away from the panel (which would take the keys).
 xdotool mousemove --window "${window}" 500 400
@@ -38,15 +29,4 @@ xdotool key F2; sleep 0.5
 cp "${out}/keys.replay.json" "${out}/f2.replay.json" 2>/dev/null || true  # exit rewrites it
 xdotool key space; sleep 1
 xdotool key Escape
-for _ in $(seq 50); do
-  kill -0 "${pid}" 2>/dev/null || break
-  sleep 0.1
-done
-if kill -0 "${pid}" 2>/dev/null; then
-  echo "press_keys: Esc did not close the viewer; SIGTERM"
-  kill -TERM "${pid}" 2>/dev/null || true
-else
-  echo "press_keys: Esc closed the viewer"
-fi
-wait "${pid}"
-cat "${out}/view.log"
+wait_for_exit press_keys "${pid}" "${out}/view.log" 50
