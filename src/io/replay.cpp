@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "json_fields.hpp"
 #include "sphcut/io/atomic_file.hpp"
 
 namespace sphcut {
@@ -16,73 +17,7 @@ namespace {
 
 using nlohmann::json;
 
-std::string indexed(const std::string& path, std::size_t i) {
-  return path + "[" + std::to_string(i) + "]";
-}
-
-std::string show(const json& value) {
-  std::string s = value.dump();
-  if (s.size() > 80) s = s.substr(0, 77) + "...";
-  return s;
-}
-
-[[noreturn]] void fail(const std::string& message) { throw ReplayError("replay: " + message); }
-
-[[noreturn]] void fail(const std::string& path, const json& value, const std::string& what) {
-  fail((path.empty() ? "top level" : path) + " = " + show(value) + ": " + what);
-}
-
-// Checks that an object has only the allowed keys, naming the first other one.
-void check_keys(const json& v, const std::string& path,
-                std::initializer_list<const char*> allowed) {
-  if (!v.is_object()) fail(path, v, "expected an object");
-  for (const auto& item : v.items()) {
-    bool known = false;
-    for (const char* a : allowed) known = known || item.key() == a;
-    if (known) continue;
-    std::string list;
-    for (const char* a : allowed) list += (list.empty() ? "\"" : ", \"") + std::string(a) + "\"";
-    fail("unknown key \"" + item.key() + "\" " + (path.empty() ? "at top level" : "in " + path) +
-         " (allowed: " + list + ")");
-  }
-}
-
-const json& require(const json& v, const std::string& path, const char* key) {
-  const auto it = v.find(key);
-  if (it == v.end())
-    fail((path.empty() ? "top level" : path) + ": missing required key \"" + key + "\"");
-  return *it;
-}
-
-std::string join(const std::string& path, const char* key) {
-  return path.empty() ? std::string(key) : path + "." + key;
-}
-
-Real number(const json& v, const std::string& path) {
-  if (!v.is_number()) fail(path, v, "expected a number");
-  const auto x = v.get<Real>();
-  if (!std::isfinite(x)) fail(path, v, "must be finite");
-  return x;
-}
-
-std::int64_t integer(const json& v, const std::string& path) {
-  if (v.is_number_unsigned()) {
-    if (v.get<std::uint64_t>() >
-        static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
-      fail(path, v, "out of range");
-    return static_cast<std::int64_t>(v.get<std::uint64_t>());
-  }
-  if (v.is_number_integer()) return v.get<std::int64_t>();
-  fail(path, v, "expected an integer");
-}
-
-Vec3 vec3(const json& v, const std::string& path) {
-  if (!v.is_array() || v.size() != 3) fail(path, v, "expected an array of 3 numbers");
-  Vec3 r;
-  for (std::size_t i = 0; i < 3; ++i)
-    r[static_cast<Eigen::Index>(i)] = number(v[i], indexed(path, i));
-  return r;
-}
+using namespace json_fields;  // NOLINT: the field readers are this file's vocabulary
 
 json vec3_json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 
@@ -263,16 +198,10 @@ bool is_replay_text(std::string_view json_text) {
   return it != root.end() && *it == "sphcut-replay";
 }
 
-Replay parse_replay(std::string_view json_text) {
-  json root;
-  try {
-    root = json::parse(json_text.begin(), json_text.end());
-  } catch (const json::exception& e) {
-    std::string what = e.what();
-    if (const auto close = what.find("] "); what.rfind("[json.", 0) == 0 && close != what.npos)
-      what = what.substr(close + 2);
-    fail("malformed JSON: " + what);
-  }
+namespace {
+
+Replay replay_of(std::string_view json_text) {
+  const json root = json_fields::parse(json_text);
   check_keys(root, "", {"format", "version", "scene", "scalpel", "steps", "events"});
   const json& format = require(root, "", "format");
   if (format != "sphcut-replay") fail("format", format, "expected \"sphcut-replay\"");
@@ -312,6 +241,16 @@ Replay parse_replay(std::string_view json_text) {
     r.events.push_back(e);
   }
   return r;
+}
+
+}  // namespace
+
+Replay parse_replay(std::string_view json_text) {
+  try {
+    return replay_of(json_text);
+  } catch (const FieldError& e) {
+    throw ReplayError(std::string("replay: ") + e.what());
+  }
 }
 
 Replay load_replay(const std::filesystem::path& file) {

@@ -14,6 +14,7 @@
 #include <string_view>
 #include <utility>
 
+#include "json_fields.hpp"
 #include "sphcut/io/default_scene.hpp"
 #include "sphcut/shape/mesh_body.hpp"
 
@@ -22,138 +23,7 @@ namespace {
 
 using nlohmann::json;
 
-std::string join(const std::string& path, std::string_view key) {
-  return path.empty() ? std::string(key) : path + "." + std::string(key);
-}
-
-std::string indexed(const std::string& path, std::size_t i) {
-  return path + "[" + std::to_string(i) + "]";
-}
-
-std::string where(const std::string& path) { return path.empty() ? "top level" : path; }
-
-// The offending value as JSON, shortened so that a whole misplaced object stays readable.
-std::string show(const json& value) {
-  std::string s = value.dump();
-  if (s.size() > 80) s = s.substr(0, 77) + "...";
-  return s;
-}
-
-// Shortest round-trip form ("9.2", not 9.1999999999999993), whole numbers without ".0".
-std::string show(Real value) {
-  if (std::trunc(value) == value && std::abs(value) < 1e15)
-    return std::to_string(static_cast<std::int64_t>(value));
-  return json(value).dump();
-}
-
-[[noreturn]] void fail(const std::string& message) { throw SceneError("scene: " + message); }
-
-[[noreturn]] void fail(const std::string& path, const json& value, const std::string& what) {
-  fail(where(path) + " = " + show(value) + ": " + what);
-}
-
-// An object whose keys have been checked against the ones the format allows.
-class Object {
- public:
-  Object(const json& value, std::string path, std::initializer_list<std::string_view> allowed)
-      : value_(value), path_(std::move(path)) {
-    if (!value.is_object()) fail(path_, value, "expected an object");
-    for (const auto& item : value.items()) {
-      bool known = false;
-      for (std::string_view a : allowed) known = known || item.key() == a;
-      if (known) continue;
-      std::string list;
-      for (std::string_view a : allowed)
-        list += (list.empty() ? "\"" : ", \"") + std::string(a) + "\"";
-      fail("unknown key \"" + item.key() + "\" " +
-           (path_.empty() ? "at top level" : "in " + path_) + " (allowed: " + list + ")");
-    }
-  }
-
-  const json* find(std::string_view key) const {
-    const auto it = value_.find(key);
-    return it == value_.end() ? nullptr : &*it;
-  }
-
-  const json& require(std::string_view key) const {
-    if (const json* v = find(key)) return *v;
-    fail(where(path_) + ": missing required key \"" + std::string(key) + "\"");
-  }
-
-  std::string path(std::string_view key) const { return join(path_, key); }
-
- private:
-  const json& value_;
-  std::string path_;
-};
-
-Real number(const json& v, const std::string& path) {
-  if (!v.is_number()) fail(path, v, "expected a number");
-  const auto x = v.get<Real>();
-  if (!std::isfinite(x)) fail(path, v, "must be finite");
-  return x;
-}
-
-// Integers may be written as 9 or 9.0, never 9.5.
-std::int64_t integer(const json& v, const std::string& path) {
-  if (v.is_number_unsigned()) {
-    if (v.get<std::uint64_t>() >
-        static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
-      fail(path, v, "out of range");
-    return static_cast<std::int64_t>(v.get<std::uint64_t>());
-  }
-  if (v.is_number_integer()) return v.get<std::int64_t>();
-  if (v.is_number_float()) {
-    const auto x = v.get<double>();
-    if (!std::isfinite(x) || std::trunc(x) != x) fail(path, v, "expected an integer");
-    if (std::abs(x) >= 9.2e18) fail(path, v, "out of range");
-    return static_cast<std::int64_t>(x);
-  }
-  fail(path, v, "expected an integer");
-}
-
-std::string string(const json& v, const std::string& path) {
-  if (!v.is_string()) fail(path, v, "expected a string");
-  return v.get<std::string>();
-}
-
-const json& array(const json& v, const std::string& path, std::size_t size, const char* what) {
-  if (!v.is_array() || v.size() != size) fail(path, v, std::string("expected ") + what);
-  return v;
-}
-
-Vec3 vec3(const json& v, const std::string& path) {
-  array(v, path, 3, "an array of 3 numbers");
-  Vec3 r;
-  for (std::size_t i = 0; i < 3; ++i)
-    r[static_cast<Eigen::Index>(i)] = number(v[i], indexed(path, i));
-  return r;
-}
-
-Mat3 mat3_rows(const json& v, const std::string& path) {
-  array(v, path, 3, "a 3x3 array of rows");
-  Mat3 m;
-  for (std::size_t r = 0; r < 3; ++r) {
-    const std::string row = indexed(path, r);
-    array(v[r], row, 3, "a row of 3 numbers");
-    for (std::size_t c = 0; c < 3; ++c)
-      m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) =
-          number(v[r][c], indexed(row, c));
-  }
-  return m;
-}
-
-template <class E>
-E choice(const json& v, const std::string& path,
-         std::initializer_list<std::pair<std::string_view, E>> options) {
-  if (v.is_string())
-    for (const auto& [name, e] : options)
-      if (v.get<std::string>() == name) return e;
-  std::string list;
-  for (const auto& option : options)
-    list += (list.empty() ? "\"" : ", \"") + std::string(option.first) + "\"";
-  fail(path, v, "expected one of " + list);
-}
+using namespace json_fields;  // NOLINT: the field readers are this file's vocabulary
 
 // A constant [dx, dy, dz] or an affine field {"gradient": rows, "offset": [..]}.
 AffineField displacement(const json& v, const std::string& path) {
@@ -826,88 +696,9 @@ void check_cutting(const Scene& s, const json& root) {
   }
 }
 
-// Duplicate keys are legal JSON and nlohmann keeps the last one; a scene would then
-// silently lose a setting, so we find them while parsing.
-constexpr int max_scene_depth = 32;
 
-class DuplicateKeyFinder {
- public:
-  bool operator()(int depth, json::parse_event_t event, json& parsed) {
-    using E = json::parse_event_t;
-    // Printing or copying a value recurses once per level: a file nested thousands of
-    // levels deep overflowed the stack in an error message (found by fuzzing). No scene
-    // needs more than a few levels; deeper values are dropped and the scene refused.
-    if (depth > max_scene_depth) {
-      if (first_.empty())
-        first_ = "nesting deeper than " + std::to_string(max_scene_depth) + " levels";
-      return false;
-    }
-    switch (event) {
-      case E::object_start:
-      case E::array_start:
-        stack_.push_back({event == E::array_start, child_path(), 0, {}, {}});
-        break;
-      case E::key: {
-        Frame& top = stack_.back();
-        top.key = parsed.get<std::string>();
-        if (!top.keys.insert(top.key).second && first_.empty())
-          first_ = "duplicate key \"" + top.key + "\" " +
-                   (top.path.empty() ? std::string("at top level") : "in " + top.path);
-        break;
-      }
-      case E::object_end:
-      case E::array_end:
-        stack_.pop_back();
-        if (!stack_.empty() && stack_.back().array) ++stack_.back().count;
-        break;
-      case E::value:
-        if (!stack_.empty() && stack_.back().array) ++stack_.back().count;
-        break;
-    }
-    return true;
-  }
-  const std::string& first() const { return first_; }
-
- private:
-  struct Frame {
-    bool array;
-    std::string path;
-    std::size_t count;  // finished elements, when an array
-    std::string key;    // last key read, when an object
-    std::set<std::string> keys;
-  };
-  std::string child_path() const {
-    if (stack_.empty()) return "";
-    const Frame& top = stack_.back();
-    return top.array ? indexed(top.path, top.count) : join(top.path, top.key);
-  }
-  std::vector<Frame> stack_;
-  std::string first_;
-};
-
-json parse_json(std::string_view text) {
-  DuplicateKeyFinder finder;
-  json root;
-  try {
-    root = json::parse(text.begin(), text.end(), std::ref(finder));
-  } catch (const json::exception& e) {
-    // parse_error, or out_of_range for a number overflow. Drop nlohmann's
-    // "[json.exception.parse_error.101] " tag; keep its position text.
-    std::string what = e.what();
-    if (const auto close = what.find("] "); what.rfind("[json.", 0) == 0 && close != what.npos)
-      what = what.substr(close + 2);
-    fail("malformed JSON: " + what);
-  }
-  if (!finder.first().empty()) fail(finder.first());
-  return root;
-}
-
-}  // namespace
-
-Scene parse_scene(std::string_view json_text) { return parse_scene(json_text, "."); }
-
-Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_directory) {
-  const json root = parse_json(json_text);
+Scene scene_of(std::string_view json_text, const std::filesystem::path& base_directory) {
+  const json root = json_fields::parse(json_text);
   const Object o(root, "",
                  {"name", "description", "material", "body", "kernel", "operator",
                   "stress_free_rule", "boundaries", "gravity", "initial", "time", "output",
@@ -984,6 +775,18 @@ Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_
   check_against_body(s, root, counts_path);
   if (s.cutting) check_cutting(s, root);
   return s;
+}
+
+}  // namespace
+
+Scene parse_scene(std::string_view json_text) { return parse_scene(json_text, "."); }
+
+Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_directory) {
+  try {
+    return scene_of(json_text, base_directory);
+  } catch (const FieldError& e) {
+    throw SceneError(std::string("scene: ") + e.what());
+  }
 }
 
 Scene load_scene(const std::filesystem::path& path) {
