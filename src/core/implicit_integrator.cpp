@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "sphcut/core/clamp.hpp"
+#include "sphcut/core/implicit_nonlinear.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/parallel.hpp"
 #include "sphcut/core/state.hpp"
@@ -134,6 +135,10 @@ void implicit_step(const Model& model, const Held& held, State& state, Real dt,
                    const IntegratorSettings& settings) {
   if (!is_implicit(settings.kind))
     throw std::invalid_argument("implicit_step: not an implicit integrator");
+  if (model.spec.material.model != MaterialModel::Linear) {  // docs/nonlinear.md
+    implicit_nonlinear_step(model, held.clamps, held.workspace, state, dt, settings);
+    return;
+  }
   if (!state.acceleration_valid) {
     prescribe(model, held, state.time, state);
     evaluate_acceleration(model, state.displacement, state.velocity, state.work,

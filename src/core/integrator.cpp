@@ -123,11 +123,6 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
 
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
   if (is_implicit(settings.kind)) {
-    if (model.spec.material.model != MaterialModel::Linear)
-      throw std::invalid_argument(
-          "time.integrator: the implicit integrators need material.model \"linear\" for now "
-          "(the nonlinear models have no linearisation yet; use \"beeman\" or "
-          "\"euler_cromer\")");
     implicit_step(model, state, dt, settings);
     return;
   }

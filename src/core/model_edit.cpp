@@ -48,9 +48,9 @@ std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centr
 
 void recompile(Model& model, const std::vector<Index>& rows, EditResult& result) {
   splice_rows(model.op, compile_operator_rows(model, rows), model.kind);
-  // The nonlinear models' energy cells: recompiled whole (docs/nonlinear.md).
+  // The nonlinear models' energy cells: those of the recompiled rows (docs/nonlinear.md).
   if (model.spec.material.model != MaterialModel::Linear)
-    model.deformation = compile_deformation_stencil(model);
+    model.deformation = recompile_deformation_cells(model, model.deformation, rows);
   result.rows_recompiled += static_cast<Index>(rows.size());
 }
 

@@ -5,6 +5,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "energy_cell_rules.hpp"
 #include "sphcut/core/ghost_rules.hpp"
 #include "sphcut/core/kernel.hpp"
 #include "sphcut/core/model.hpp"
@@ -81,48 +82,6 @@ class OffsetAccumulator {
   std::vector<std::uint8_t> used_;
 };
 
-// The odd image of a ghost beyond fixed faces: reflected across each of them in turn,
-// w_g = 2 d(p) - w_image with p the foot point on the face, so that the face holds the
-// prescribed displacement and every affine field meeting it is reproduced. Unlike Eq.
-// 2.23 the rule does not involve the consulting particle, which keeps the clamp a
-// condition on the ghosts alone. Empty when the ghost lies beyond a stress-free face
-// too (then it is left out, like the stress-free ghosts).
-struct OddImage {
-  Index particle;
-  Real sign;
-  Vec3 constant;
-};
-std::optional<OddImage> odd_image(const Model& model, Index ghost) {
-  const Lattice& lat = model.lattice;
-  Int3 g = lat.coord_of(ghost);
-  Real sign = 1;
-  Vec3 constant = Vec3::Zero();
-  for (int axis = 0; axis < 3; ++axis) {
-    const Index n = lat.body.counts[axis];
-    if (g[axis] >= 0 && g[axis] < n) continue;
-    const int face = g[axis] < 0 ? 2 * axis : 2 * axis + 1;
-    const FaceCondition& condition = model.spec.boundaries.faces[face];
-    if (condition.type != FaceType::Fixed) return std::nullopt;
-    Int3 image = g;
-    image[axis] = g[axis] < 0 ? -1 - g[axis] : 2 * n - 1 - g[axis];
-    const Vec3 foot = 0.5 * (lat.position_of(g) + lat.position_of(image));
-    constant += sign * 2.0 * condition.displacement.at(foot);
-    sign = -sign;
-    g = image;
-  }
-  // A body too thin for the image, or an image cut out of the body (converted).
-  if (!lat.is_material(g) || !has_state(model.kind[lat.index_of(g)])) return std::nullopt;
-  return OddImage{lat.index_of(g), sign, constant};
-}
-
-// Whether a cut lies between c and m (their pair is severed). An odd image is never
-// farther from c than its ghost, so it is among c's pairs when it is not c itself.
-bool severed_from(const Model& model, Index c, Index m) {
-  for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e)
-    if (model.pairs.neighbor[e] == m) return model.pairs.severed[e] != 0;
-  return false;
-}
-
 }  // namespace
 
 Index variational_reach(const Model& model) {
@@ -180,16 +139,6 @@ struct CellWorkspace {
     return involved.size() - 1;
   }
 };
-
-// The corrected gradient weights: g = A^T k with sum r g^T = I on the spanned directions.
-// A stencil that spans fewer than 3 dimensions (a sliver or a lone particle left by cuts)
-// measures gradients only along what it spans: the pseudo-inverse keeps the energy
-// positive semi-definite there and zero in the directions it cannot see.
-Mat3 gradient_correction(const Mat3& moment) {
-  const Eigen::FullPivLU<Mat3> lu(moment);
-  if (lu.rank() == 3) return lu.inverse().transpose();
-  return Eigen::CompleteOrthogonalDecomposition<Mat3>(moment).pseudoInverse().transpose();
-}
 
 // Adds the Hessian of cell c's energy, E_c = V psi(G_c) + hourglass terms, to the rows it
 // involves: sink.block(row_particle, column_particle, K) and sink.constant(row_particle, c).

@@ -964,11 +964,6 @@ Scene parse_scene(std::string_view json_text, const std::filesystem::path& base_
     fail("time.integrator", root.at("time").at("integrator"),
          "instruments and cutting.penetration need an explicit integrator (\"beeman\" or "
          "\"euler_cromer\") for now");
-  // The nonlinear material models have no linearisation for the implicit solve yet.
-  if (m.material.model != MaterialModel::Linear && is_implicit(s.integrator.kind))
-    fail("time.integrator", root.at("time").at("integrator"),
-         std::string("material.model \"") + material_model_name(m.material.model) +
-             "\" needs an explicit integrator (\"beeman\" or \"euler_cromer\") for now");
 
   // Physical ranges are the core's to judge; its field names match our key paths except
   // for the kernel ratio, which the scene nests under "kernel", and the particle counts,

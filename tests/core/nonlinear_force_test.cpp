@@ -226,18 +226,5 @@ TEST(NonlinearForce, NeedsTheVariationalOperator) {
   }
 }
 
-TEST(NonlinearForce, ImplicitIntegratorsAreRefused) {
-  const Model m = build_model(free_box(MaterialModel::NeoHookean));
-  State s = make_state(m);
-  IntegratorSettings settings;
-  settings.kind = IntegratorKind::BackwardEuler;
-  try {
-    step(m, s, 0.01, settings);
-    FAIL() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("time.integrator"), std::string::npos) << e.what();
-  }
-}
-
 }  // namespace
 }  // namespace sphcut

@@ -1020,6 +1020,11 @@ TEST(SceneParse, MaterialModel) {
   EXPECT_EQ(parse_patched(R"({"operator": "variational", "material": {"model": "neo_hookean"}})")
                 .model.material.model,
             MaterialModel::NeoHookean);
+  // With the implicit integrators too (docs/nonlinear.md "Implicit integration").
+  EXPECT_EQ(parse_patched(R"({"operator": "variational", "material": {"model": "neo_hookean"},
+                              "time": {"integrator": "newmark"}})")
+                .integrator.kind,
+            IntegratorKind::Newmark);
 }
 
 TEST(SceneReject, MaterialModel) {
@@ -1028,9 +1033,6 @@ TEST(SceneReject, MaterialModel) {
                {"material.model = \"hyper\"", "\"linear\", \"corotational\", \"neo_hookean\""}));
   EXPECT_TRUE(rejected(R"({"operator": "corrected", "material": {"model": "corotational"}})",
                        {"material.model = \"corotational\"", "operator \"variational\""}));
-  EXPECT_TRUE(rejected(R"({"operator": "variational", "material": {"model": "neo_hookean"},
-                           "time": {"integrator": "newmark"}})",
-                       {"time.integrator", "material.model \"neo_hookean\""}));
 }
 
 }  // namespace

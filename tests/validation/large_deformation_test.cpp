@@ -250,6 +250,26 @@ TEST(Cantilever, LinearModelOvershootsTheElastica) {
   EXPECT_GT(lin.measured, 1.05 * co.measured);
 }
 
+// The bar of the uniaxial stretch: 20 x 4 x 4, both ends fixed, stretched by 1e-4.
+ModelSpec stretched_bar(MaterialModel model) {
+  ModelSpec s = bar(model, 1);
+  s.body.counts = {20, 4, 4};
+  FaceCondition& pulled = s.boundaries.faces[static_cast<int>(Face::PlusX)];
+  pulled.type = FaceType::Fixed;
+  pulled.displacement.offset = Vec3(1e-4 * s.body.extent().x(), 0, 0);
+  return s;
+}
+
+// Lateral contraction: the summed y displacement of the +y half of the middle section.
+Real lateral(const Model& m, const std::vector<Vec3>& d) {
+  Real sum = 0;
+  for (Index p : m.op.rows) {
+    const Int3 c = m.lattice.coord_of(p);
+    if (c[0] == m.spec.body.counts[0] / 2 && c[1] >= m.spec.body.counts[1] / 2) sum += d[p].y();
+  }
+  return sum;
+}
+
 // Small strains (issue 11): the nonlinear models within 1 % of the linear one on a gravity
 // sag (tip deflection 3.4e-3 of the length) and a uniaxial stretch by 1e-4.
 TEST(SmallStrainLimit, GravitySagMatchesTheLinearModel) {
@@ -270,27 +290,13 @@ TEST(SmallStrainLimit, GravitySagMatchesTheLinearModel) {
 
 TEST(SmallStrainLimit, UniaxialStretchMatchesTheLinearModel) {
   for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
-    ModelSpec s = bar(model, 1);
-    s.body.counts = {20, 4, 4};
-    FaceCondition& pulled = s.boundaries.faces[static_cast<int>(Face::PlusX)];
-    pulled.type = FaceType::Fixed;
-    pulled.displacement.offset = Vec3(1e-4 * s.body.extent().x(), 0, 0);
+    ModelSpec s = stretched_bar(model);
     ModelSpec l = s;
     l.material.model = MaterialModel::Linear;
     const Model m = build_model(s), linear = build_model(l);
     const std::vector<Vec3> none(m.particle_count(), Vec3::Zero());
     const StaticSolve nl = solve_static(m, linear, none), lin = solve_static(linear, linear, none);
     ASSERT_TRUE(nl.converged && lin.converged);
-    // Lateral contraction: the mean y displacement of the +y half of the middle section.
-    auto lateral = [](const Model& mm, const std::vector<Vec3>& d) {
-      Real sum = 0;
-      for (Index p : mm.op.rows) {
-        const Int3 c = mm.lattice.coord_of(p);
-        if (c[0] == mm.spec.body.counts[0] / 2 && c[1] >= mm.spec.body.counts[1] / 2)
-          sum += d[p].y();
-      }
-      return sum;
-    };
     const Real axial = end_mean(m, nl.d, 0), axial_linear = end_mean(linear, lin.d, 0);
     const Real side = lateral(m, nl.d), side_linear = lateral(linear, lin.d);
     std::printf("%s: end %.6e (linear %.6e), lateral %.6e (linear %.6e)\n",
@@ -305,10 +311,11 @@ TEST(SmallStrainLimit, UniaxialStretchMatchesTheLinearModel) {
 // its middle; the free half falls under gravity spinning about y at omega, undamped,
 // explicit Beeman, for half a turn. Energy: kinetic + elastic + gravity of the whole body.
 struct FreedPiece {
-  Real turned;        // angle of the piece at the end, radians
-  Real largest_gain;  // max over the run of E(t) - E(0), over the largest kinetic energy
-  Real largest_loss;  // max over the run of E(0) - E(t), likewise
-  Real piece_strain;  // largest |sigma_i(F) - 1| over the piece's cells at the end
+  Real turned;            // angle of the piece at the end, radians
+  Real largest_gain;      // max over the run of E(t) - E(0), over the largest kinetic energy
+  Real largest_loss;      // max over the run of E(0) - E(t), likewise
+  Real piece_strain;      // largest |sigma_i(F) - 1| over the piece's cells at the end
+  bool converged = true;  // every implicit solve
 };
 
 Real kinetic_energy(const Model& m, const State& s) {
@@ -326,7 +333,8 @@ Real elastic_energy(const Model& m, const std::vector<Vec3>& d) {
   return e;
 }
 
-FreedPiece freed_piece(MaterialModel model) {
+FreedPiece freed_piece(MaterialModel model, IntegratorKind kind = IntegratorKind::Beeman,
+                       Real dt_factor = 0.25) {
   ModelSpec spec;
   spec.body.counts = {8, 3, 3};
   spec.body.spacing = 0.5;
@@ -353,13 +361,15 @@ FreedPiece freed_piece(MaterialModel model) {
   FreedPiece r{};
   const Real e0 = energy(s);
   Real largest_kinetic = kinetic_energy(m, s), gain = 0, loss = 0;
-  const Real dt = 0.25 * estimate_stability(m).dt_beeman;
+  const Real dt = dt_factor * estimate_stability(m).dt_beeman;
   const Real duration = 3.14159265358979323846 / omega;  // half a turn
   IntegratorSettings settings;
+  settings.kind = kind;
   settings.startup = StartupKind::Extrapolated;
   const int steps = static_cast<int>(duration / dt);
   for (int i = 0; i < steps; ++i) {
     step(m, s, dt, settings);
+    r.converged = r.converged && s.solve.converged;
     const Real e = energy(s);
     gain = std::max(gain, e - e0);
     loss = std::max(loss, e0 - e);
@@ -413,6 +423,144 @@ TEST(FreedPiece, LinearModelStrainsATurningPiece) {
   std::printf("linear: turned %.3f rad, energy gain %.2e, loss %.2e, piece strain %.2e\n", r.turned,
               r.largest_gain, r.largest_loss, r.piece_strain);
   EXPECT_GT(r.piece_strain, 0.2);
+}
+
+// --- The implicit integrators with the nonlinear models (docs/nonlinear.md) ---
+
+// Runs an implicit scheme from rest to its steady state: T = 0, so only the scheme's own
+// damping settles it (backward Euler: per step by 1 / sqrt(1 + (omega dt)^2) at least 0.7
+// for omega dt >= 1, so 80 steps leave 1e-12 of the start).
+std::vector<Vec3> settle(const Model& m, Real dt, bool& converged) {
+  State s = make_state(m);
+  IntegratorSettings settings;
+  settings.kind = IntegratorKind::BackwardEuler;
+  settings.solver.preconditioner = PreconditionerKind::Cholesky;
+  converged = true;
+  for (int i = 0; i < 80; ++i) {
+    step(m, s, dt, settings);
+    converged = converged && s.solve.converged;
+  }
+  return s.displacement;
+}
+
+// The implicit steady state is the explicit force's equilibrium (solve_static on the same
+// model's forces): gravity sag of the bar (dt = 200: omega_1 dt ~ 1 for its first bending
+// mode, omega_1 ~ 5e-3; 1e5 times the explicit limit). Required 1 % (the brief); measured
+// in docs/nonlinear.md.
+TEST(ImplicitNonlinear, GravitySagEqualsTheExplicitEquilibrium) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
+    ModelSpec s = bar(model, 1);
+    s.gravity = Vec3(0, 0, -1e-6);
+    ModelSpec l = s;
+    l.material.model = MaterialModel::Linear;
+    const Model m = build_model(s), linear = build_model(l);
+    const std::vector<Vec3> none(m.particle_count(), Vec3::Zero());
+    const StaticSolve explicit_static = solve_static(m, linear, none);
+    ASSERT_TRUE(explicit_static.converged);
+    bool converged = false;
+    const std::vector<Vec3> d = settle(m, 200.0, converged);
+    EXPECT_TRUE(converged);
+    const Real tip = end_mean(m, d, 2), tip_static = end_mean(m, explicit_static.d, 2);
+    std::printf("%s: implicit sag %.8e, explicit equilibrium %.8e (relative %.1e)\n",
+                material_model_name(model), tip, tip_static, tip / tip_static - 1);
+    EXPECT_NEAR(tip, tip_static, 0.01 * std::abs(tip_static));
+  }
+}
+
+// The same for the uniaxial stretch (stretched_bar; dt = 3:
+// omega dt ~ 1 for the axial mode, omega = pi c / L ~ 0.36).
+TEST(ImplicitNonlinear, UniaxialStretchEqualsTheExplicitEquilibrium) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
+    ModelSpec s = stretched_bar(model);
+    ModelSpec l = s;
+    l.material.model = MaterialModel::Linear;
+    const Model m = build_model(s), linear = build_model(l);
+    const std::vector<Vec3> none(m.particle_count(), Vec3::Zero());
+    const StaticSolve explicit_static = solve_static(m, linear, none);
+    ASSERT_TRUE(explicit_static.converged);
+    bool converged = false;
+    const std::vector<Vec3> d = settle(m, 3.0, converged);
+    EXPECT_TRUE(converged);
+    const Real axial = end_mean(m, d, 0), axial_static = end_mean(m, explicit_static.d, 0);
+    const Real side = lateral(m, d), side_static = lateral(m, explicit_static.d);
+    std::printf("%s: implicit end %.8e (explicit %.8e), lateral %.8e (explicit %.8e)\n",
+                material_model_name(model), axial, axial_static, side, side_static);
+    EXPECT_NEAR(axial, axial_static, 0.01 * std::abs(axial_static));
+    EXPECT_NEAR(side, side_static, 0.01 * std::abs(side_static));
+  }
+}
+
+// The freed piece of FreedPiece.FallsAndTurnsWithoutGainingEnergy under the implicit
+// schemes at dt = 10 dt_max, 40 times the explicit run's step: stable, no energy gain
+// (tolerance 1e-3 of the largest kinetic energy, as the explicit test), the piece still
+// turns (backward Euler's damping slows it; tolerance 0.3 rad) and is not strained.
+TEST(ImplicitNonlinear, FreedPieceAtLargeStepDoesNotGainEnergy) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean})
+    for (const IntegratorKind kind : {IntegratorKind::BackwardEuler, IntegratorKind::Newmark}) {
+      const FreedPiece r = freed_piece(model, kind, 10.0);
+      std::printf("%s, %s: turned %.3f rad, energy gain %.2e, loss %.2e, piece strain %.2e\n",
+                  material_model_name(model),
+                  kind == IntegratorKind::BackwardEuler ? "backward Euler" : "Newmark", r.turned,
+                  r.largest_gain, r.largest_loss, r.piece_strain);
+      EXPECT_TRUE(r.converged);
+      EXPECT_NEAR(r.turned, 3.14159265358979323846, 0.3);
+      EXPECT_LT(r.largest_gain, 1e-3);
+      EXPECT_LT(r.piece_strain, 0.05);
+    }
+}
+
+// A cut during an implicit nonlinear run: the bar of the freed-piece test hangs from its
+// fixed face under gravity (Newmark, dt = 10 dt_max, T = 0.05) and is cut through at its
+// middle; the freed half then falls freely: its internal forces sum to zero, so its centre
+// of mass follows z0 + v0 t - g t^2 / 2 to the solves' tolerance (required: 1e-6 of the fall).
+TEST(ImplicitNonlinear, CutDuringAnImplicitRun) {
+  for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
+    ModelSpec spec;
+    spec.body.counts = {8, 3, 3};
+    spec.body.spacing = 0.5;
+    spec.material = {50.0, 0.3, 0.05, 1.0};
+    spec.material.model = model;
+    spec.gravity = Vec3(0, 0, -1.0);
+    spec.boundaries.faces[static_cast<int>(Face::MinusX)].type = FaceType::Fixed;
+    Model m = build_model(spec);
+    State s = make_state(m);
+    IntegratorSettings settings;
+    settings.kind = IntegratorKind::Newmark;
+    const Real dt = 10 * estimate_stability(m).dt_beeman;
+    for (int i = 0; i < 20; ++i) step(m, s, dt, settings);
+    ASSERT_TRUE(s.solve.converged);
+    ASSERT_GT(testing::cut_at_x(m, 2.0).pairs_severed, 0);
+    mark_topology_change(s);
+    auto centre = [&](Real& z, Real& w) {
+      z = w = 0;
+      int count = 0;
+      for (Index p : m.op.rows)
+        if (m.reference_position[p].x() > 2.0) {
+          z += s.displacement[p].z();
+          w += s.velocity[p].z();
+          ++count;
+        }
+      z /= count;
+      w /= count;
+    };
+    Real z0 = 0, w0 = 0;
+    centre(z0, w0);
+    const int steps = 30;
+    bool converged = true;
+    for (int i = 0; i < steps; ++i) {
+      step(m, s, dt, settings);
+      converged = converged && s.solve.converged;
+    }
+    Real z = 0, w = 0;
+    centre(z, w);
+    const Real t = steps * dt;
+    const Real expected = z0 + w0 * t - 0.5 * t * t;
+    std::printf("%s: freed half's centre fell %.8e, free fall %.8e (relative %.1e)\n",
+                material_model_name(model), z - z0, expected - z0,
+                (z - expected) / (expected - z0));
+    EXPECT_TRUE(converged);
+    EXPECT_NEAR(z, expected, 1e-6 * std::abs(expected - z0));
+  }
 }
 
 }  // namespace

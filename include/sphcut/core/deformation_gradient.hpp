@@ -50,6 +50,17 @@ struct DeformationStencil {
 
 DeformationStencil compile_deformation_stencil(const Model& model);
 
+// The stencil after an edit of the model (a cut severing pairs, a conversion to ghosts):
+// the cells of `particles` compiled afresh and every other cell's entries copied from
+// `previous` (the stencil before the edit), then the incidences rebuilt. Every cell the edit
+// changed must be among `particles` (model_edit.cpp passes the operator rows it
+// recompiles, which include them); the result is then bit for bit
+// compile_deformation_stencil(model). The kernel sums and moment inversions, the costly
+// part, are done only for those cells; the splice is a copy, linear in the stencil's size.
+DeformationStencil recompile_deformation_cells(const Model& model,
+                                               const DeformationStencil& previous,
+                                               const std::vector<Index>& particles);
+
 // d_b|c - d_c of entry e of cell c; without the constant for a velocity (the fixed faces'
 // displacement is constant in time).
 inline Vec3 entry_difference(const DeformationStencil& s, Index c, Index e,
