@@ -12,7 +12,6 @@
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
-#include <map>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -31,10 +30,13 @@ const sphcut::MaterialModel kModels[] = {sphcut::MaterialModel::Linear,
                                          sphcut::MaterialModel::Corotational,
                                          sphcut::MaterialModel::NeoHookean};
 
+// The latest model only (three 46^3 variational models at once would need ~3 GB).
 const sphcut::Model& model_for(int n, int model) {
-  static std::map<std::pair<int, int>, std::unique_ptr<sphcut::Model>> cache;
-  std::unique_ptr<sphcut::Model>& slot = cache[{n, model}];
-  if (!slot) {
+  static std::pair<int, int> key{-1, -1};
+  static std::unique_ptr<sphcut::Model> slot;
+  if (key != std::pair<int, int>{n, model}) {
+    key = {n, model};
+    slot.reset();
     sphcut::ModelSpec spec;
     spec.body.counts = {n, n, n};
     spec.body.spacing = 1.0;

@@ -256,11 +256,19 @@ NewtonReport implicit_nonlinear_step(const Model& model, const std::vector<Clamp
 
   NewtonReport report;
   const Real initial = residual_norm();
+  // Round-off floor: forces are sums of terms of the unit-strain size E / (rho dx) (which
+  // cancel in a body at rest, rotated or not), so a residual of 1e-12 of that (per row,
+  // times dt for backward Euler's) is what round-off leaves; 1e-6 |r(0)| cannot go below.
+  const Material& material = model.spec.material;
+  const Real floor = 1e-12 * material.youngs_modulus /
+                     (material.density * model.lattice.body.spacing) * (euler ? dt : 1.0) *
+                     std::sqrt(static_cast<Real>(rows.size()));
+  const Real target = std::max(newton.tolerance * initial, floor);
   Real current = initial;
   SolveReport last;
   int krylov = 0;
   bool solves_converged = true;
-  while (initial > 0 && current > newton.tolerance * initial) {
+  while (current > target) {
     if (report.iterations == newton.max_iterations) break;
     CompiledOperator tangent;
     if (!corotational) tangent = nonlinear_tangent(model, dk, rate_weight);
@@ -291,7 +299,7 @@ NewtonReport implicit_nonlinear_step(const Model& model, const std::vector<Clamp
   }
   report.krylov_iterations = krylov;
   report.residual = initial > 0 ? current / initial : 0;
-  report.converged = solves_converged && (corotational || current <= newton.tolerance * initial);
+  report.converged = solves_converged && (corotational || current <= target);
 
   for (const Index i : rows) {
     if (held(i)) continue;  // already at t + dt

@@ -26,8 +26,8 @@ class ImplicitNonlinear : public ::testing::TestWithParam<MaterialModel> {};
 
 INSTANTIATE_TEST_SUITE_P(Models, ImplicitNonlinear,
                          ::testing::Values(MaterialModel::Corotational, MaterialModel::NeoHookean),
-                         [](const auto& info) {
-                           return std::string(info.param == MaterialModel::Corotational
+                         [](const ::testing::TestParamInfo<MaterialModel>& model_info) {
+                           return std::string(model_info.param == MaterialModel::Corotational
                                                   ? "Corotational"
                                                   : "NeoHookean");
                          });

@@ -16,7 +16,9 @@
 //     one linear solve per step, as corotational FEM codes do (the linear path's system
 //     with K_R in place of K);
 //   Neo-Hookean: Newton's method on the true force, the analytic tangent at each iterate,
-//     until |r| <= tolerance |r(0)| (r(0) is the linear path's right-hand side).
+//     until |r| <= tolerance |r(0)| (r(0) is the linear path's right-hand side) or |r| is at
+//     round-off (1e-12 of the unit-strain acceleration E / (rho dx) per row, times dt for
+//     backward Euler); no solve at all when r(0) is.
 // Clamps are eliminated as in the linear path (their rows' d and u of t + dt enter as
 // Dirichlet values). Deterministic: the tangent's rows are each summed by one thread in a
 // fixed order, and the solver is deterministic.
