@@ -513,8 +513,10 @@ TEST(NonlinearImplicit, FreedPieceAtLargeStepDoesNotGainEnergy) {
 
 // Characterisation: Newmark's average acceleration has no numerical damping, and with the
 // nonlinear models it is not energy-stable at large steps (the trapezoidal rule is
-// A-stable for linear systems only): the same piece at dt = 10 dt_max gains energy; at
-// dt_max it behaves (measured in docs/nonlinear.md).
+// A-stable for linear systems only). Measured (docs/nonlinear.md): the corotational
+// fixed-rotation step gains energy at every dt, growing with it (2.7e-4 of the largest
+// kinetic energy at dt_max, 5.4e-2 at 10 dt_max); Neo-Hookean with Newton conserves it to
+// 1e-5 up to 3 dt_max and diverges at 10 dt_max (Newton fails). Required: those signs.
 TEST(NonlinearImplicit, NewmarkFreedPieceCharacterisation) {
   for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean})
     for (const Real factor : {1.0, 3.0, 10.0}) {
@@ -524,6 +526,12 @@ TEST(NonlinearImplicit, NewmarkFreedPieceCharacterisation) {
           "piece strain %.2e, converged %d\n",
           material_model_name(model), factor, r.turned, r.largest_gain, r.largest_loss,
           r.piece_strain, r.converged);
+      const bool corotational = model == MaterialModel::Corotational;
+      if (corotational && factor == 10.0) EXPECT_GT(r.largest_gain, 1e-2);
+      if (!corotational && factor <= 3.0) {
+        EXPECT_TRUE(r.converged);
+        EXPECT_LT(r.largest_gain, 1e-3);
+      }
     }
 }
 
