@@ -7,11 +7,13 @@
 // Counters:
 //   steps             steps per second (wall clock)
 //   krylov_per_step   Krylov iterations per implicit step
-//   energy_ratio      kinetic + elastic energy after the timed steps over its start (<= 1:
-//                     no growth)
+//   energy_ratio      kinetic + elastic energy after the 20 timed steps over its start (<= 1:
+//                     no growth; the first steps at a large dt store the stretch of their
+//                     tangent-line step, omega dt ~ 1.5 rad at 100 dt_max)
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
+#include <Eigen/Geometry>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -115,6 +117,7 @@ BENCHMARK(BM_ImplicitCorotationalStep)
     ->Arg(100)
     ->Arg(1000)
     ->ArgName("dt_over_explicit")
+    ->Iterations(20)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

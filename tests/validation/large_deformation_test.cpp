@@ -428,15 +428,15 @@ TEST(FreedPiece, LinearModelStrainsATurningPiece) {
 // --- The implicit integrators with the nonlinear models (docs/nonlinear.md) ---
 
 // Runs an implicit scheme from rest to its steady state: T = 0, so only the scheme's own
-// damping settles it (backward Euler: per step by 1 / sqrt(1 + (omega dt)^2) at least 0.7
-// for omega dt >= 1, so 80 steps leave 1e-12 of the start).
+// damping settles it (backward Euler: per step by 1 / sqrt(1 + (omega dt)^2), at most 0.45
+// for omega dt >= 2, so 40 steps leave 1e-14 of the start).
 std::vector<Vec3> settle(const Model& m, Real dt, bool& converged) {
   State s = make_state(m);
   IntegratorSettings settings;
   settings.kind = IntegratorKind::BackwardEuler;
   settings.solver.preconditioner = PreconditionerKind::Cholesky;
   converged = true;
-  for (int i = 0; i < 80; ++i) {
+  for (int i = 0; i < 40; ++i) {
     step(m, s, dt, settings);
     converged = converged && s.solve.converged;
   }
@@ -444,8 +444,8 @@ std::vector<Vec3> settle(const Model& m, Real dt, bool& converged) {
 }
 
 // The implicit steady state is the explicit force's equilibrium (solve_static on the same
-// model's forces): gravity sag of the bar (dt = 200: omega_1 dt ~ 1 for its first bending
-// mode, omega_1 ~ 5e-3; 1e5 times the explicit limit). Required 1 % (the brief); measured
+// model's forces): gravity sag of the bar (dt = 400: omega_1 dt ~ 2 for its first bending
+// mode, omega_1 ~ 5e-3; 2e5 times the explicit limit). Required 1 % (the brief); measured
 // in docs/nonlinear.md.
 TEST(NonlinearImplicit, GravitySagEqualsTheExplicitEquilibrium) {
   for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
@@ -458,7 +458,7 @@ TEST(NonlinearImplicit, GravitySagEqualsTheExplicitEquilibrium) {
     const StaticSolve explicit_static = solve_static(m, linear, none);
     ASSERT_TRUE(explicit_static.converged);
     bool converged = false;
-    const std::vector<Vec3> d = settle(m, 200.0, converged);
+    const std::vector<Vec3> d = settle(m, 400.0, converged);
     EXPECT_TRUE(converged);
     const Real tip = end_mean(m, d, 2), tip_static = end_mean(m, explicit_static.d, 2);
     std::printf("%s: implicit sag %.8e, explicit equilibrium %.8e (relative %.1e)\n",
@@ -467,8 +467,8 @@ TEST(NonlinearImplicit, GravitySagEqualsTheExplicitEquilibrium) {
   }
 }
 
-// The same for the uniaxial stretch (stretched_bar; dt = 3:
-// omega dt ~ 1 for the axial mode, omega = pi c / L ~ 0.36).
+// The same for the uniaxial stretch (stretched_bar; dt = 6: omega dt ~ 2 for the axial
+// mode, omega = pi c / L ~ 0.36).
 TEST(NonlinearImplicit, UniaxialStretchEqualsTheExplicitEquilibrium) {
   for (const MaterialModel model : {MaterialModel::Corotational, MaterialModel::NeoHookean}) {
     ModelSpec s = stretched_bar(model);
@@ -479,7 +479,7 @@ TEST(NonlinearImplicit, UniaxialStretchEqualsTheExplicitEquilibrium) {
     const StaticSolve explicit_static = solve_static(m, linear, none);
     ASSERT_TRUE(explicit_static.converged);
     bool converged = false;
-    const std::vector<Vec3> d = settle(m, 3.0, converged);
+    const std::vector<Vec3> d = settle(m, 6.0, converged);
     EXPECT_TRUE(converged);
     const Real axial = end_mean(m, d, 0), axial_static = end_mean(m, explicit_static.d, 0);
     const Real side = lateral(m, d), side_static = lateral(m, explicit_static.d);
@@ -527,7 +527,9 @@ TEST(NonlinearImplicit, NewmarkFreedPieceCharacterisation) {
           material_model_name(model), factor, r.turned, r.largest_gain, r.largest_loss,
           r.piece_strain, r.converged);
       const bool corotational = model == MaterialModel::Corotational;
-      if (corotational && factor == 10.0) EXPECT_GT(r.largest_gain, 1e-2);
+      if (corotational && factor == 10.0) {
+        EXPECT_GT(r.largest_gain, 1e-2);
+      }
       if (!corotational && factor <= 3.0) {
         EXPECT_TRUE(r.converged);
         EXPECT_LT(r.largest_gain, 1e-3);
