@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "sphcut/core/implicit_nonlinear.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/nonlinear_force.hpp"
@@ -89,7 +90,9 @@ BENCHMARK(BM_NonlinearExplicitStep)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-// range(0): dt over the explicit (Beeman) limit; 9^3, corotational, backward Euler.
+// range(0): dt over the explicit (Beeman) limit; range(1): 0 the fixed-rotation step (what
+// step() does), 1 Newton on the true corotational force (NewtonSettings::corotational_newton);
+// 9^3, corotational, backward Euler.
 void BM_ImplicitCorotationalStep(benchmark::State& bench) {
   omp_set_num_threads(1);
   const sphcut::Model& model = model_for(9, 1);
@@ -101,8 +104,10 @@ void BM_ImplicitCorotationalStep(benchmark::State& bench) {
   sphcut::State state = moving_state(model);
   const double start = energy(model, state);
   long krylov = 0, steps = 0;
+  sphcut::NewtonSettings newton;
+  newton.corotational_newton = bench.range(1) == 1;
   for (auto _ : bench) {
-    sphcut::step(model, state, dt, settings);
+    sphcut::implicit_nonlinear_step(model, nullptr, nullptr, state, dt, settings, newton);
     krylov += state.solve.iterations;
     ++steps;
   }
@@ -112,11 +117,8 @@ void BM_ImplicitCorotationalStep(benchmark::State& bench) {
   bench.counters["energy_ratio"] = energy(model, state) / start;
 }
 BENCHMARK(BM_ImplicitCorotationalStep)
-    ->Arg(1)
-    ->Arg(10)
-    ->Arg(100)
-    ->Arg(1000)
-    ->ArgName("dt_over_explicit")
+    ->ArgsProduct({{1, 10, 100}, {0, 1}})
+    ->ArgNames({"dt_over_explicit", "newton"})
     ->Iterations(20)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

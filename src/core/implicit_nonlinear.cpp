@@ -175,7 +175,9 @@ NewtonReport implicit_nonlinear_step(const Model& model, const std::vector<Clamp
   if ((clamps == nullptr) != (workspace == nullptr))
     throw std::invalid_argument("implicit_nonlinear_step: clamps need their workspace");
   const bool euler = settings.kind == IntegratorKind::BackwardEuler;
-  const bool corotational = kind == MaterialModel::Corotational;
+  // The fixed-rotation step (one linear solve); with newton.corotational_newton the
+  // corotational model takes Newton's path like the Neo-Hookean one.
+  const bool corotational = kind == MaterialModel::Corotational && !newton.corotational_newton;
   const Real t = model.spec.material.relaxation_time;
   const std::vector<Index>& rows = model.op.rows;
   const Index n = model.particle_count();

@@ -41,6 +41,10 @@ struct NewtonSettings {
   // of a step at dt far above the explicit limit.
   Real tolerance = 1e-6;
   int max_iterations = 12;
+  // Corotational: Newton's method on the true force (the fixed-rotation tangent of each
+  // iterate, R's own derivative left out) instead of the one fixed-rotation solve per step.
+  // Not reachable from a scene (the default, false, is what step() uses).
+  bool corotational_newton = false;
 };
 
 // What the Newton iteration of one step did (corotational: always one linear solve).
