@@ -1,5 +1,7 @@
 #include "sphcut/core/model_edit.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -46,8 +48,43 @@ std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centr
   return rows;
 }
 
+// compile_operator_rows(model, rows), compiled in contiguous chunks of `rows` on the
+// OpenMP threads and concatenated. A compiled row is the same to the last bit however
+// many rows are compiled with it (its cells are summed in increasing order whatever the
+// chunk: variational_operator.cpp's compile_rows; a strong-form row reads only its own
+// pairs), so the patch is bitwise the serial one for any number of threads. The cost:
+// the cells next to a chunk boundary are evaluated by both chunks.
+CompiledOperator compile_rows_in_chunks(const Model& model, const std::vector<Index>& rows) {
+  // Below this many rows a cut's recompile takes well under a millisecond, less than
+  // waking a second thread.
+  constexpr std::size_t min_rows_per_chunk = 32;
+  const auto chunks = static_cast<std::size_t>(
+      std::clamp<std::size_t>(rows.size() / min_rows_per_chunk, 1,
+                              static_cast<std::size_t>(std::max(1, omp_get_max_threads()))));
+  if (chunks == 1) return compile_operator_rows(model, rows);
+  std::vector<CompiledOperator> parts(chunks);
+  const auto bound = [&](std::size_t k) {
+    return rows.begin() + static_cast<std::ptrdiff_t>(k * rows.size() / chunks);
+  };
+#pragma omp parallel for schedule(static, 1) num_threads(static_cast <int>(chunks))
+  for (std::size_t k = 0; k < chunks; ++k)
+    parts[k] = compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)));
+  CompiledOperator out = std::move(parts[0]);
+  for (std::size_t k = 1; k < chunks; ++k) {
+    const CompiledOperator& part = parts[k];
+    const Index shift = static_cast<Index>(out.columns.size());
+    out.rows.insert(out.rows.end(), part.rows.begin(), part.rows.end());
+    for (std::size_t r = 1; r < part.offsets.size(); ++r)
+      out.offsets.push_back(part.offsets[r] + shift);
+    out.columns.insert(out.columns.end(), part.columns.begin(), part.columns.end());
+    out.blocks.insert(out.blocks.end(), part.blocks.begin(), part.blocks.end());
+    out.constant.insert(out.constant.end(), part.constant.begin(), part.constant.end());
+  }
+  return out;
+}
+
 void recompile(Model& model, const std::vector<Index>& rows, EditResult& result) {
-  splice_rows(model.op, compile_operator_rows(model, rows), model.kind);
+  splice_rows(model.op, compile_rows_in_chunks(model, rows), model.kind);
   // The nonlinear models' energy cells: recompiled whole (docs/nonlinear.md).
   if (model.spec.material.model != MaterialModel::Linear)
     model.deformation = compile_deformation_stencil(model);

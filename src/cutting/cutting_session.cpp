@@ -1,11 +1,13 @@
 #include "sphcut/cutting/cutting_session.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
 
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/parallel.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/cutting/blade_contact.hpp"
 
@@ -39,6 +41,46 @@ void clear_ghost_accelerations(const Model& model, State& state) {
   }
 }
 
+// BodyProximity(current, counted, radius).touches(pose, blade) with counted = the
+// particles with state, without building the proximity grid: that build sorts and hashes
+// every particle, once per blade pose, which at 100k particles cost more than the test
+// it serves. The answer is the same by definition (touches is exact: whether some counted
+// particle lies within `radius` of the edge segment, inclusive), and so are the errors;
+// each particle is tested independently, so the parallel scan is deterministic (an OR,
+// and the least index of a non-finite position).
+bool blade_touches_body(const Model& model, const std::vector<Vec3>& current, const BladePose& pose,
+                        const Blade& blade, Real radius) {
+  const Index n = model.particle_count();
+  const Real r2 = radius * radius;
+  const Vec3 tip = pose.tip, edge = pose.edge;
+  const Real length = blade.length;
+  Index first_bad = n;
+  int hit = 0;
+#pragma omp parallel for if (n >= parallel_threshold) schedule(static) reduction(min          \
+                                                                                 : first_bad) \
+    reduction(|                                                                               \
+              : hit)
+  for (Index p = 0; p < n; ++p) {
+    if (!has_state(model.kind[p])) continue;
+    const Vec3& x = current[p];
+    if (!x.allFinite()) {
+      first_bad = std::min(first_bad, p);
+      continue;
+    }
+    // squared_distance_to_segment of blade_contact.cpp.
+    const Real s = std::clamp((x - tip).dot(edge), Real{0}, length);
+    if ((x - tip - s * edge).squaredNorm() <= r2) hit = 1;
+  }
+  if (first_bad < n) {
+    std::ostringstream m;
+    m << "positions[" << first_bad << "]: counted particle at a non-finite position";
+    throw std::invalid_argument(m.str());
+  }
+  if (!pose.tip.allFinite() || !pose.edge.allFinite())
+    throw std::invalid_argument("touches: blade pose is not finite");
+  return hit != 0;
+}
+
 }  // namespace
 
 void validate(const CuttingSettings& settings) {
@@ -50,8 +92,10 @@ void validate(const CuttingSettings& settings) {
 }
 
 std::vector<Vec3> current_positions(const Model& model, const State& state) {
-  std::vector<Vec3> x(model.particle_count());
-  for (Index p = 0; p < model.particle_count(); ++p)
+  const Index n = model.particle_count();
+  std::vector<Vec3> x(n);
+#pragma omp parallel for if (n >= parallel_threshold) schedule(static)
+  for (Index p = 0; p < n; ++p)
     x[p] = model.reference_position[p] + displayed_value(model, p, state.displacement);
   return x;
 }
@@ -67,7 +111,10 @@ std::vector<Vec3> CuttingSession::separation_positions(const Model& model,
 }
 
 bool CuttingSession::apply(Model& model, State& state, const CutSurface& surface) {
-  const SplitResult r = split_along(model, surface, separation_positions(model, state));
+  // The reference positions are passed as they are (no copy of a whole array per surface).
+  const SplitResult r = settings_.positions == CutPositions::Current
+                            ? split_along(model, surface, current_positions(model, state))
+                            : split_along(model, surface, model.reference_position);
   surfaces_.push_back(surface);
   ++statistics_.surfaces;
   statistics_.pairs_severed += r.edit.pairs_severed;
@@ -83,10 +130,8 @@ bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose) 
   // The collision test runs on the current geometry (thesis 3.3.1), whatever decides
   // the sides.
   const std::vector<Vec3> current = current_positions(model, state);
-  std::vector<std::uint8_t> counted(model.particle_count());
-  for (Index p = 0; p < model.particle_count(); ++p) counted[p] = has_state(model.kind[p]);
-  const BodyProximity body(current, counted, default_contact_radius(model.lattice.body.spacing));
-  const bool inside = body.touches(pose, settings_.blade);
+  const bool inside = blade_touches_body(model, current, pose, settings_.blade,
+                                         default_contact_radius(model.lattice.body.spacing));
 
   if (settings_.method == CutMethod::Convert) {
     if (!inside) return false;

@@ -8,6 +8,7 @@
 
 #include "sphcut/core/kernel.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/parallel.hpp"
 
 namespace sphcut {
 namespace {
@@ -93,22 +94,31 @@ SplitResult split_along(Model& model, const CutSurface& surface,
   // kernel support, sorted into sides. Ghosts count too: a fixed-face ghost across the
   // cut must stop clamping the other side (it becomes stress-free towards it), and a
   // stress-free ghost across the cut must not pass the other side's motion on.
+  // Each particle's side depends on its position alone: a parallel pass, and the counts
+  // are integer sums. The later steps visit only the particles found here.
   std::vector<Side> side(n, Side::Away);
+  Index count_a = 0, count_b = 0;
+#pragma omp parallel for if (n >= parallel_threshold) schedule(static) reduction(+ : count_a, count_b)
   for (Index p = 0; p < n; ++p) {
     const Real distance = signed_distance(surface, positions[p]);
     if (std::abs(distance) >= support || !projects_inside(surface, positions[p], 1e-9 * dx))
       continue;
     side[p] = distance < 0 ? Side::A : Side::B;
-    ++result.near_particles;
-    ++(side[p] == Side::A ? result.side_a : result.side_b);
+    ++(side[p] == Side::A ? count_a : count_b);
   }
+  result.side_a = count_a;
+  result.side_b = count_b;
+  result.near_particles = count_a + count_b;
+  std::vector<Index> near;  // the particles with state among them, in increasing order
+  near.reserve(static_cast<std::size_t>(result.near_particles));
+  for (Index p = 0; p < n; ++p)
+    if (side[p] != Side::Away && has_state(model.kind[p])) near.push_back(p);
 
   // Step 3: A_min and B_min, the particles with state of each side that face the other
   // across one lattice step: the layers between which the cut runs.
   std::vector<std::uint8_t> is_min(n, 0);
   std::vector<Index> minimal;
-  for (Index p = 0; p < n; ++p) {
-    if (side[p] == Side::Away || !has_state(model.kind[p])) continue;
+  for (const Index p : near) {
     const Int3 c = lat.coord_of(p);
     bool faces_other = false;
     for (Index dz = -1; dz <= 1 && !faces_other; ++dz)
@@ -130,15 +140,32 @@ SplitResult split_along(Model& model, const CutSurface& surface,
   // Steps 4-5: for each particle with state, every pair partner across the surface acts
   // as a ghost copying the nearest particle of the consultant's minimal set.
   const Index reach = static_cast<Index>(std::ceil(support / dx)) + 1;
-  std::map<Index, std::vector<Index>> cuts;  // pair -> references, in pair order
-  for (Index a = 0; a < n; ++a) {
-    if (side[a] == Side::Away || !has_state(model.kind[a])) continue;
+  // The pairs are listed first (in pair order), then their nearest-particle searches,
+  // each independent of the others, run in parallel.
+  struct Crossing {
+    Index pair;
+    Index partner;
+    Side consultant_side;
+  };
+  std::vector<Crossing> crossings;
+  for (const Index a : near) {
     for (Index e = model.pairs.offsets[a]; e < model.pairs.offsets[a + 1]; ++e) {
       const Index s = model.pairs.neighbor[e];
       if (side[s] == Side::Away || side[s] == side[a] || model.pairs.severed[e]) continue;
-      cuts[e] = nearest_in(model, side[a] == Side::A ? min_a : min_b, positions, s, reach);
+      crossings.push_back({e, s, side[a]});
     }
   }
+  std::vector<std::vector<Index>> crossing_refs(crossings.size());
+  const auto crossing_count = static_cast<std::int64_t>(crossings.size());
+#pragma omp parallel for if (crossing_count >= 256) schedule(static)
+  for (std::int64_t i = 0; i < crossing_count; ++i) {
+    const Crossing& c = crossings[static_cast<std::size_t>(i)];
+    crossing_refs[static_cast<std::size_t>(i)] = nearest_in(
+        model, c.consultant_side == Side::A ? min_a : min_b, positions, c.partner, reach);
+  }
+  std::map<Index, std::vector<Index>> cuts;  // pair -> references, in pair order
+  for (std::size_t i = 0; i < crossings.size(); ++i)
+    cuts.emplace_hint(cuts.end(), crossings[i].pair, std::move(crossing_refs[i]));
 
   // Edge pass (thesis figure 3-7): when a particle next to the cut sees two or three of
   // its axis neighbours, in orthogonal directions, as ghosts copying the same particle r,

@@ -4,6 +4,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "sphcut/core/parallel.hpp"
 #include "sphcut/surface/marching_cubes.hpp"
 #include "sphcut/surface/particle_volume.hpp"
 
@@ -64,6 +65,8 @@ const TriangleMesh& OrganSurface::update(const Model& model, const State& state)
   const Index n = model.particle_count();
   positions_.resize(static_cast<std::size_t>(n));
   contributes_.resize(static_cast<std::size_t>(n));
+  // Each particle's entries depend on it alone: a parallel loop gives the serial arrays.
+#pragma omp parallel for if (n >= parallel_threshold) schedule(static)
   for (Index p = 0; p < n; ++p) {
     const bool own = has_state(model.kind[p]);
     contributes_[p] = own ? 1 : 0;

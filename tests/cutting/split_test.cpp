@@ -2,6 +2,7 @@
 #include "sphcut/cutting/split.hpp"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
@@ -12,6 +13,7 @@
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/stability.hpp"
 #include "sphcut/core/state.hpp"
+#include "sphcut/cutting/convert.hpp"
 
 namespace sphcut {
 namespace {
@@ -358,6 +360,82 @@ TEST(Split, CurrentPositionsDecideTheSidesWhenAsked) {
   for (Index row = 0; row < m.op.row_count(); ++row)
     for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
       ASSERT_EQ(current[m.op.rows[row]].x() > 1.0, current[m.op.columns[e]].x() > 1.0);
+}
+
+// The model after `edit` on 1 and on 2 threads: split_along's parallel passes (the sides,
+// the nearest-particle searches) and the recompile of the touched rows in chunks must give
+// the same model to the last bit, and its operator must be a full compile's.
+template <class Edit>
+void expect_same_model_on_one_and_two_threads(const ModelSpec& spec, Edit edit) {
+  const int threads_before = omp_get_max_threads();
+  std::vector<Model> models;
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    Model m = build_model(spec);
+    edit(m);
+    models.push_back(std::move(m));
+  }
+  omp_set_num_threads(threads_before);
+  const Model &one = models[0], &two = models[1];
+  EXPECT_EQ(one.kind, two.kind);
+  EXPECT_EQ(one.pairs.severed, two.pairs.severed);
+  EXPECT_EQ(one.pairs.rule, two.pairs.rule);
+  ASSERT_EQ(one.rules.size(), two.rules.size());
+  for (Index r = 0; r < one.rules.size(); ++r) {
+    ASSERT_EQ(one.rules.end(r) - one.rules.begin(r), two.rules.end(r) - two.rules.begin(r));
+    for (Index t = one.rules.begin(r), u = two.rules.begin(r); t < one.rules.end(r); ++t, ++u) {
+      ASSERT_EQ(one.rules.term(t).particle, two.rules.term(u).particle);
+      ASSERT_EQ(one.rules.term(t).coefficient, two.rules.term(u).coefficient);
+    }
+  }
+  const CompiledOperator full = compile_operator(two);
+  for (const CompiledOperator* op : {&one.op, &two.op}) {
+    ASSERT_EQ(op->rows, full.rows);
+    ASSERT_EQ(op->offsets, full.offsets);
+    ASSERT_EQ(op->columns, full.columns);
+    for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(op->blocks[e], full.blocks[e]);
+    for (std::size_t r = 0; r < full.constant.size(); ++r)
+      ASSERT_EQ(op->constant[r], full.constant[r]);
+    EXPECT_EQ(op->stencil.shared, full.stencil.shared);
+  }
+}
+
+// 17^3 material (21^3 = 9261 particles with ghosts) puts every parallel loop above
+// parallel_threshold, and a cut through the whole height recompiles ~1000 rows, enough
+// for the recompile to run in two chunks.
+ModelSpec parallel_sized_cube(OperatorKind op) {
+  ModelSpec spec = prestretched_cube(op);
+  spec.boundaries.stress_free_rule = StressFreeRule::Copy;
+  spec.body.counts = {17, 17, 17};
+  return spec;
+}
+
+TEST(Split, OneAndTwoThreadsGiveTheSameModelBitForBit) {
+  for (OperatorKind op : {OperatorKind::Variational, OperatorKind::Corrected}) {
+    SCOPED_TRACE(static_cast<int>(op));
+    expect_same_model_on_one_and_two_threads(parallel_sized_cube(op), [](Model& m) {
+      CutSurface diagonal;
+      diagonal.origin = Vec3(0.6, -1, -1);
+      diagonal.edge = Vec3::UnitZ();
+      diagonal.sweep = Vec3(1, 1, 0).normalized();
+      diagonal.edge_length = 4.0;  // ends inside the body (height 4.25)
+      diagonal.sweep_length = 8;
+      const SplitResult first = split_along(m, diagonal, m.reference_position);
+      split_along(m, plane_x(2.0, -5, 9), m.reference_position);  // crosses the first
+      EXPECT_GT(first.edit.rows_recompiled, 500);
+    });
+  }
+}
+
+TEST(Split, ConversionOnOneAndTwoThreadsGivesTheSameModelBitForBit) {
+  for (OperatorKind op : {OperatorKind::Variational, OperatorKind::Corrected}) {
+    SCOPED_TRACE(static_cast<int>(op));
+    expect_same_model_on_one_and_two_threads(parallel_sized_cube(op), [](Model& m) {
+      const ConvertResult r = convert_under_blade(m, BladePose{Vec3(2.1, 2.1, -1), Vec3::UnitZ()},
+                                                  Blade{6.0}, m.reference_position);
+      EXPECT_GT(r.converted, 10);
+    });
+  }
 }
 
 }  // namespace

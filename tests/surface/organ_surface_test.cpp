@@ -4,10 +4,12 @@
 #include "sphcut/surface/organ_surface.hpp"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <limits>
 #include <map>
+#include <random>
 #include <tuple>
 
 #include "sphcut/core/integrator.hpp"
@@ -111,6 +113,39 @@ TEST(OrganSurface, GhostsNeverContribute) {
   const Real inner_volume = 343 * dx * dx * dx;
   EXPECT_TRUE(a.closed_manifold);
   EXPECT_NEAR(a.volume / inner_volume, 1.0, 0.12);  // a 7^3 cube rounds a little more
+}
+
+TEST(OrganSurface, ModelUpdatesAreBitIdenticalOnOneAndTwoThreads) {
+  // 17^3 material (9261 particles with ghosts, above parallel_threshold), displaced at
+  // random by up to 0.2 dx, then moved again near the mid-plane (a cut's neighbourhood),
+  // in both fields: the meshes of the two updates on 1 and 2 threads must be equal.
+  ModelSpec spec;
+  spec.body.counts = {17, 17, 17};
+  const Model model = build_model(spec);
+  for (const SurfaceField field : {SurfaceField::Density, SurfaceField::VolumeFraction}) {
+    std::vector<TriangleMesh> meshes;
+    for (int threads : {1, 2}) {
+      omp_set_num_threads(threads);
+      State state = make_state(model);
+      std::mt19937 rng(3);
+      std::uniform_real_distribution<Real> jitter(-0.2, 0.2);
+      for (const Index p : model.op.rows)
+        state.displacement[p] = Vec3(jitter(rng), jitter(rng), jitter(rng));
+      SurfaceSettings settings;
+      settings.field = field;
+      settings.density.mode = DensityUpdateMode::MovedParticles;
+      OrganSurface surface(settings, model.lattice.body.spacing);
+      surface.update(model, state);
+      for (const Index p : model.op.rows)
+        if (std::abs(model.reference_position[p].x() - 8.5) < 1.5) state.displacement[p].z() += 0.3;
+      meshes.push_back(surface.update(model, state));
+    }
+    omp_set_num_threads(2);
+    EXPECT_GT(meshes[0].triangles.size(), 1000u);
+    EXPECT_EQ(meshes[0].vertices, meshes[1].vertices);
+    EXPECT_EQ(meshes[0].normals, meshes[1].normals);
+    EXPECT_EQ(meshes[0].triangles, meshes[1].triangles);
+  }
 }
 
 TEST(OrganSurface, DegenerateInputsGiveAnEmptyMeshOrAClearError) {

@@ -1,0 +1,109 @@
+// CuttingSession's contact test (src/cutting/cutting_session.cpp) scans the particles
+// directly instead of building a BodyProximity per blade pose: its decisions and errors
+// must be BodyProximity's.
+#include "sphcut/cutting/cutting_session.hpp"
+
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/state.hpp"
+#include "sphcut/cutting/blade_contact.hpp"
+
+namespace sphcut {
+namespace {
+
+// 17^3 material at spacing 1 (21^3 = 9261 particles with ghosts: above
+// parallel_threshold, so the scan runs on two threads when asked), deformed: every
+// particle with state displaced by up to 0.3 dx, so that the current geometry differs
+// from the lattice.
+struct DeformedCube {
+  Model model;
+  State state;
+  DeformedCube()
+      : model(build_model([] {
+          ModelSpec spec;
+          spec.body.counts = {17, 17, 17};
+          return spec;
+        }())),
+        state(make_state(model)) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<Real> jitter(-0.3, 0.3);
+    for (const Index p : model.op.rows)
+      state.displacement[p] = Vec3(jitter(rng), jitter(rng), jitter(rng));
+  }
+};
+
+TEST(CuttingSession, ContactDecisionsAreBodyProximitysOnOneAndTwoThreads) {
+  DeformedCube cube;
+  const std::vector<Vec3> current = current_positions(cube.model, cube.state);
+  std::vector<std::uint8_t> counted(current.size());
+  for (std::size_t p = 0; p < counted.size(); ++p) counted[p] = has_state(cube.model.kind[p]);
+  const Real radius = default_contact_radius(cube.model.lattice.body.spacing);
+  const BodyProximity body(current, counted, radius);
+  CuttingSettings settings;
+  settings.blade.length = 3.0;
+  // Blades around and through the body's faces (material from 0 to 17 along each axis),
+  // so that both answers occur often.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<Real> where(-2.5, 19.5), unit(-1, 1);
+  const int threads_before = omp_get_max_threads();
+  int touching = 0, tested = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    Vec3 e(unit(rng), unit(rng), unit(rng));
+    if (e.norm() < 0.1) continue;
+    const BladePose pose{Vec3(where(rng), where(rng), where(rng)), e.normalized()};
+    const bool expected = body.touches(pose, settings.blade);
+    ++tested;
+    touching += expected;
+    for (int threads : {1, 2}) {
+      omp_set_num_threads(threads);
+      // A fresh session: the first pose inside the body is the entry, which starts the
+      // cut (blade_in_body) and changes nothing yet.
+      CuttingSession session(cube.model, settings);
+      EXPECT_FALSE(session.move_to(cube.model, cube.state, pose));
+      EXPECT_EQ(session.blade_in_body(), expected) << "trial " << trial << ", threads " << threads;
+    }
+  }
+  omp_set_num_threads(threads_before);
+  // Both answers must have been exercised for the comparison to mean anything.
+  EXPECT_GT(touching, tested / 10);
+  EXPECT_LT(touching, tested - tested / 10);
+}
+
+TEST(CuttingSession, NonFiniteParticleIsReportedAsBodyProximityReportsIt) {
+  DeformedCube cube;
+  const Index bad_first = cube.model.op.rows[1000], bad_later = cube.model.op.rows[3000];
+  cube.state.displacement[bad_later].x() = std::numeric_limits<Real>::infinity();
+  cube.state.displacement[bad_first].y() = std::numeric_limits<Real>::quiet_NaN();
+  const std::vector<Vec3> current = current_positions(cube.model, cube.state);
+  std::vector<std::uint8_t> counted(current.size());
+  for (std::size_t p = 0; p < counted.size(); ++p) counted[p] = has_state(cube.model.kind[p]);
+  std::string expected;
+  try {
+    const BodyProximity body(current, counted, 0.5);
+  } catch (const std::invalid_argument& e) {
+    expected = e.what();
+  }
+  ASSERT_NE(expected.find(std::to_string(bad_first)), std::string::npos) << expected;
+  const int threads_before = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    CuttingSession session(cube.model, CuttingSettings{});
+    try {
+      session.move_to(cube.model, cube.state, BladePose{Vec3(8, 8, -5), Vec3::UnitZ()});
+      ADD_FAILURE() << "no error on " << threads << " threads";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), expected);
+    }
+  }
+  omp_set_num_threads(threads_before);
+}
+
+}  // namespace
+}  // namespace sphcut
