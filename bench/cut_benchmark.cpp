@@ -6,7 +6,8 @@
 //
 // BM_ApplyCutSurface: one surface of the size the scalpel issues (the blade through the
 //   whole height, swept by 1.5 dx sqrt 3 across the middle of the body), split and the
-//   touched rows recompiled. The model is copied fresh (untimed) for every iteration.
+//   touched rows recompiled, on 1 and 2 threads. The model is copied fresh (untimed) for
+//   every iteration.
 // BM_StepCut: steps of the body cut through along its mid-plane (range(2) = 1) or uncut
 //   (0), so that the two rates compare on the same machine in the same run.
 #include <benchmark/benchmark.h>
@@ -49,7 +50,7 @@ sphcut::CutSurface vertical_surface(int n, double y0, double sweep) {
 
 void BM_ApplyCutSurface(benchmark::State& bench) {
   const int n = static_cast<int>(bench.range(0));
-  omp_set_num_threads(1);
+  omp_set_num_threads(static_cast<int>(bench.range(1)));
   const sphcut::Model& uncut = uncut_model(n);
   const sphcut::CutSurface surface = vertical_surface(n, 0.5 * n, 1.5 * std::sqrt(3.0));
   sphcut::SplitResult last;
@@ -71,9 +72,8 @@ void BM_ApplyCutSurface(benchmark::State& bench) {
 }
 
 BENCHMARK(BM_ApplyCutSurface)
-    ->ArgName("n")
-    ->Arg(9)
-    ->Arg(46)
+    ->ArgNames({"n", "threads"})
+    ->ArgsProduct({{9, 46}, {1, 2}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
