@@ -155,6 +155,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
   bench.counters["cut_frame_ms"] = cut_frame_ms * per_cut;  // frames that applied a surface
   bench.counters["cut_frame_cut_ms"] = cut_frame_cut_ms * per_cut;
   bench.counters["worst_cut_ms"] = worst_cut_ms;
+  bench.counters["cut_frames"] = static_cast<double>(cut_frames) / passes;
   bench.counters["surfaces"] = surfaces / passes;
   bench.counters["rows_recompiled"] = rows / passes;
 }
