@@ -62,11 +62,12 @@ CompiledOperator compile_rows_in_chunks(const Model& model, const std::vector<In
       std::clamp<std::size_t>(rows.size() / min_rows_per_chunk, 1,
                               static_cast<std::size_t>(std::max(1, omp_get_max_threads()))));
   if (chunks == 1) return compile_operator_rows(model, rows);
+  const int threads = static_cast<int>(chunks);
   std::vector<CompiledOperator> parts(chunks);
   const auto bound = [&](std::size_t k) {
     return rows.begin() + static_cast<std::ptrdiff_t>(k * rows.size() / chunks);
   };
-#pragma omp parallel for schedule(static, 1) num_threads(static_cast <int>(chunks))
+#pragma omp parallel for schedule(static, 1) num_threads(threads)
   for (std::size_t k = 0; k < chunks; ++k)
     parts[k] = compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)));
   CompiledOperator out = std::move(parts[0]);

@@ -46,20 +46,21 @@ void clear_ghost_accelerations(const Model& model, State& state) {
 // every particle, once per blade pose, which at 100k particles cost more than the test
 // it serves. The answer is the same by definition (touches is exact: whether some counted
 // particle lies within `radius` of the edge segment, inclusive), and so are the errors;
-// each particle is tested independently, so the parallel scan is deterministic (an OR,
-// and the least index of a non-finite position).
+// each particle is tested independently, so the parallel scan is deterministic (whether
+// any particle is hit, and the least index of a non-finite position).
 bool blade_touches_body(const Model& model, const std::vector<Vec3>& current, const BladePose& pose,
                         const Blade& blade, Real radius) {
   const Index n = model.particle_count();
   const Real r2 = radius * radius;
   const Vec3 tip = pose.tip, edge = pose.edge;
   const Real length = blade.length;
+  // Both reductions are a min: the least bad index, and 0 once a particle is hit.
   Index first_bad = n;
-  int hit = 0;
-#pragma omp parallel for if (n >= parallel_threshold) schedule(static) reduction(min          \
-                                                                                 : first_bad) \
-    reduction(|                                                                               \
-              : hit)
+  int missed = 1;
+  // clang-format off
+#pragma omp parallel for if (n >= parallel_threshold) schedule(static) \
+    reduction(min : first_bad, missed)
+  // clang-format on
   for (Index p = 0; p < n; ++p) {
     if (!has_state(model.kind[p])) continue;
     const Vec3& x = current[p];
@@ -69,7 +70,7 @@ bool blade_touches_body(const Model& model, const std::vector<Vec3>& current, co
     }
     // squared_distance_to_segment of blade_contact.cpp.
     const Real s = std::clamp((x - tip).dot(edge), Real{0}, length);
-    if ((x - tip - s * edge).squaredNorm() <= r2) hit = 1;
+    if ((x - tip - s * edge).squaredNorm() <= r2) missed = 0;
   }
   if (first_bad < n) {
     std::ostringstream m;
@@ -78,7 +79,7 @@ bool blade_touches_body(const Model& model, const std::vector<Vec3>& current, co
   }
   if (!pose.tip.allFinite() || !pose.edge.allFinite())
     throw std::invalid_argument("touches: blade pose is not finite");
-  return hit != 0;
+  return missed == 0;
 }
 
 }  // namespace
