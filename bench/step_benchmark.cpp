@@ -49,7 +49,7 @@ std::size_t state_bytes(const sphcut::State& s) {
        {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration, &s.work,
         &s.scratch_displacement, &s.scratch_velocity})
     bytes += field->capacity() * sizeof(sphcut::Vec3);
-  return bytes;
+  return bytes + s.float_rows.memory_bytes();
 }
 
 bool all_finite(const sphcut::State& s) {
@@ -59,7 +59,8 @@ bool all_finite(const sphcut::State& s) {
 }
 
 // range(0): material particles per edge; range(1): OpenMP threads; range(2): operator
-// (0 corrected, 2 variational).
+// (0 corrected, 2 variational); range(3): 1 sphcut::step (fused Beeman), 2 the same with
+// IntegratorSettings::float_blocks, 0 the unfused passes of integrate_step.
 void BM_Step(benchmark::State& bench) {
   const int n = static_cast<int>(bench.range(0));
   const int threads = static_cast<int>(bench.range(1));
@@ -76,9 +77,26 @@ void BM_Step(benchmark::State& bench) {
   // Warm-up: the start-up Euler-Cromer step and caches; the timed steps are all Beeman.
   for (int k = 0; k < kWarmupSteps; ++k) sphcut::step(model, state, kDt, {});
 
-  for (auto _ : bench) {
-    sphcut::step(model, state, kDt, {});
-    benchmark::ClobberMemory();
+  if (bench.range(3) == 0) {
+    // The unfused passes (Beeman's two loops, w = d + T u, apply): the reference for the
+    // fused step's speed-up, measured back to back in the same process.
+    std::vector<sphcut::Vec3>& work = state.work;
+    const sphcut::AccelerationFunction acceleration =
+        [&model, &work](const std::vector<sphcut::Vec3>& d, const std::vector<sphcut::Vec3>& u,
+                        std::vector<sphcut::Vec3>& a) {
+          sphcut::evaluate_acceleration(model, d, u, work, a);
+        };
+    for (auto _ : bench) {
+      sphcut::integrate_step(acceleration, model.op.rows, state, kDt, {});
+      benchmark::ClobberMemory();
+    }
+  } else {
+    sphcut::IntegratorSettings settings;
+    settings.float_blocks = bench.range(3) == 2;
+    for (auto _ : bench) {
+      sphcut::step(model, state, kDt, settings);
+      benchmark::ClobberMemory();
+    }
   }
 
   if (!all_finite(state)) {
@@ -104,8 +122,18 @@ void BM_Step(benchmark::State& bench) {
 }
 
 BENCHMARK(BM_Step)
-    ->ArgNames({"n", "threads", "operator"})
-    ->ArgsProduct({{9, 46}, {1, 2}, {0, 2}})
+    ->ArgNames({"n", "threads", "operator", "fused"})
+    ->ArgsProduct({{9, 13, 46}, {1, 2}, {0, 2}, {0, 1, 2}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// 100^3 material particles: the corrected operator only (the variational model needs
+// about 12 kB per particle with the per-row storage, 12 GB at this size) and run only
+// when asked for (--benchmark_filter=BM_StepLarge): its build takes about a minute.
+BENCHMARK(BM_Step)
+    ->Name("BM_StepLarge")
+    ->ArgNames({"n", "threads", "operator", "fused"})
+    ->ArgsProduct({{100}, {1, 2}, {0}, {0, 1, 2}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

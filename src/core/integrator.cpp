@@ -1,5 +1,6 @@
 #include "sphcut/core/integrator.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <utility>
 
@@ -74,6 +75,32 @@ void extrapolate_history(const AccelerationFunction& acceleration, const std::ve
   }
 }
 
+// Beeman's step for the linear model with the passes fused (docs/performance.md): the
+// predictor writes w = d(t+dt) + T u* directly (u* is never stored), and the corrector runs
+// inside the operator's kernel on each row's fresh a(t+dt) (apply_beeman). Every value is
+// computed by the same expression as in beeman + evaluate_acceleration, so d, u and a are
+// bit for bit theirs.
+void fused_linear_beeman(const Model& model, State& s, Real dt, const FloatRows* rows_f) {
+  const CompiledOperator& op = model.op;
+  const Real t = model.spec.material.relaxation_time;
+  const Index n = op.row_count();
+  const Real dt2 = dt * dt;
+#pragma omp parallel for schedule(static) if (n > parallel_threshold)
+  for (Index r = 0; r < n; ++r) {
+    const Index i = op.rows[r];
+    const Vec3& a = s.acceleration[i];
+    const Vec3& ap = s.previous_acceleration[i];
+    s.displacement[i] += dt * s.velocity[i] + (dt2 / 6.0) * (4.0 * a - ap);
+    const Vec3 predicted = s.velocity[i] + (dt / 2.0) * (3.0 * a - ap);
+    s.work[i] = s.displacement[i] + t * predicted;
+  }
+  apply_beeman(op, s.work, s.scratch_displacement,
+               {s.acceleration.data(), s.previous_acceleration.data(), s.velocity.data(), dt},
+               rows_f);
+  std::swap(s.previous_acceleration, s.acceleration);
+  std::swap(s.acceleration, s.scratch_displacement);
+}
+
 }  // namespace
 
 void integrate_step(const AccelerationFunction& acceleration, const std::vector<Index>& active,
@@ -129,6 +156,19 @@ void step(const Model& model, State& state, Real dt, const IntegratorSettings& s
           "(the nonlinear models have no linearisation yet; use \"beeman\" or "
           "\"euler_cromer\")");
     implicit_step(model, state, dt, settings);
+    return;
+  }
+  if (model.spec.material.model == MaterialModel::Linear &&
+      settings.kind == IntegratorKind::Beeman && state.acceleration_valid && state.history >= 1) {
+    if (settings.float_blocks &&
+        (!state.float_rows_valid || !state.float_rows.describes(model.op))) {
+      state.float_rows = make_float_rows(model.op);
+      state.float_rows_valid = true;
+    }
+    fused_linear_beeman(model, state, dt, settings.float_blocks ? &state.float_rows : nullptr);
+    state.history = std::min(state.history + 1, 2);
+    state.time += dt;
+    ++state.step;
     return;
   }
   // A reference to the model, not a capture by value: the step allocates nothing.

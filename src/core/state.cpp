@@ -18,6 +18,7 @@ void mark_topology_change(State& state) {
   state.acceleration_valid = false;
   state.history = 0;
   state.solver_work.valid = false;
+  state.float_rows_valid = false;
 }
 
 }  // namespace sphcut

@@ -1,11 +1,17 @@
 #include "sphcut/core/integrator.hpp"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/model_edit.hpp"
 #include "sphcut/core/state.hpp"
+#include "sphcut/cutting/split.hpp"
 
 namespace sphcut {
 namespace {
@@ -96,6 +102,170 @@ TEST(Integrator, TopologyChangeFallsBackToEulerCromerForOneStep) {
   const Vec3 u1 = u0 - 0.1 * d0;
   EXPECT_LT((s.velocity[0] - u1).norm(), 1e-15);
   EXPECT_LT((s.displacement[0] - (d0 + 0.1 * u1)).norm(), 1e-15);
+}
+
+// The fused Beeman step of `step` (linear model: predictor writing w directly, corrector
+// inside the operator's kernel) against the unfused passes of integrate_step with
+// evaluate_acceleration. Bound 0: every value is computed by the same expression in the
+// same order, and the build contracts nothing into FMAs (no -march, no -ffast-math).
+ModelSpec fused_cube(int n, OperatorKind op) {
+  ModelSpec spec;
+  spec.body.counts = {n, n, n};
+  spec.body.spacing = 1.0;
+  spec.operator_kind = op;
+  spec.gravity = Vec3(0, 0, -0.01);
+  spec.boundaries.stress_free_rule = StressFreeRule::Copy;  // cuttable strong-form operators
+  FaceCondition& c = spec.boundaries.faces[static_cast<int>(Face::MinusX)];
+  c.type = FaceType::Fixed;
+  c.displacement.gradient = Mat3::Zero();
+  return spec;
+}
+
+void unfused_step(const Model& model, State& state, Real dt) {
+  std::vector<Vec3>& work = state.work;
+  const AccelerationFunction acceleration =
+      [&model, &work](const std::vector<Vec3>& d, const std::vector<Vec3>& u,
+                      std::vector<Vec3>& a) { evaluate_acceleration(model, d, u, work, a); };
+  integrate_step(acceleration, model.op.rows, state, dt, {});
+}
+
+bool bitwise_equal(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
+}
+
+void start_dilated(const Model& m, State& s) {
+  const Vec3 centre = 0.5 * m.lattice.body.extent();
+  for (Index p : m.op.rows) s.displacement[p] = 0.01 * (m.reference_position[p] - centre);
+}
+
+void expect_same_state(const State& a, const State& b, const char* what) {
+  EXPECT_TRUE(bitwise_equal(a.displacement, b.displacement)) << what;
+  EXPECT_TRUE(bitwise_equal(a.velocity, b.velocity)) << what;
+  EXPECT_TRUE(bitwise_equal(a.acceleration, b.acceleration)) << what;
+  EXPECT_TRUE(bitwise_equal(a.previous_acceleration, b.previous_acceleration)) << what;
+  EXPECT_EQ(a.step, b.step) << what;
+  EXPECT_EQ(a.history, b.history) << what;
+}
+
+// Through a split (in-place splice of the operator) at step 8 and a conversion of cut
+// particles to ghosts (rows removed) at step 16, with and without the shared stencil.
+TEST(Integrator, FusedBeemanIsBitwiseTheUnfusedPassesThroughCuts) {
+  CutSurface plane;
+  plane.origin = Vec3(6.3, -5, -5);
+  plane.edge = Vec3::UnitZ();
+  plane.sweep = Vec3::UnitY();
+  plane.edge_length = 30;
+  plane.sweep_length = 30;
+  for (OperatorKind kind : {OperatorKind::Corrected, OperatorKind::Variational})
+    for (bool with_stencil : {true, false}) {
+      Model fused = build_model(fused_cube(13, kind));
+      if (!with_stencil) fused.op.stencil = SharedStencil{};
+      Model plain = fused;
+      State sf = make_state(fused), sp = make_state(plain);
+      start_dilated(fused, sf);
+      start_dilated(plain, sp);
+      for (int k = 0; k < 24; ++k) {
+        if (k == 8 || k == 16) {
+          for (Model* m : {&fused, &plain}) {
+            if (k == 8) {
+              split_along(*m, plane, m->reference_position);
+            } else {
+              std::vector<Index> doomed;
+              for (Index p : m->op.rows)
+                if (std::abs(m->reference_position[p].x() - 6.5) < 0.1 &&
+                    m->reference_position[p].y() < 6)
+                  doomed.push_back(p);
+              ASSERT_GT(convert_to_ghosts(*m, doomed).particles_converted, 0);
+            }
+            if (!with_stencil) m->op.stencil = SharedStencil{};
+          }
+          mark_topology_change(sf);
+          mark_topology_change(sp);
+        }
+        step(fused, sf, 0.01, {});
+        unfused_step(plain, sp, 0.01);
+      }
+      expect_same_state(sf, sp, with_stencil ? "stencil" : "per-row blocks");
+    }
+}
+
+TEST(Integrator, FusedBeemanIsBitIdenticalOnOneAndTwoThreadsAndUnfused) {
+  // 17^3 = 4913 rows: above parallel_threshold, so two threads really split the rows.
+  const Model m = build_model(fused_cube(17, OperatorKind::Corrected));
+  State result[2];
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    State s = make_state(m), plain = make_state(m);
+    start_dilated(m, s);
+    start_dilated(m, plain);
+    for (int k = 0; k < 10; ++k) {
+      step(m, s, 0.01, {});
+      unfused_step(m, plain, 0.01);
+    }
+    expect_same_state(s, plain, threads == 1 ? "1 thread" : "2 threads");
+    result[threads - 1] = s;
+  }
+  omp_set_num_threads(2);
+  expect_same_state(result[0], result[1], "1 against 2 threads");
+}
+
+// IntegratorSettings::float_blocks against double steps through a cut. Per step the float
+// copy changes a row's acceleration by at most
+//   B_k = max_r (2^-24 + 2 (m + 1) 2^-53) sum_e |K_e| |w_e|
+// (tests/core/compiled_operator_test.cpp). An acceleration error entering at step k moves
+// d by about (N - k) dt^2 of it by step N (a free particle's response: velocity error dt,
+// then carried for the remaining steps); the elastic coupling over these 30 steps
+// (omega dt < 0.05, omega t < 1.5) amplifies that by less than the factor 10 allowed.
+TEST(Integrator, FloatBlocksStayWithinTheirRoundOffBoundThroughACut) {
+  CutSurface plane;
+  plane.origin = Vec3(6.3, -5, -5);
+  plane.edge = Vec3::UnitZ();
+  plane.sweep = Vec3::UnitY();
+  plane.edge_length = 30;
+  plane.sweep_length = 30;
+  const Real dt = 0.01;
+  const int n = 30;
+  Model md = build_model(fused_cube(13, OperatorKind::Corrected));
+  Model mf = md;
+  State sd = make_state(md), sf = make_state(mf);
+  start_dilated(md, sd);
+  start_dilated(mf, sf);
+  IntegratorSettings with_float;
+  with_float.float_blocks = true;
+  double estimate = 0;
+  for (int k = 0; k < n; ++k) {
+    if (k == 10) {
+      split_along(md, plane, md.reference_position);
+      split_along(mf, plane, mf.reference_position);
+      mark_topology_change(sd);
+      mark_topology_change(sf);
+    }
+    step(md, sd, dt, {});
+    step(mf, sf, dt, with_float);
+    // B_k from this step's w (state.work) over the rows the float copy serves.
+    const CompiledOperator& op = mf.op;
+    double b = 0;
+    for (Index r = 0; r < op.row_count(); ++r) {
+      if (op.stencil.describes(op.row_count()) && op.stencil.shared[r]) continue;
+      double magnitude = 0;
+      for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+        magnitude = std::max(
+            magnitude, (op.blocks[e].cwiseAbs() * sf.work[op.columns[e]].cwiseAbs()).maxCoeff());
+      const double m_len = op.offsets[r + 1] - op.offsets[r];
+      b = std::max(
+          b, (std::ldexp(1.0, -24) + 2 * (m_len + 1) * std::ldexp(1.0, -53)) * m_len * magnitude);
+    }
+    estimate += (n - k) * dt * dt * b;
+  }
+  EXPECT_TRUE(sf.float_rows_valid);
+  double difference = 0;
+  for (Index p : md.op.rows)
+    difference =
+        std::max(difference, (sf.displacement[p] - sd.displacement[p]).cwiseAbs().maxCoeff());
+  EXPECT_GT(difference, 0.0);  // the float path really ran
+  EXPECT_LE(difference, 10 * estimate);
+  std::printf("float blocks: max |d_float - d_double| = %.3g, bound %.3g\n", difference,
+              10 * estimate);
 }
 
 }  // namespace

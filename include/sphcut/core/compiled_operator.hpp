@@ -35,6 +35,39 @@ Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count);
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
            bool with_constant = true);
 
+// A float copy of the blocks of the rows that are not the shared stencil (the only blocks
+// `apply` streams from memory): IntegratorSettings::float_blocks, docs/performance.md. Row
+// r's blocks are block[begin[r]] .. block[begin[r + 1] - 1], in the order of its columns;
+// a shared row has none (it reads the double stencil). Products and sums stay double, so a
+// row's result differs from the double one by at most
+// 2^-24 sum_e |K_e| |w_e| (each block entry rounded once) plus the sums' double round-off.
+struct FloatRows {
+  std::vector<Eigen::Matrix3f> block;
+  std::vector<Index> begin;  // (rows + 1)
+  // Whether this was built for an operator of `rows` rows with `entries` blocks to copy.
+  bool describes(const CompiledOperator& op) const;
+  std::size_t memory_bytes() const;
+};
+FloatRows make_float_rows(const CompiledOperator& op);
+
+// apply with the non-shared rows' blocks read from `rows_f` (make_float_rows(op)).
+void apply_float(const CompiledOperator& op, const FloatRows& rows_f, const std::vector<Vec3>& w,
+                 std::vector<Vec3>& out, bool with_constant = true);
+
+// Beeman's corrector fused into apply (integrator.cpp, docs/performance.md): for every row p,
+// out[p] = sum K w + c as apply writes it, then
+// velocity[p] += (dt / 12) (5 out[p] + 8 acceleration[p] - previous_acceleration[p]),
+// the expression of the unfused corrector, so the result is bit for bit the same.
+struct BeemanCorrector {
+  const Vec3* acceleration;
+  const Vec3* previous_acceleration;
+  Vec3* velocity;
+  Real dt;
+};
+// With `rows_f` non-null, the non-shared rows' blocks come from it (apply_float).
+void apply_beeman(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+                  const BeemanCorrector& corrector, const FloatRows* rows_f = nullptr);
+
 // The same from the per-row blocks alone (the stencil ignored): the reference path.
 void apply_reference(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
                      bool with_constant = true);

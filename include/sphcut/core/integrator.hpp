@@ -38,6 +38,11 @@ struct IntegratorSettings {
   IntegratorKind kind = IntegratorKind::Beeman;
   StartupKind startup = StartupKind::EulerCromer;  // Beeman only
   SolverSettings solver;                           // implicit integrators only
+  // Beeman on the linear model: the blocks of the operator's non-shared rows (faces, cuts)
+  // read from a float copy (FloatRows, compiled_operator.hpp): half their memory traffic,
+  // at a relative round-off of 2^-24 per block entry (docs/performance.md). The shared
+  // stencil and every sum stay double. Off by default.
+  bool float_blocks = false;
 };
 
 // acceleration(d, u, out): writes the acceleration of every simulated particle.

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/krylov_solver.hpp"
 #include "sphcut/core/types.hpp"
 
@@ -29,6 +30,11 @@ struct State {
   // topology change; not part of a checkpoint) and what the latest step's solve did.
   KrylovWorkspace solver_work;
   SolveReport solve;
+  // IntegratorSettings::float_blocks: the float copy of the operator's non-shared rows,
+  // built by step when it is not valid (rebuilt after a topology change; not part of a
+  // checkpoint).
+  FloatRows float_rows;
+  bool float_rows_valid = false;
 };
 
 // A state at rest: d = u = 0.

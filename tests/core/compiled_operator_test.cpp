@@ -1,0 +1,145 @@
+// The float copy of the compiled operator's non-shared rows (FloatRows, apply_float)
+// against the double operator on the same scenes, including after cuts. The bound is
+// derived per row: each block entry is rounded to float once (relative error at most
+// u_f = 2^-24, round to nearest), products and sums stay double, so
+//   |out_float - out_double| <= u_f sum_e |K_e| |w_e| + 2 (m + 1) u_d sum_e |K_e| |w_e|
+// component by component, m the row's length, u_d = 2^-53: the second term covers the two
+// paths' own double round-off (each at most m + 1 roundings of terms bounded by the sum).
+#include "sphcut/core/compiled_operator.hpp"
+
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "sphcut/core/model.hpp"
+#include "sphcut/core/model_edit.hpp"
+#include "sphcut/cutting/split.hpp"
+
+namespace sphcut {
+namespace {
+
+ModelSpec cube(int n, OperatorKind op) {
+  ModelSpec spec;
+  spec.body.counts = {n, n, n};
+  spec.body.spacing = 1.0;
+  spec.operator_kind = op;
+  spec.gravity = Vec3(0, 0, -0.01);
+  spec.boundaries.stress_free_rule = StressFreeRule::Copy;  // cuttable strong-form operators
+  FaceCondition& c = spec.boundaries.faces[static_cast<int>(Face::MinusX)];
+  c.type = FaceType::Fixed;
+  c.displacement.gradient = Mat3::Zero();
+  return spec;
+}
+
+std::vector<Vec3> test_field(const Model& m) {
+  std::vector<Vec3> w(m.particle_count());
+  for (Index p = 0; p < m.particle_count(); ++p) {
+    const Vec3& x = m.reference_position[p];
+    w[p] = Vec3(std::sin(0.7 * x.x() + 0.3 * x.y()), std::cos(0.5 * x.z() - 0.2 * x.x()),
+                0.01 * x.squaredNorm());
+  }
+  return w;
+}
+
+bool bitwise_equal(const Vec3& a, const Vec3& b) { return std::memcmp(&a, &b, sizeof(Vec3)) == 0; }
+
+// apply_float against apply_reference, row by row, within the bound above; shared rows
+// (double stencil) bit for bit. Returns how many rows differ at all.
+Index expect_within_bound(const Model& m) {
+  const CompiledOperator& op = m.op;
+  const FloatRows f = make_float_rows(op);
+  EXPECT_TRUE(f.describes(op));
+  const std::vector<Vec3> w = test_field(m);
+  std::vector<Vec3> fast(m.particle_count(), Vec3::Zero()), ref = fast;
+  apply_float(op, f, w, fast);
+  apply_reference(op, w, ref);
+  const bool stencil = op.stencil.describes(op.row_count());
+  Index differing = 0;
+  for (Index r = 0; r < op.row_count(); ++r) {
+    const Index p = op.rows[r];
+    if (stencil && op.stencil.shared[r]) {
+      EXPECT_TRUE(bitwise_equal(fast[p], ref[p])) << "shared row " << r;
+      continue;
+    }
+    Vec3 magnitude = op.constant[r].cwiseAbs();
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+      magnitude += op.blocks[e].cwiseAbs() * w[op.columns[e]].cwiseAbs();
+    const double m_len = op.offsets[r + 1] - op.offsets[r];
+    const Vec3 bound = (std::ldexp(1.0, -24) + 2 * (m_len + 1) * std::ldexp(1.0, -53)) * magnitude;
+    for (int i = 0; i < 3; ++i)
+      EXPECT_LE(std::abs(fast[p][i] - ref[p][i]), bound[i]) << "row " << r << " component " << i;
+    differing += bitwise_equal(fast[p], ref[p]) ? 0 : 1;
+  }
+  return differing;
+}
+
+CutSurface mid_plane() {
+  CutSurface s;
+  s.origin = Vec3(6.3, -5, -5);
+  s.edge = Vec3::UnitZ();
+  s.sweep = Vec3::UnitY();
+  s.edge_length = 30;
+  s.sweep_length = 30;
+  return s;
+}
+
+TEST(CompiledOperator, FloatRowsCopyExactlyTheNonSharedRowsBlocks) {
+  const Model m = build_model(cube(12, OperatorKind::Corrected));
+  const CompiledOperator& op = m.op;
+  ASSERT_GT(op.stencil.shared_rows, 0);
+  const FloatRows f = make_float_rows(op);
+  ASSERT_TRUE(f.describes(op));
+  for (Index r = 0; r < op.row_count(); ++r) {
+    const Index length = f.begin[r + 1] - f.begin[r];
+    ASSERT_EQ(length, op.stencil.shared[r] ? 0 : op.offsets[r + 1] - op.offsets[r]) << r;
+    for (Index k = 0; k < length; ++k)
+      ASSERT_EQ(f.block[f.begin[r] + k], op.blocks[op.offsets[r] + k].cast<float>());
+  }
+  // Without a stencil every row is copied.
+  CompiledOperator plain = op;
+  plain.stencil = SharedStencil{};
+  const FloatRows all = make_float_rows(plain);
+  EXPECT_TRUE(all.describes(plain));
+  EXPECT_EQ(all.block.size(), plain.blocks.size());
+  EXPECT_FALSE(all.describes(op));
+}
+
+TEST(CompiledOperator, FloatRowsAreWithinTheRoundOffBoundOfDoubleThroughCuts) {
+  for (OperatorKind kind : {OperatorKind::Corrected, OperatorKind::Variational}) {
+    Model m = build_model(cube(13, kind));
+    // The float path is exercised: rounding the blocks changes some rows' results.
+    EXPECT_GT(expect_within_bound(m), 0) << int(kind);
+    split_along(m, mid_plane(), m.reference_position);
+    EXPECT_GT(expect_within_bound(m), 0) << int(kind);
+    std::vector<Index> doomed;
+    for (Index p : m.op.rows)
+      if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
+        doomed.push_back(p);
+    ASSERT_GT(convert_to_ghosts(m, doomed).particles_converted, 0);
+    EXPECT_GT(expect_within_bound(m), 0) << int(kind);
+    // And without the stencil (every row from the float copy).
+    m.op.stencil = SharedStencil{};
+    EXPECT_GT(expect_within_bound(m), 0) << int(kind);
+  }
+}
+
+TEST(CompiledOperator, FloatRowsGiveIdenticalBitsOnOneAndTwoThreads) {
+  // 17^3 = 4913 rows: above parallel_threshold, so two threads really split the rows.
+  const Model m = build_model(cube(17, OperatorKind::Corrected));
+  const FloatRows f = make_float_rows(m.op);
+  const std::vector<Vec3> w = test_field(m);
+  std::vector<Vec3> out[2];
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    out[threads - 1].assign(m.particle_count(), Vec3::Zero());
+    apply_float(m.op, f, w, out[threads - 1]);
+  }
+  omp_set_num_threads(2);
+  EXPECT_EQ(std::memcmp(out[0].data(), out[1].data(), out[0].size() * sizeof(Vec3)), 0);
+}
+
+}  // namespace
+}  // namespace sphcut
