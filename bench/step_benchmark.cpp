@@ -74,8 +74,11 @@ void BM_Step(benchmark::State& bench) {
   for (const sphcut::Index i : model.op.rows)
     state.displacement[i] = 0.01 * (model.reference_position[i] - centre);
 
-  // Warm-up: the start-up Euler-Cromer step and caches; the timed steps are all Beeman.
-  for (int k = 0; k < kWarmupSteps; ++k) sphcut::step(model, state, kDt, {});
+  // Warm-up: the start-up Euler-Cromer step, caches and (float_blocks) the float copy; the
+  // timed steps are all Beeman.
+  sphcut::IntegratorSettings settings;
+  settings.float_blocks = bench.range(3) == 2;
+  for (int k = 0; k < kWarmupSteps; ++k) sphcut::step(model, state, kDt, settings);
 
   if (bench.range(3) == 0) {
     // The unfused passes (Beeman's two loops, w = d + T u, apply): the reference for the
@@ -91,8 +94,6 @@ void BM_Step(benchmark::State& bench) {
       benchmark::ClobberMemory();
     }
   } else {
-    sphcut::IntegratorSettings settings;
-    settings.float_blocks = bench.range(3) == 2;
     for (auto _ : bench) {
       sphcut::step(model, state, kDt, settings);
       benchmark::ClobberMemory();
