@@ -2,7 +2,6 @@
 
 #include <omp.h>
 
-#include <cstddef>
 #include <cstdint>
 
 #include "sphcut/core/parallel.hpp"
@@ -37,9 +36,7 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared, const Fl
                 const Finish& finish) {
   const SharedStencil& stencil = op.stencil;
   const Index length = static_cast<Index>(stencil.offset.size());
-  // A run's sums as a structure of arrays, so that GCC vectorises the loop over the run's
-  // rows (two rows per SSE2 operation; `g++ -fopt-info-vec` reports it).
-  alignas(16) Real sx[kRun], sy[kRun], sz[kRun];
+  Vec3 sum[kRun];
   Index r = begin;
   while (r < end) {
     const Index p = op.rows[r];
@@ -60,27 +57,14 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared, const Fl
     }
     Index n = 1;
     while (n < kRun && r + n < end && shared[r + n] && op.rows[r + n] == p + n) ++n;
-    for (Index j = 0; j < n; ++j) {
-      const Vec3 c = with_constant ? op.constant[r + j] : Vec3::Zero();
-      sx[j] = c.x(), sy[j] = c.y(), sz[j] = c.z();
-    }
-    const Real* wp = w[p].data();
+    for (Index j = 0; j < n; ++j) sum[j] = with_constant ? op.constant[r + j] : Vec3::Zero();
+    const Vec3* wp = w.data() + p;
     for (Index s = 0; s < length; ++s) {
-      const Mat3& b = stencil.block[s];
-      const Real b00 = b(0, 0), b01 = b(0, 1), b02 = b(0, 2), b10 = b(1, 0), b11 = b(1, 1),
-                 b12 = b(1, 2), b20 = b(2, 0), b21 = b(2, 1), b22 = b(2, 2);
-      const Real* ws = wp + 3 * static_cast<std::ptrdiff_t>(stencil.offset[s]);
-      // Each component summed in the order of Eigen's `sum += b * w` (SSE2 build: rows 0
-      // and 1 as ((b0 x + b1 y) + b2 z), row 2 as (b0 x + (b1 y + b2 z))), so the result is
-      // bit for bit the per-row reference's; the SharedStencil tests check it.
-      for (Index j = 0; j < n; ++j) {
-        const Real x = ws[3 * j], y = ws[3 * j + 1], z = ws[3 * j + 2];
-        sx[j] += (b00 * x + b01 * y) + b02 * z;
-        sy[j] += (b10 * x + b11 * y) + b12 * z;
-        sz[j] += b20 * x + (b21 * y + b22 * z);
-      }
+      const Mat3 b = stencil.block[s];
+      const Vec3* ws = wp + stencil.offset[s];
+      for (Index j = 0; j < n; ++j) sum[j] += b * ws[j];
     }
-    for (Index j = 0; j < n; ++j) finish(p + j, Vec3(sx[j], sy[j], sz[j]));
+    for (Index j = 0; j < n; ++j) finish(p + j, sum[j]);
     r += n;
   }
 }
