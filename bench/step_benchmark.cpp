@@ -1,5 +1,7 @@
 // Throughput of sphcut::step: the thesis cube (9^3 material particles, 2197 with the two
-// ghost layers) and a ~100k-particle cube (46^3 material), on 1 and 2 OpenMP threads.
+// ghost layers), 13^3 = 2197 material, a ~100k-particle cube (46^3 material) and, in
+// BM_StepLarge, 100^3 (corrected only), on 1 and 2 OpenMP threads; the fused step, the same
+// with float blocks, and the unfused passes back to back.
 // Default ModelSpec (E = 0.7, nu = 0.3, T = 0.2, h = 0.75 dx, corrected operator, every
 // face stress-free), spacing 1, dt = 0.01, Beeman; and the same with the variational
 // operator (two-hop stencil). Results and method: docs/performance.md.
