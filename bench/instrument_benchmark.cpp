@@ -4,8 +4,12 @@
 // BM_ProbeReaction: BluntProbe::reaction, the force the tissue exerts on a probe pressed
 //   into a cube of n^3 material particles (default ModelSpec, spacing 1), holding range(1)
 //   particles. One pass over the held particles.
-// BM_ProbeUpdate: BluntProbe::update, the contact search of a step (every particle with
-//   state against the capsule), on the same cube.
+// BM_ProbeUpdate: BluntProbe::update, the brute-force contact search of a step (every
+//   particle with state against the capsule), on the same cube.
+// BM_ContactGridBuild: ContactGrid::build, the grid on current positions a run builds once
+//   per step for all its instruments (one counting sort over the particles).
+// BM_ProbeUpdateGrid: BluntProbe::update through that grid (the query: the cells the
+//   capsule's bounding box overlaps), the same contacts.
 // BM_ClampReaction: clamp_reaction of a clamp holding the bottom layer (n^2 particles).
 #include <benchmark/benchmark.h>
 
@@ -17,6 +21,7 @@
 #include "sphcut/core/clamp.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/state.hpp"
+#include "sphcut/instruments/contact_grid.hpp"
 #include "sphcut/instruments/instrument.hpp"
 
 namespace {
@@ -75,6 +80,33 @@ void BM_ProbeUpdate(benchmark::State& bm) {
   bm.counters["particles"] = static_cast<double>(model.op.rows.size());
 }
 BENCHMARK(BM_ProbeUpdate)->Arg(20)->Arg(46)->Unit(benchmark::kMicrosecond);
+
+void BM_ContactGridBuild(benchmark::State& bm) {
+  const int n = static_cast<int>(bm.range(0));
+  const sphcut::Model& model = cube(n);
+  Pressed p = pressed(model, n, 30);
+  sphcut::ContactGrid grid;
+  for (auto _ : bm) {
+    grid.build(model, p.state);
+    benchmark::DoNotOptimize(grid.cell_count());
+  }
+  bm.counters["particles"] = static_cast<double>(model.op.rows.size());
+}
+BENCHMARK(BM_ContactGridBuild)->Arg(20)->Arg(46)->Unit(benchmark::kMicrosecond);
+
+void BM_ProbeUpdateGrid(benchmark::State& bm) {
+  const int n = static_cast<int>(bm.range(0));
+  const sphcut::Model& model = cube(n);
+  Pressed p = pressed(model, n, 30);
+  sphcut::ContactGrid grid;
+  grid.build(model, p.state);
+  for (auto _ : bm) {
+    p.probe.update(model, p.state, 0, grid);
+    benchmark::DoNotOptimize(p.probe.changed());
+  }
+  bm.counters["particles"] = static_cast<double>(model.op.rows.size());
+}
+BENCHMARK(BM_ProbeUpdateGrid)->Arg(20)->Arg(46)->Unit(benchmark::kMicrosecond);
 
 void BM_ClampReaction(benchmark::State& bm) {
   const int n = static_cast<int>(bm.range(0));

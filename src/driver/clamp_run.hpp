@@ -26,6 +26,8 @@ class ClampRun {
   // force evaluation; at the start: zero, no force evaluated yet).
   void record(const Model& model, const State& state);
   const std::string& csv() const { return csv_; }
+  // A resumed run continues the CSV as its checkpoint stored it.
+  void restore_csv(std::string csv) { csv_ = std::move(csv); }
 
  private:
   std::vector<Clamp> clamps_;

@@ -35,8 +35,11 @@ void InstrumentRun::collect() {
 
 void InstrumentRun::before_step(const Model& model, const State& state, Real t_next) {
   bool changed = false;
+  // One grid for every search of the step: the probes' and a pushing scalpel's.
+  const bool search = !probes_.empty() || (scalpel_ && !scalpel_->cutting());
+  if (search) grid_.build(model, state);
   for (BluntProbe& p : probes_) {
-    p.update(model, state, t_next);
+    p.update(model, state, t_next, grid_);
     changed = changed || p.changed();
   }
   for (Grasper& g : graspers_) {
@@ -44,7 +47,7 @@ void InstrumentRun::before_step(const Model& model, const State& state, Real t_n
     changed = changed || g.changed();
   }
   if (scalpel_) {
-    scalpel_->before_step(model, state, t_next);
+    scalpel_->before_step(model, state, t_next, &grid_);
     changed = changed || scalpel_->changed();
   }
   // The probes' offsets are part of the held clamps; they change only with the held sets.
@@ -103,6 +106,46 @@ std::vector<InstrumentSummary> InstrumentRun::summary(const Model& model,
     out.push_back({names_[i], type, static_cast<Index>(held_[i].particles.size()), f[i], peak_[i]});
   }
   return out;
+}
+
+CheckpointInstruments InstrumentRun::progress() const {
+  CheckpointInstruments c;
+  for (const BluntProbe& p : probes_) c.probes.push_back(p.progress());
+  for (const Grasper& g : graspers_) c.graspers.push_back(g.progress());
+  if (scalpel_) c.scalpel = scalpel_->progress();
+  c.peak = peak_;
+  c.changed = changed_;
+  return c;  // without csv: the driver cuts csv() to its snapshot's step
+}
+
+void InstrumentRun::restore(const CheckpointInstruments& c, const Model& model) {
+  if (c.probes.size() != probes_.size() || c.graspers.size() != graspers_.size() ||
+      c.scalpel.has_value() != scalpel_.has_value() || c.peak.size() != names_.size())
+    throw CheckpointError("it stores " + std::to_string(c.probes.size()) + " probes, " +
+                          std::to_string(c.graspers.size()) + " graspers and " +
+                          (c.scalpel ? "a" : "no") + " pressing scalpel, its scene has " +
+                          std::to_string(probes_.size()) + ", " + std::to_string(graspers_.size()) +
+                          " and " + (scalpel_ ? "a" : "no") + " pressing scalpel");
+  auto check = [&](const InstrumentProgress& p) {
+    for (Index q : p.particles)
+      if (q < 0 || q >= model.particle_count())
+        throw CheckpointError("an instrument holds particle " + std::to_string(q) +
+                              ", not one of the model's " + std::to_string(model.particle_count()));
+  };
+  for (const InstrumentProgress& p : c.probes) check(p);
+  for (const InstrumentProgress& p : c.graspers) check(p);
+  if (c.scalpel) check(c.scalpel->contact);
+  try {
+    for (std::size_t i = 0; i < probes_.size(); ++i) probes_[i].restore(c.probes[i]);
+    for (std::size_t i = 0; i < graspers_.size(); ++i) graspers_[i].restore(c.graspers[i]);
+    if (scalpel_) scalpel_->restore(*c.scalpel);
+  } catch (const std::invalid_argument& e) {
+    throw CheckpointError(std::string("its instruments do not fit the scene: ") + e.what());
+  }
+  peak_ = c.peak;
+  changed_ = c.changed;
+  csv_ = c.csv;
+  collect();
 }
 
 }  // namespace sphcut

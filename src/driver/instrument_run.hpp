@@ -10,8 +10,10 @@
 #include "sphcut/core/clamp.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/driver/run.hpp"
+#include "sphcut/instruments/contact_grid.hpp"
 #include "sphcut/instruments/instrument.hpp"
 #include "sphcut/instruments/penetrating_scalpel.hpp"
+#include "sphcut/io/checkpoint.hpp"
 #include "sphcut/io/scene.hpp"
 
 namespace sphcut {
@@ -34,6 +36,11 @@ class InstrumentRun {
   void record(const Model& model, const State& state);
   const std::string& csv() const { return csv_; }
   std::vector<InstrumentSummary> summary(const Model& model, const State& state) const;
+  // What a checkpoint stores of them (csv left empty: the caller takes csv() as far as its
+  // snapshot goes), and continuing from it (a run of the same scene): throws
+  // CheckpointError when it does not fit the scene's instruments.
+  CheckpointInstruments progress() const;
+  void restore(const CheckpointInstruments& progress, const Model& model);
 
  private:
   std::vector<Vec3> forces(const Model& model, const State& state) const;
@@ -44,6 +51,7 @@ class InstrumentRun {
   std::vector<Grasper> graspers_;
   std::optional<PenetratingScalpel> scalpel_;
   std::vector<Clamp> held_;
+  ContactGrid grid_;  // the current positions, for the probes' and the scalpel's search
   std::vector<Real> peak_;
   bool changed_ = true;
   std::string csv_;

@@ -365,6 +365,9 @@ struct RunStart {
   std::vector<CheckpointFrame> frames;
   // Set when a cut scene is resumed; `model` already has its edits.
   std::optional<CheckpointCutting> cutting;
+  // Set when a scene with instruments is resumed; clamps_csv when one with clamps is.
+  std::optional<CheckpointInstruments> instruments;
+  std::optional<std::string> clamps_csv;
   std::optional<std::int64_t> resumed_from;
   // Set for `run --replay`: its events move the scalpel and change parameters instead of
   // the scene's path (the scene has "cutting" with the replay's scalpel and no path).
@@ -386,6 +389,9 @@ struct Snapshot {
   std::size_t cut_frame_count = 0;
   std::optional<CheckpointCutting> cutting;  // scenes with "cutting"
   std::int64_t edits_taken = -1;             // the model edit count when cutting->model was taken
+  std::optional<CheckpointInstruments> instruments;  // scenes with instruments
+  std::size_t clamps_csv_size = 0;
+  std::size_t instruments_csv_size = 0;
 };
 
 int apply_threads(const RunOptions& options) {
@@ -439,10 +445,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   ClampRun clamps(scene, model);  // no clamps: plain steps, as before
   clamps.start(model, state);
   InstrumentRun instruments(scene, model);  // none: as before
-  if (instruments.active() && start.checkpoint_every > 0)
-    throw RunError("checkpoints do not store the instruments' contacts yet (scene \"" + scene.name +
-                   "\" has instruments or cutting.penetration): run without "
-                   "--checkpoint-every");
+  if (start.instruments) instruments.restore(*start.instruments, model);
+  if (start.clamps_csv) clamps.restore_csv(std::move(*start.clamps_csv));
   if (start.probes_csv && !probes.restore(std::move(*start.probes_csv), state.step))
     throw CheckpointError("the checkpoint's probe CSV does not match its scene's probes and step " +
                           std::to_string(state.step));
@@ -502,6 +506,9 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     copy_dynamic(shot.state, c.state);
     c.probes_csv = probes.text().substr(0, shot.csv_size);
     c.frames.assign(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(shot.frame_count));
+    c.instruments = shot.instruments;
+    if (c.instruments) c.instruments->csv = instruments.csv().substr(0, shot.instruments_csv_size);
+    c.clamps_csv = clamps.csv().substr(0, shot.clamps_csv_size);
     if (shot.cutting) {
       c.cutting = shot.cutting;
       c.cutting->frames.assign(cut_frames.begin(), cut_frames.begin() + static_cast<std::ptrdiff_t>(
@@ -522,6 +529,11 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
     good.csv_size = probes.text().size();
     good.frame_count = frames.size();
     good.cut_frame_count = cut_frames.size();
+    if (instruments.active()) {
+      good.instruments = instruments.progress();
+      good.instruments_csv_size = instruments.csv().size();
+    }
+    if (clamps.active()) good.clamps_csv_size = clamps.csv().size();
     if (!cutter) return;
     if (!good.cutting) good.cutting.emplace();
     good.cutting->session = cutter->progress();
@@ -693,7 +705,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   }
   write_file_atomically(dir / "probes.csv", probes.text());
   if (clamps.active()) {
-    // A resumed run's clamps.csv starts at the step it resumed from (docs/shapes.md).
+    // A resumed run's clamps.csv continues the one its checkpoint stored.
     write_file_atomically(dir / "clamps.csv", clamps.csv());
     for (const Clamp& c : clamps.clamps())
       r.clamps.push_back(
@@ -854,10 +866,14 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   } catch (const SceneError& e) {
     throw CheckpointError("checkpoint " + name + ": its scene does not parse: " + e.what());
   }
-  if (!scene.instruments.empty() || (scene.cutting && scene.cutting->penetration))
+  const bool has_instruments =
+      !scene.instruments.empty() || (scene.cutting && scene.cutting->penetration);
+  if (has_instruments != c.instruments.has_value())
     throw CheckpointError("checkpoint " + name +
-                          ": its scene has instruments or cutting.penetration, whose contacts a "
-                          "checkpoint does not store yet; run the scene again");
+                          (has_instruments ? ": its scene has instruments or cutting.penetration "
+                                             "but it stores no instrument contacts"
+                                           : ": it stores instrument contacts but its scene has "
+                                             "no instruments"));
   if (scene.cutting.has_value() != c.cutting.has_value())
     throw CheckpointError("checkpoint " + name +
                           (scene.cutting ? ": its scene has \"cutting\" but it stores no cuts"
@@ -887,6 +903,8 @@ RunSummary resume_run(const std::filesystem::path& file, const RunOptions& optio
   start.probes_csv = std::move(c.probes_csv);
   start.frames = std::move(c.frames);
   start.cutting = std::move(c.cutting);
+  start.instruments = std::move(c.instruments);
+  if (!scene.clamps.empty() && !c.clamps_csv.empty()) start.clamps_csv = std::move(c.clamps_csv);
   start.resumed_from = c.state.step;
   try {
     return execute(std::move(start), options, threads);

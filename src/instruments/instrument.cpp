@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "sphcut/core/model.hpp"
+#include "sphcut/instruments/contact_grid.hpp"
 
 namespace sphcut {
 namespace {
@@ -43,28 +44,43 @@ Vec3 BluntProbe::axis_point(const Vec3& x, Real t) const {
   return closest_on_segment(shape_.a + move, shape_.b + move, x);
 }
 
+void BluntProbe::take_up(const Model& model, const State& state, Index p, const Vec3& move) {
+  if (std::binary_search(held_.particles.begin(), held_.particles.end(), p)) return;
+  // Where the particle would be without the probe (first order over the step).
+  const Vec3 x = model.reference_position[p] + state.displacement[p];
+  const Vec3 c = closest_on_segment(shape_.a + move, shape_.b + move, x);
+  const Real distance = (x - c).norm();
+  if (distance >= shape_.radius) return;
+  indentation_ = std::max(indentation_, shape_.radius - distance);
+  const Vec3 n = distance > 0 ? Vec3((x - c) / distance) : Vec3::UnitZ();
+  const Vec3 surface = c + shape_.radius * n;
+  const auto at = std::lower_bound(held_.particles.begin(), held_.particles.end(), p);
+  const std::size_t k = static_cast<std::size_t>(at - held_.particles.begin());
+  held_.particles.insert(at, p);
+  held_.offset.insert(held_.offset.begin() + static_cast<std::ptrdiff_t>(k),
+                      surface - model.reference_position[p] - move);
+  changed_ = true;
+}
+
 void BluntProbe::update(const Model& model, const State& state, Real t_next) {
   changed_ = false;
   indentation_ = 0;
   const Vec3 move = translation_at(held_.motion, t_next);
-  for (Index p : model.op.rows) {
-    const bool held = std::binary_search(held_.particles.begin(), held_.particles.end(), p);
-    if (held) continue;
-    // Where the particle would be without the probe (first order over the step).
-    const Vec3 x = model.reference_position[p] + state.displacement[p];
-    const Vec3 c = axis_point(x, t_next);
-    const Real distance = (x - c).norm();
-    if (distance >= shape_.radius) continue;
-    indentation_ = std::max(indentation_, shape_.radius - distance);
-    const Vec3 n = distance > 0 ? Vec3((x - c) / distance) : Vec3::UnitZ();
-    const Vec3 surface = c + shape_.radius * n;
-    const auto at = std::lower_bound(held_.particles.begin(), held_.particles.end(), p);
-    const std::size_t k = static_cast<std::size_t>(at - held_.particles.begin());
-    held_.particles.insert(at, p);
-    held_.offset.insert(held_.offset.begin() + static_cast<std::ptrdiff_t>(k),
-                        surface - model.reference_position[p] - move);
-    changed_ = true;
-  }
+  for (Index p : model.op.rows) take_up(model, state, p, move);
+}
+
+void BluntProbe::update(const Model& model, const State& state, Real t_next,
+                        const ContactGrid& grid) {
+  changed_ = false;
+  indentation_ = 0;
+  const Vec3 move = translation_at(held_.motion, t_next);
+  // The capsule's bounding box, a little grown: a position the brute force finds inside
+  // (distance < radius, computed from the same values) lies within it.
+  const Vec3 a = shape_.a + move, b = shape_.b + move;
+  const Vec3 margin = Vec3::Constant(shape_.radius * (1 + 1e-9) + 1e-12);
+  grid.candidates(a.cwiseMin(b) - margin, a.cwiseMax(b) + margin, candidates_);
+  // In increasing index order, as the brute force takes them up.
+  for (Index p : candidates_) take_up(model, state, p, move);
 }
 
 void BluntProbe::after_step(const Model& model, const State& state) {
@@ -105,6 +121,56 @@ void BluntProbe::release() {
   changed_ = changed_ || !held_.particles.empty();
   held_.particles.clear();
   held_.offset.clear();
+}
+
+InstrumentProgress BluntProbe::progress() const {
+  InstrumentProgress p;
+  p.particles = held_.particles;
+  p.offset = held_.offset;
+  p.shape = shape_;
+  p.indentation = indentation_;
+  p.changed = changed_;
+  return p;
+}
+
+namespace {
+void check_held(const InstrumentProgress& p, const char* who, bool increasing) {
+  if (p.offset.size() != p.particles.size() ||
+      (increasing &&
+       (!std::is_sorted(p.particles.begin(), p.particles.end()) ||
+        std::adjacent_find(p.particles.begin(), p.particles.end()) != p.particles.end())))
+    throw std::invalid_argument(std::string(who) + ": restored held particles must be " +
+                                (increasing ? "increasing, " : "") + "one offset each");
+}
+}  // namespace
+
+void BluntProbe::restore(const InstrumentProgress& p) {
+  check_held(p, "probe", true);
+  reshape(p.shape);
+  held_.particles = p.particles;
+  held_.offset = p.offset;
+  indentation_ = p.indentation;
+  changed_ = p.changed;
+}
+
+InstrumentProgress Grasper::progress() const {
+  InstrumentProgress p;
+  p.particles = held_.particles;
+  p.offset = held_.offset;
+  p.shape = jaws_;
+  p.changed = changed_;
+  p.closed = closed_;
+  p.opened = opened_;
+  return p;
+}
+
+void Grasper::restore(const InstrumentProgress& p) {
+  check_held(p, "grasper", false);
+  held_.particles = p.particles;
+  held_.offset = p.offset;
+  changed_ = p.changed;
+  closed_ = p.closed;
+  opened_ = p.opened;
 }
 
 Vec3 BluntProbe::reaction(const Model& model, const State& state) const {

@@ -64,6 +64,10 @@ Vec3 cutting_direction_at(const PenetrationSettings& s, const BladePose& pose) {
   return across.normalized();
 }
 
+Real force_against_edge(const PenetrationSettings& s, const BladePose& pose, const Vec3& reaction) {
+  return -reaction.dot(cutting_direction_at(s, pose));
+}
+
 bool moves_edge_first(const PenetrationSettings& s, const Blade& blade, const BladePose& from,
                       const BladePose& to) {
   const Vec3 motion = edge_point(to, 0.5 * blade.length) - edge_point(from, 0.5 * blade.length);
@@ -89,13 +93,17 @@ PenetratingScalpel::PenetratingScalpel(const Model& model, const PenetrationSett
     cutting_direction_at(settings_, BladePose{k.tip, k.edge.normalized()});
 }
 
-void PenetratingScalpel::before_step(const Model& model, const State& state, Real t_next) {
+void PenetratingScalpel::before_step(const Model& model, const State& state, Real t_next,
+                                     const ContactGrid* grid) {
   changed_ = false;
   if (cutting_) return;
   const Vec3 a = path_.keyframes.front().tip;
   contact_.reshape(
       Capsule{a, a + blade_.length * pose_at(path_, t_next).edge, push_radius(settings_, model)});
-  contact_.update(model, state, t_next);
+  if (grid)
+    contact_.update(model, state, t_next, *grid);
+  else
+    contact_.update(model, state, t_next);
   // A blade that approaches the tissue meets it at a depth of about its motion per step;
   // particles found deeper than half the push radius were inside already (a cut went
   // through them, or the path starts inside): they are not snapped onto the edge.
@@ -110,10 +118,13 @@ bool PenetratingScalpel::after_step(Model& model, State& state, CuttingSession& 
   const BladePose pose = pose_at(path_, state.time);
   const bool edge_first = moves_edge_first(settings_, blade_, previous_, pose);
   previous_ = pose;
-  const Real force = reaction(model, state).norm();
-  peak_force_ = std::max(peak_force_, force);
+  const Vec3 force = reaction(model, state);
+  peak_force_ = std::max(peak_force_, force.norm());
+  // The tissue pressed against the sharp edge, not the force on the blade's flat.
+  const bool pressed_through =
+      force_against_edge(settings_, pose, force) > settings_.force_threshold;
   bool edited = false;
-  if (session.blade_in_body() || edge_first || force > settings_.force_threshold) {
+  if (session.blade_in_body() || edge_first || pressed_through) {
     if (!contact_.held().particles.empty()) {
       contact_.release();
       changed_ = true;
@@ -122,6 +133,19 @@ bool PenetratingScalpel::after_step(Model& model, State& state, CuttingSession& 
   }
   cutting_ = session.blade_in_body();
   return edited;
+}
+
+PenetratingScalpelProgress PenetratingScalpel::progress() const {
+  return {contact_.progress(), previous_, cutting_, changed_, pushed_, peak_force_};
+}
+
+void PenetratingScalpel::restore(const PenetratingScalpelProgress& p) {
+  contact_.restore(p.contact);
+  previous_ = p.previous;
+  cutting_ = p.cutting;
+  changed_ = p.changed;
+  pushed_ = p.pushed;
+  peak_force_ = p.peak_force;
 }
 
 Vec3 PenetratingScalpel::reaction(const Model& model, const State& state) const {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -34,6 +35,8 @@ constexpr std::string_view tag_probes = "PROB";
 constexpr std::string_view tag_frames = "PVD ";
 constexpr std::string_view tag_edits = "EDIT";
 constexpr std::string_view tag_cutting = "CUTS";
+constexpr std::string_view tag_instruments = "INST";
+constexpr std::string_view tag_clamps = "CLMP";
 
 std::uint64_t fnv1a_64(std::string_view bytes) {
   std::uint64_t h = 14695981039346656037ull;
@@ -211,6 +214,41 @@ void write_cutting(Writer& w, const CheckpointCutting& c) {
   }
 }
 
+void write_flag(Writer& w, bool b) { w.value(static_cast<std::uint8_t>(b ? 1 : 0)); }
+
+void write_progress(Writer& w, const InstrumentProgress& p) {
+  w.array(p.particles);
+  w.value(static_cast<std::uint64_t>(p.offset.size()));
+  w.vectors(p.offset);
+  w.vector(p.shape.a);
+  w.vector(p.shape.b);
+  w.value(p.shape.radius);
+  w.value(p.indentation);
+  write_flag(w, p.changed);
+  write_flag(w, p.closed);
+  write_flag(w, p.opened);
+}
+
+void write_instruments(Writer& w, const CheckpointInstruments& c) {
+  w.value(static_cast<std::uint64_t>(c.probes.size()));
+  for (const InstrumentProgress& p : c.probes) write_progress(w, p);
+  w.value(static_cast<std::uint64_t>(c.graspers.size()));
+  for (const InstrumentProgress& g : c.graspers) write_progress(w, g);
+  write_flag(w, c.scalpel.has_value());
+  if (c.scalpel) {
+    write_progress(w, c.scalpel->contact);
+    write_pose(w, c.scalpel->previous);
+    write_flag(w, c.scalpel->cutting);
+    write_flag(w, c.scalpel->changed);
+    write_flag(w, c.scalpel->pushed);
+    w.value(c.scalpel->peak_force);
+  }
+  w.value(static_cast<std::uint64_t>(c.peak.size()));
+  for (const double f : c.peak) w.value(f);
+  write_flag(w, c.changed);
+  w.text(c.csv);
+}
+
 std::string payload_of(const Checkpoint& c) {
   Writer w;
   w.tag(tag_scene);
@@ -257,6 +295,13 @@ std::string payload_of(const Checkpoint& c) {
   w.tag(tag_cutting);
   w.value(static_cast<std::uint8_t>(c.cutting ? 1 : 0));
   if (c.cutting) write_cutting(w, *c.cutting);
+
+  w.tag(tag_instruments);
+  write_flag(w, c.instruments.has_value());
+  if (c.instruments) write_instruments(w, *c.instruments);
+
+  w.tag(tag_clamps);
+  w.text(c.clamps_csv);
   return std::move(w.bytes());
 }
 
@@ -346,6 +391,53 @@ CheckpointCutting read_cutting(Reader& r, std::int64_t step) {
   return c;
 }
 
+InstrumentProgress read_progress(Reader& r) {
+  InstrumentProgress p;
+  p.particles = r.array<Index>("the instruments' held particles");
+  p.offset =
+      r.vectors(r.value<std::uint64_t>("the instruments' offsets"), "the instruments' offsets");
+  if (p.offset.size() != p.particles.size())
+    r.fail("an instrument holds " + std::to_string(p.particles.size()) + " particles but has " +
+           std::to_string(p.offset.size()) + " offsets");
+  p.shape.a = r.vector("the instruments' capsules");
+  p.shape.b = r.vector("the instruments' capsules");
+  p.shape.radius = r.value<double>("the instruments' capsules");
+  p.indentation = r.value<double>("the instruments' section");
+  if (!p.shape.a.allFinite() || !p.shape.b.allFinite() || !(p.shape.radius > 0) ||
+      !std::isfinite(p.shape.radius))
+    r.fail("an instrument's capsule is not finite with a radius > 0");
+  for (const Vec3& o : p.offset)
+    if (!o.allFinite()) r.fail("an instrument's offset is not finite");
+  p.changed = flag(r, "the instruments' section");
+  p.closed = flag(r, "the instruments' section");
+  p.opened = flag(r, "the instruments' section");
+  return p;
+}
+
+CheckpointInstruments read_instruments(Reader& r) {
+  CheckpointInstruments c;
+  constexpr std::size_t least = 8 + 8 + 7 * 8 + 8 + 3;  // an empty instrument's bytes
+  c.probes.resize(r.count(least, "the probes"));
+  for (InstrumentProgress& p : c.probes) p = read_progress(r);
+  c.graspers.resize(r.count(least, "the graspers"));
+  for (InstrumentProgress& g : c.graspers) g = read_progress(r);
+  if (flag(r, "the instruments' section")) {
+    PenetratingScalpelProgress s;
+    s.contact = read_progress(r);
+    s.previous = read_pose(r);
+    s.cutting = flag(r, "the pressing scalpel");
+    s.changed = flag(r, "the pressing scalpel");
+    s.pushed = flag(r, "the pressing scalpel");
+    s.peak_force = r.value<double>("the pressing scalpel");
+    c.scalpel = s;
+  }
+  c.peak.resize(r.count(8, "the instruments' peak forces"));
+  for (double& f : c.peak) f = r.value<double>("the instruments' peak forces");
+  c.changed = flag(r, "the instruments' section");
+  c.csv = r.text("the instrument CSV");
+  return c;
+}
+
 Checkpoint parse_payload(std::string_view payload, const std::string& name) {
   Reader r(payload, name);
   Checkpoint c;
@@ -405,6 +497,12 @@ Checkpoint parse_payload(std::string_view payload, const std::string& name) {
     c.cutting = read_cutting(r, s.step);
     c.cutting->model = std::move(edits);
   }
+
+  r.tag(tag_instruments);
+  if (flag(r, "the instruments' section")) c.instruments = read_instruments(r);
+
+  r.tag(tag_clamps);
+  c.clamps_csv = r.text("the clamp CSV");
   r.finish();
   return c;
 }

@@ -174,10 +174,10 @@ TEST(Checkpoint, RoundTripIsBitExact) {
   EXPECT_EQ(r.frames, c.frames);
   // Encoding is a function of the content: the re-encoded file is the same file.
   EXPECT_EQ(encode_checkpoint(r), read_bytes(dir / "c.bin"));
-  // Header: magic, version 3 (u32 little-endian), payload length.
+  // Header: magic, version 4 (u32 little-endian), payload length.
   const std::string bytes = read_bytes(dir / "c.bin");
   EXPECT_EQ(bytes.substr(0, 8), "SPHCUTCK");
-  EXPECT_EQ(bytes.substr(8, 4), std::string("\x03\0\0\0", 4));
+  EXPECT_EQ(bytes.substr(8, 4), std::string("\x04\0\0\0", 4));
   EXPECT_FALSE(r.cutting);
 }
 
@@ -281,33 +281,36 @@ TEST(Checkpoint, WrongMagicIsRefused) {
 TEST(Checkpoint, OtherVersionsAreRefusedNamingBothVersions) {
   const fs::path dir = fresh_directory("version");
   std::string bytes = encode_checkpoint(sample(2));
-  const std::uint32_t newer = 4;
+  const std::uint32_t newer = 5;
   std::memcpy(bytes.data() + 8, &newer, 4);
   write_bytes(dir / "c.bin", bytes);
   std::string m = message_of(dir / "c.bin");
-  EXPECT_NE(m.find("format version 4, newer than version 3"), std::string::npos) << m;
-  // Version 2 stored no scene directory; its files are not read (version 3 refuses them
-  // rather than guess where the scene's meshes are).
-  const std::uint32_t older = 2;
+  EXPECT_NE(m.find("format version 5, newer than version 4"), std::string::npos) << m;
+  // Version 3 stored no instrument contacts; its files are not read (version 4 refuses them
+  // rather than resume instruments without their contacts).
+  const std::uint32_t older = 3;
   std::memcpy(bytes.data() + 8, &older, 4);
   write_bytes(dir / "c.bin", bytes);
   m = message_of(dir / "c.bin");
-  EXPECT_NE(m.find("format version 2, older than version 3, the only one this sphcut reads"),
+  EXPECT_NE(m.find("format version 3, older than version 4, the only one this sphcut reads"),
             std::string::npos)
       << m;
 }
 
 TEST(Checkpoint, ConsistentChecksumButInconsistentContentIsRefused) {
   const fs::path dir = fresh_directory("forged");
-  // The cutting flag (the last payload byte) set without model edits, then set to 2.
+  // The cutting flag set without model edits, then set to 2. It is followed by the
+  // instruments' tag and flag (5 bytes), the clamp CSV's tag and length (12) and the
+  // checksum (8).
   std::string bytes = encode_checkpoint(sample(2));
-  bytes[bytes.size() - 9] = 1;
+  const std::size_t cutting_flag = bytes.size() - 8 - 12 - 5 - 1;
+  bytes[cutting_flag] = 1;
   reseal(bytes);
   write_bytes(dir / "c.bin", bytes);
   EXPECT_NE(message_of(dir / "c.bin").find("model edits and cutting section must come together"),
             std::string::npos)
       << message_of(dir / "c.bin");
-  bytes[bytes.size() - 9] = 2;
+  bytes[cutting_flag] = 2;
   reseal(bytes);
   write_bytes(dir / "c.bin", bytes);
   EXPECT_NE(message_of(dir / "c.bin").find("the cutting section: flag = 2"), std::string::npos)

@@ -29,6 +29,19 @@ struct Capsule {
 using InstrumentPath = PrescribedMotion;
 Vec3 translation_at(const InstrumentPath& path, Real t);
 
+class ContactGrid;
+
+// What an instrument carries from one step to the next (checkpoints store it): restored
+// into an instrument built from the same scene, it continues bit for bit as the original.
+struct InstrumentProgress {
+  std::vector<Index> particles;  // held, increasing
+  std::vector<Vec3> offset;      // (particles) Clamp::offset
+  Capsule shape;                 // a probe's capsule at rest placement (reshape)
+  Real indentation = 0;          // a probe's last indentation()
+  bool changed = false;
+  bool closed = false, opened = false;  // a grasper's jaws
+};
+
 // (Called BluntProbe because the scene's recorded point, io/scene.hpp, is sphcut::Probe.)
 // Blunt contact that sticks (no sliding) but does not adhere: a particle whose current position
 // enters the capsule is put on its surface and then moves with the probe; it is released when the
@@ -36,7 +49,11 @@ Vec3 translation_at(const InstrumentPath& path, Real t);
 class BluntProbe {
  public:
   BluntProbe(const Capsule& shape, InstrumentPath path);
+  // The contact search: every particle with state against the capsule (brute force), or,
+  // with `grid` (built from the same model and state), only the grid's candidates near the
+  // capsule; both find the same contacts, bit for bit.
   void update(const Model& model, const State& state, Real t_next);
+  void update(const Model& model, const State& state, Real t_next, const ContactGrid& grid);
   void after_step(const Model& model, const State& state);
   const Clamp& held() const { return held_; }
   bool changed() const { return changed_; }
@@ -51,14 +68,21 @@ class BluntProbe {
   // Moves along `path` from now on (a haptic device sets it each step); the held particles
   // keep their offsets, so a path continuous with the old one moves them smoothly.
   void set_path(InstrumentPath path);
+  InstrumentProgress progress() const;
+  // Throws std::invalid_argument when the progress does not fit (sizes, order).
+  void restore(const InstrumentProgress& progress);
 
  private:
   Capsule shape_;
   Clamp held_;
   bool changed_ = false;
   Real indentation_ = 0;
+  std::vector<Index> candidates_;  // scratch of update(..., grid)
   // Nearest point of the capsule's axis to x at time t, and the outward normal there.
   Vec3 axis_point(const Vec3& x, Real t) const;
+  // Takes up particle p if it lies in the capsule translated by `move` (the test of both
+  // searches).
+  void take_up(const Model& model, const State& state, Index p, const Vec3& move);
 };
 
 // Closes at `close_time` on the particles with state whose current position lies within the
@@ -74,6 +98,8 @@ class Grasper {
   // As BluntProbe::set_path.
   void set_path(InstrumentPath path);
   bool closed() const { return closed_ && !opened_; }
+  InstrumentProgress progress() const;
+  void restore(const InstrumentProgress& progress);
 
  private:
   Capsule jaws_;

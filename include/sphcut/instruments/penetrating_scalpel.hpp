@@ -47,12 +47,29 @@ Vec3 cutting_direction_at(const PenetrationSettings& settings, const BladePose& 
 bool moves_edge_first(const PenetrationSettings& settings, const Blade& blade,
                       const BladePose& from, const BladePose& to);
 
+// The force component that presses the tissue against the sharp edge: minus the tissue's
+// reaction on the blade along the cutting direction at `pose` (positive when the tissue
+// pushes the blade back against its edge). This, not |reaction|, is compared with
+// force_threshold: a large force on the blade's flat does not start a cut.
+Real force_against_edge(const PenetrationSettings& settings, const BladePose& pose,
+                        const Vec3& reaction);
+
+// What a pressing scalpel carries between steps (checkpoints).
+struct PenetratingScalpelProgress {
+  InstrumentProgress contact;
+  BladePose previous;
+  bool cutting = false, changed = false, pushed = false;
+  Real peak_force = 0;
+};
+
 class PenetratingScalpel {
  public:
   PenetratingScalpel(const Model& model, const PenetrationSettings& settings,
                      const ScalpelPath& path, const Blade& blade);
-  // While not cutting: the edge at pose_at(t_next) takes up the particles that enter it.
-  void before_step(const Model& model, const State& state, Real t_next);
+  // While not cutting: the edge at pose_at(t_next) takes up the particles that enter it
+  // (searched in `grid` when given, built from the same model and state; the same contacts).
+  void before_step(const Model& model, const State& state, Real t_next,
+                   const ContactGrid* grid = nullptr);
   // The contact releases the particles the tissue pulls off; then the blade cuts (see the
   // file comment) or keeps pushing. Returns whether the model changed.
   bool after_step(Model& model, State& state, CuttingSession& session);
@@ -66,6 +83,8 @@ class PenetratingScalpel {
   bool pushed() const { return pushed_; }
   // The largest |reaction| seen so far.
   Real peak_force() const { return peak_force_; }
+  PenetratingScalpelProgress progress() const;
+  void restore(const PenetratingScalpelProgress& progress);
 
  private:
   PenetrationSettings settings_;

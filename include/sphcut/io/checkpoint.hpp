@@ -6,7 +6,7 @@
 //   version      u32 (checkpoint_format_version)
 //   length       u64, bytes of the payload
 //   payload      tagged sections: scene text, run, state, probes, frames, model edits,
-//                cutting
+//                cutting, instruments, clamp CSV
 //   checksum     u64, FNV-1a-64 of the payload
 //
 // Integers and doubles are stored little-endian, doubles bit for bit (memcpy), so a
@@ -25,6 +25,7 @@
 #include "sphcut/core/stability.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/cutting/cutting_session.hpp"
+#include "sphcut/instruments/penetrating_scalpel.hpp"
 
 namespace sphcut {
 
@@ -33,7 +34,8 @@ struct CompiledOperator;
 
 // 2: model edits and cutting stored (version 1 had neither and refused cut scenes).
 // 3: the scene's directory stored after its text (mesh paths of a resumed run).
-constexpr std::uint32_t checkpoint_format_version = 3;
+// 4: the instruments' contacts, instruments.csv and clamps.csv stored.
+constexpr std::uint32_t checkpoint_format_version = 4;
 
 // A frame of the .pvd index: its time and file name (relative to the output directory).
 struct CheckpointFrame {
@@ -70,6 +72,17 @@ struct CheckpointCutting {
   ModelEdits model;
 };
 
+// The instruments of a scene with "instruments" or cutting.penetration (driver's
+// InstrumentRun), as far as the run has got: in the order of instruments.csv.
+struct CheckpointInstruments {
+  std::vector<InstrumentProgress> probes;
+  std::vector<InstrumentProgress> graspers;
+  std::optional<PenetratingScalpelProgress> scalpel;
+  std::vector<double> peak;  // (instruments) the largest |force| so far
+  bool changed = false;      // whether the held sets changed since the last step took them
+  std::string csv;           // instruments.csv as far as it is written
+};
+
 struct Checkpoint {
   // The JSON text the run was started with; the scene is parsed from it on resume.
   std::string scene_text;
@@ -88,6 +101,9 @@ struct Checkpoint {
   std::vector<CheckpointFrame> frames;  // particles.pvd as far as it is written
   // Set exactly when the scene has "cutting".
   std::optional<CheckpointCutting> cutting;
+  // Set exactly when the scene has instruments or cutting.penetration.
+  std::optional<CheckpointInstruments> instruments;
+  std::string clamps_csv;  // clamps.csv as far as it is written; empty without clamps
 };
 
 // Thrown for a checkpoint that cannot be used: unreadable, truncated, corrupt, of another
