@@ -10,6 +10,8 @@
 //   per step for all its instruments (one counting sort over the particles).
 // BM_ProbeUpdateGrid: BluntProbe::update through that grid (the query: the cells the
 //   capsule's bounding box overlaps), the same contacts.
+// BM_ContactGridKeep: ContactGrid::refresh when it keeps the grid (no particle moved past
+//   the skin of half a spacing): the pass over the positions a run makes in most steps.
 // BM_ClampReaction: clamp_reaction of a clamp holding the bottom layer (n^2 particles).
 #include <benchmark/benchmark.h>
 
@@ -107,6 +109,18 @@ void BM_ProbeUpdateGrid(benchmark::State& bm) {
   bm.counters["particles"] = static_cast<double>(model.op.rows.size());
 }
 BENCHMARK(BM_ProbeUpdateGrid)->Arg(20)->Arg(46)->Unit(benchmark::kMicrosecond);
+
+void BM_ContactGridKeep(benchmark::State& bm) {
+  const int n = static_cast<int>(bm.range(0));
+  const sphcut::Model& model = cube(n);
+  Pressed p = pressed(model, n, 30);
+  sphcut::ContactGrid grid;
+  grid.build(model, p.state, 0, 0.5);
+  for (auto _ : bm) benchmark::DoNotOptimize(grid.refresh(model, p.state));
+  bm.counters["builds"] = static_cast<double>(grid.builds());
+  bm.counters["particles"] = static_cast<double>(model.op.rows.size());
+}
+BENCHMARK(BM_ContactGridKeep)->Arg(20)->Arg(46)->Unit(benchmark::kMicrosecond);
 
 void BM_ClampReaction(benchmark::State& bm) {
   const int n = static_cast<int>(bm.range(0));

@@ -37,7 +37,9 @@ void InstrumentRun::before_step(const Model& model, const State& state, Real t_n
   bool changed = false;
   // One grid for every search of the step: the probes' and a pushing scalpel's.
   const bool search = !probes_.empty() || (scalpel_ && !scalpel_->cutting());
-  if (search) grid_.build(model, state);
+  // Kept from step to step while no particle moved half a spacing (the skin) from where it
+  // was binned; rebuilt after a topology change.
+  if (search) grid_.refresh(model, state, 0, 0.5 * model.lattice.body.spacing);
   for (BluntProbe& p : probes_) {
     p.update(model, state, t_next, grid_);
     changed = changed || p.changed();

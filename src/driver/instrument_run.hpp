@@ -52,6 +52,7 @@ class InstrumentRun {
   std::optional<PenetratingScalpel> scalpel_;
   std::vector<Clamp> held_;
   ContactGrid grid_;  // the current positions, for the probes' and the scalpel's search
+                      // (not checkpointed: a kept grid and a rebuilt one find the same)
   std::vector<Real> peak_;
   bool changed_ = true;
   std::string csv_;

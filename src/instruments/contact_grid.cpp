@@ -16,9 +16,14 @@ Index ContactGrid::coordinate(Real x, int k) const {
   return static_cast<Index>(std::min(c, last));
 }
 
-void ContactGrid::build(const Model& model, const State& state, Real cell) {
+void ContactGrid::build(const Model& model, const State& state, Real cell, Real skin) {
   if (!(cell >= 0) || !std::isfinite(cell))
     throw std::invalid_argument("ContactGrid: cell = " + std::to_string(cell) + ": must be >= 0");
+  if (!(skin >= 0) || !std::isfinite(skin))
+    throw std::invalid_argument("ContactGrid: skin = " + std::to_string(skin) + ": must be >= 0");
+  ++builds_;
+  cell_asked_ = cell;
+  skin_ = skin;
   cell_ = cell > 0 ? cell : model.lattice.body.spacing;
   const std::vector<Index>& rows = model.op.rows;
   Vec3 lo = Vec3::Constant(std::numeric_limits<Real>::infinity());
@@ -51,8 +56,10 @@ void ContactGrid::build(const Model& model, const State& state, Real cell) {
   const Index cells = dims_[0] * dims_[1] * dims_[2];
   start_.assign(static_cast<std::size_t>(cells) + 1, 0);
   cell_of_.resize(rows.size());
+  binned_.resize(rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
     const Vec3 x = model.reference_position[rows[r]] + state.displacement[rows[r]];
+    binned_[r] = x;
     if (!x.allFinite()) {
       cell_of_[r] = -1;
       continue;
@@ -69,8 +76,29 @@ void ContactGrid::build(const Model& model, const State& state, Real cell) {
     if (cell_of_[r] >= 0) particles_[static_cast<std::size_t>(fill[cell_of_[r]]++)] = rows[r];
 }
 
-void ContactGrid::candidates(const Vec3& lo, const Vec3& hi, std::vector<Index>& out) const {
+bool ContactGrid::refresh(const Model& model, const State& state, Real cell, Real skin) {
+  const std::vector<Index>& rows = model.op.rows;
+  bool keep = builds_ > 0 && state.acceleration_valid && binned_.size() == rows.size();
+  for (std::size_t r = 0; keep && r < rows.size(); ++r) {
+    const Vec3 x = model.reference_position[rows[r]] + state.displacement[rows[r]];
+    // Also false for a position that is not finite (or was not): rebuilt, left out.
+    keep = (x - binned_[r]).cwiseAbs().maxCoeff() <= skin_;
+  }
+  if (keep) return false;
+  if (builds_ > 0) {
+    cell = cell_asked_;
+    skin = skin_;
+  }
+  build(model, state, cell, skin);
+  return true;
+}
+
+void ContactGrid::candidates(const Vec3& lo_in, const Vec3& hi_in, std::vector<Index>& out) const {
   out.clear();
+  // A particle within the skin of its binned position: its binned one lies in the grown box
+  // (the relative part of the margin absorbs the round-off of the comparisons).
+  const Vec3 grow = Vec3::Constant(skin_ > 0 ? skin_ * (1 + 1e-9) + 1e-12 * cell_ : 0);
+  const Vec3 lo = lo_in - grow, hi = hi_in + grow;
   if (particles_.empty()) return;
   // A box wholly outside the grid's bounding box holds none of its positions.
   for (int k = 0; k < 3; ++k)

@@ -122,10 +122,49 @@ TEST(ContactGrid, ProbeSearchFindsExactlyTheBruteForceContacts) {
   EXPECT_EQ(a.state.displacement, b.state.displacement);
 }
 
+// A grid kept with a skin (refresh) while the particles move less than the skin finds the
+// same contacts as the brute force on the moved positions; a particle moved past the skin,
+// or a topology change, makes refresh build it again.
+TEST(ContactGrid, GridKeptWithinItsSkinFindsExactlyTheBruteForceContacts) {
+  Deformed d = deformed();
+  d.state.acceleration_valid = true;  // stepped already: no topology change pending
+  ContactGrid grid;
+  const Real skin = 0.05;
+  EXPECT_TRUE(grid.refresh(d.model, d.state, 0, skin));  // the first time: builds
+  EXPECT_FALSE(grid.refresh(d.model, d.state, 0, skin));
+  // Every particle moved by up to 0.045 per coordinate (a deterministic pattern), inside
+  // the skin of 0.05.
+  for (Index p : d.model.op.rows) {
+    const Real k = static_cast<Real>(p);
+    d.state.displacement[p] +=
+        0.045 * Vec3(std::sin(1.3 * k), std::cos(0.7 * k), std::sin(2.1 * k));
+  }
+  EXPECT_FALSE(grid.refresh(d.model, d.state));
+  EXPECT_EQ(grid.builds(), 1);
+  InstrumentPath still;
+  for (const Capsule& shape : {Capsule{Vec3(0.6, 0.5, 0.8), Vec3(0.6, 0.5, 0.8), 0.2},
+                               Capsule{Vec3(-0.2, 0.3, 0.4), Vec3(1.4, 0.6, 0.3), 0.12}}) {
+    BluntProbe brute(shape, still), fast(shape, still);
+    brute.update(d.model, d.state, 0);
+    fast.update(d.model, d.state, 0, grid);
+    EXPECT_FALSE(brute.held().particles.empty());
+    EXPECT_EQ(fast.held().particles, brute.held().particles);
+    EXPECT_EQ(fast.indentation(), brute.indentation());
+  }
+  d.state.displacement[d.model.op.rows[100]].x() += 0.06;  // past the skin
+  EXPECT_TRUE(grid.refresh(d.model, d.state));
+  EXPECT_FALSE(grid.refresh(d.model, d.state));
+  d.state.acceleration_valid = false;  // as after a cut
+  EXPECT_TRUE(grid.refresh(d.model, d.state));
+  EXPECT_EQ(grid.builds(), 3);
+  EXPECT_EQ(grid.skin(), skin);
+}
+
 TEST(ContactGrid, NegativeCellIsRefused) {
   const Deformed d = deformed();
   ContactGrid grid;
   EXPECT_THROW(grid.build(d.model, d.state, -1), std::invalid_argument);
+  EXPECT_THROW(grid.build(d.model, d.state, 0, -0.1), std::invalid_argument);
 }
 
 }  // namespace
