@@ -9,8 +9,9 @@
 //
 // Arguments: range(0) case (0: 10k, 1: 100k); range(1) integrator (0 Beeman, 2 backward
 // Euler, 3 Newmark); range(2) dt in microseconds (0: Beeman's stable limit x 0.9);
-// range(3) preconditioner (0 block Jacobi, 1 incomplete Cholesky, 2 sparse Cholesky; the
-// factorisation is computed in the warm-up steps, and kept: no cut here).
+// range(3) preconditioner (0 block Jacobi, 1 incomplete Cholesky, 2 sparse Cholesky, 3
+// multigrid; the factorisation or hierarchy is computed in the warm-up steps, and kept: no
+// cut here).
 //
 // BM_TissueCutRealTime: the same block while a scalpel cuts it (the run loop, run_scene,
 // of scenes/tissue_block_implicit_cut.json's cut scaled to the block): range(0) spacing in
@@ -94,6 +95,7 @@ BENCHMARK(BM_TissueRealTime)
     ->ArgsProduct({{0, 1}, {0}, {0}, {0}})
     ->ArgsProduct({{0, 1}, {2, 3}, {1000, 4000, 16667}, {0}})
     ->ArgsProduct({{0}, {3}, {4000, 16667}, {1}})
+    ->ArgsProduct({{0, 1}, {3}, {1000, 4000, 16667}, {3}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(2.0);
@@ -116,7 +118,8 @@ std::string cut_scene(double spacing, int integrator, double dt, int preconditio
   j["boundaries"] = {{"-z", {{"type", "fixed"}}}};
   j["gravity"] = {0, 0, -9.81};
   const char* kinds[] = {"beeman", "euler_cromer", "backward_euler", "newmark"};
-  const char* preconditioners[] = {"block_jacobi", "incomplete_cholesky", "cholesky"};
+  const char* preconditioners[] = {"block_jacobi", "incomplete_cholesky", "cholesky",
+                                   "multigrid"};
   j["time"] = {
       {"dt", dt}, {"steps", static_cast<int>(0.3 / dt + 0.5)}, {"integrator", kinds[integrator]}};
   if (integrator >= 2)
@@ -167,6 +170,8 @@ BENCHMARK(BM_TissueCutRealTime)
     ->ArgsProduct({{50, 40, 30, 20}, {3}, {16667}, {0}})
     ->ArgsProduct({{50, 40, 30}, {3}, {16667}, {1}})
     ->Args({50, 3, 16667, 2})
+    // Multigrid (rebuilt at every step of the cut), down to 1 mm (82k particles).
+    ->ArgsProduct({{50, 40, 30, 20, 15, 10}, {3}, {16667}, {3}})
     ->Unit(benchmark::kMillisecond)
     ->UseManualTime()
     ->Iterations(1);

@@ -22,7 +22,8 @@ void bind_solver(py::module_& m) {
              "many iterations (symmetric operators; else block Jacobi).")
       .value("CHOLESKY", PreconditionerKind::Cholesky,
              "A sparse Cholesky factor of I - beta K (exact until the operator changes), kept "
-             "across cuts as a preconditioner until it needs too many iterations.");
+             "across cuts as a preconditioner until it needs too many iterations.")
+      .value("MULTIGRID", PreconditionerKind::Multigrid, "Smoothed-aggregation AMG V-cycle, rebuilt at each operator change (symmetric operators; else block Jacobi).");
 
   py::class_<SolverSettings>(m, "SolverSettings",
                              "Linear solver of the implicit integrators (scene key time.solver).")

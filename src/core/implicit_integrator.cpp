@@ -149,7 +149,7 @@ void implicit_step(const Model& model, const Held& held, State& state, Real dt,
   }
   const Real t = model.spec.material.relaxation_time;
   prepare_workspace(model.op, model.particle_count(), implicit_system_beta(settings.kind, dt, t), w,
-                    settings.solver.preconditioner);
+                    settings.solver.preconditioner, &model.lattice);
   if (settings.kind == IntegratorKind::BackwardEuler)
     backward_euler(model, held, state, dt, settings);
   else

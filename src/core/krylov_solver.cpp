@@ -109,22 +109,19 @@ Real dot(const CompiledOperator& op, std::vector<Real>& partial, const std::vect
   return reduce(op, partial, [&](Index i) { return x[i].dot(y[i]); });
 }
 
-// out = (I - beta K) x on the free rows, out = x on the fixed ones (where x stays 0).
-void apply_system(const CompiledOperator& op, const KrylovWorkspace& w, const std::vector<Vec3>& x,
+// out = (I - beta K) x on the free rows, out = x on the fixed ones (where x stays 0). K x
+// by the compiled operator's `apply`, which reads the lattice's shared stencil for the
+// rows that are bitwise the stencil (shared_stencil.hpp): the same products summed in the
+// same order as the rows' own blocks, so the result is bit for bit the same.
+void apply_system(const CompiledOperator& op, KrylovWorkspace& w, const std::vector<Vec3>& x,
                   std::vector<Vec3>& out) {
   const Index rows = op.row_count();
   const Real beta = w.beta;
+  apply(op, x, w.product, false);
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
-    if (is_fixed(w, op.rows[r])) {
-      out[op.rows[r]] = x[op.rows[r]];
-      continue;
-    }
-    Vec3 sum = Vec3::Zero();
-    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-      sum += op.blocks[e] * x[op.columns[e]];
     const Index i = op.rows[r];
-    out[i] = x[i] - beta * sum;
+    out[i] = is_fixed(w, i) ? x[i] : Vec3(x[i] - beta * w.product[i]);
   }
 }
 
@@ -134,6 +131,20 @@ void apply_system(const CompiledOperator& op, const KrylovWorkspace& w, const st
 void precondition(const CompiledOperator& op, KrylovWorkspace& w, const std::vector<Vec3>& in,
                   std::vector<Vec3>& out) {
   const Index rows = op.row_count();
+  if (w.multigrid) {
+    // The V-cycle over the free rows it was built for: those of the current operator.
+    const MultigridHierarchy& h = *w.multigrid;
+    const std::vector<Index>& particle = h.particle;
+    const Index n = static_cast<Index>(particle.size());
+#pragma omp parallel for schedule(static) if (n > parallel_threshold)
+    for (Index k = 0; k < n; ++k) w.multigrid_in[k] = in[particle[k]];
+    apply_multigrid(h, w.multigrid_scratch, w.multigrid_in, w.multigrid_out);
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
+    for (Index r = 0; r < rows; ++r) out[op.rows[r]].setZero();  // the fixed rows
+#pragma omp parallel for schedule(static) if (n > parallel_threshold)
+    for (Index k = 0; k < n; ++k) out[particle[k]] = w.multigrid_out[k];
+    return;
+  }
   if (w.factor) {
     const SparseFactor& f = *w.factor;
     const auto slot = [&](Index i) {
@@ -313,9 +324,10 @@ Real operator_asymmetry(const CompiledOperator& op, Index particle_count) {
 }
 
 void prepare_workspace(const CompiledOperator& op, Index particle_count, Real beta,
-                       KrylovWorkspace& w, PreconditionerKind preconditioner) {
+                       KrylovWorkspace& w, PreconditionerKind preconditioner,
+                       const Lattice* lattice) {
   const std::size_t n = static_cast<std::size_t>(particle_count);
-  for (std::vector<Vec3>* v : {&w.b, &w.x, &w.r, &w.r0, &w.p, &w.v, &w.s, &w.z, &w.t})
+  for (std::vector<Vec3>* v : {&w.b, &w.x, &w.r, &w.r0, &w.p, &w.v, &w.s, &w.z, &w.t, &w.product})
     if (v->size() != n) v->assign(n, Vec3::Zero());
   w.partial.resize(static_cast<std::size_t>(chunk_count(op.row_count())));
   const bool unchanged = w.valid && w.beta == beta;  // the operator, fixed rows and beta
@@ -341,7 +353,23 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
     }
     w.beta = beta;
   }
-  const bool factorised = preconditioner != PreconditionerKind::BlockJacobi && w.symmetric;
+  // Multigrid: rebuilt for every operator, fixed rows and beta (deterministic, so a resumed
+  // run builds the same hierarchy); none on a non-symmetric operator (block Jacobi).
+  if (preconditioner == PreconditionerKind::Multigrid && w.symmetric) {
+    if (!unchanged || !w.multigrid) {
+      w.multigrid = build_multigrid(op, particle_count, beta, w.fixed, lattice);
+      if (w.multigrid) {
+        const std::size_t n = w.multigrid->particle.size();
+        w.multigrid_in.assign(n, Vec3::Zero());
+        w.multigrid_out.assign(n, Vec3::Zero());
+        w.multigrid_built = true;
+      }
+    }
+  } else {
+    w.multigrid.reset();
+  }
+  const bool factorised = preconditioner != PreconditionerKind::BlockJacobi &&
+                          preconditioner != PreconditionerKind::Multigrid && w.symmetric;
   // factor_iterations == failed: the factorisation of this operator and beta failed (not
   // positive definite in round-off); block Jacobi until either changes.
   constexpr int failed = -2;
@@ -378,7 +406,11 @@ SolveReport solve_implicit_system(const CompiledOperator& op, const SolverSettin
   SolveReport report = method == KrylovMethod::ConjugateGradient
                            ? conjugate_gradient(op, settings, work)
                            : bicgstab(op, settings, work);
-  report.preconditioner = work.factor ? work.factor->kind : PreconditionerKind::BlockJacobi;
+  report.preconditioner = work.factor      ? work.factor->kind
+                          : work.multigrid ? PreconditionerKind::Multigrid
+                                           : PreconditionerKind::BlockJacobi;
+  report.refactored = work.multigrid && work.multigrid_built;
+  work.multigrid_built = false;
   if (work.factor) {
     report.refactored = work.factor_iterations < 0;
     if (report.refactored) {

@@ -60,6 +60,8 @@ const char* preconditioner_name(PreconditionerKind p) {
       return "incomplete_cholesky";
     case PreconditionerKind::Cholesky:
       return "cholesky";
+    case PreconditionerKind::Multigrid:
+      return "multigrid";
   }
   return "unknown";
 }

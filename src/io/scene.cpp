@@ -326,7 +326,8 @@ void parse_solver(const json& v, const std::string& path, SolverSettings& solver
         choice<PreconditionerKind>(*x, o.path("preconditioner"),
                                    {{"block_jacobi", PreconditionerKind::BlockJacobi},
                                     {"incomplete_cholesky", PreconditionerKind::IncompleteCholesky},
-                                    {"cholesky", PreconditionerKind::Cholesky}});
+                                    {"cholesky", PreconditionerKind::Cholesky},
+                                    {"multigrid", PreconditionerKind::Multigrid}});
   if (const json* x = o.find("method"))
     solver.method = choice<KrylovMethod>(*x, o.path("method"),
                                          {{"auto", KrylovMethod::Automatic},

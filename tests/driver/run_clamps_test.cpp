@@ -115,7 +115,7 @@ TEST(RunClamps, ImplicitIntegratorsHoldTheClampsThroughACut) {
   const RunSummary reference = run_text(explicit_scene.dump(), reference_dir, 0);
   ASSERT_EQ(reference.status, RunStatus::Completed) << reference.message;
   for (const char* integrator : {"backward_euler", "newmark"})
-    for (const char* preconditioner : {"block_jacobi", "cholesky"}) {
+    for (const char* preconditioner : {"block_jacobi", "cholesky", "multigrid"}) {
       SCOPED_TRACE(std::string(integrator) + " " + preconditioner);
       j["time"]["integrator"] = integrator;
       j["time"]["solver"] = {{"tolerance", 1e-10}, {"preconditioner", preconditioner}};

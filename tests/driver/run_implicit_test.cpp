@@ -51,7 +51,8 @@ std::string implicit_scene_text(const std::string& integrator,
 // every checkpoint (restart_preconditioner), so a resumed run factors where the whole run
 // does.
 TEST(RunImplicit, ReportsTheSolverAndResumesBitIdenticallyThroughACut) {
-  for (const std::string preconditioner : {"block_jacobi", "incomplete_cholesky", "cholesky"})
+  for (const std::string preconditioner :
+       {"block_jacobi", "incomplete_cholesky", "cholesky", "multigrid"})
     for (const std::string integrator : {"backward_euler", "newmark"}) {
       SCOPED_TRACE(integrator + " " + preconditioner);
       const std::string text = implicit_scene_text(integrator, preconditioner);

@@ -264,7 +264,8 @@ TEST(SceneParse, ImplicitIntegratorsAndTheirSolver) {
   for (const auto& [name, kind] :
        {std::pair{"block_jacobi", PreconditionerKind::BlockJacobi},
         std::pair{"incomplete_cholesky", PreconditionerKind::IncompleteCholesky},
-        std::pair{"cholesky", PreconditionerKind::Cholesky}}) {
+        std::pair{"cholesky", PreconditionerKind::Cholesky},
+        std::pair{"multigrid", PreconditionerKind::Multigrid}}) {
     const std::string patch = std::string(R"({"time": {"integrator": "newmark", "solver": {)") +
                               R"("preconditioner": ")" + name + "\"}}}";
     EXPECT_EQ(parse_patched(patch.c_str()).integrator.solver.preconditioner, kind) << name;
@@ -295,9 +296,9 @@ TEST(SceneReject, ImplicitSolver) {
   EXPECT_TRUE(
       rejected(R"({"time": {"integrator": "newmark", "solver": {"restart": 3}}})", {"restart"}));
   EXPECT_TRUE(
-      rejected(R"({"time": {"integrator": "newmark", "solver": {"preconditioner": "multigrid"}}})",
-               {"time.solver.preconditioner = \"multigrid\"",
-                "\"block_jacobi\", \"incomplete_cholesky\", \"cholesky\""}));
+      rejected(R"({"time": {"integrator": "newmark", "solver": {"preconditioner": "ilu"}}})",
+               {"time.solver.preconditioner = \"ilu\"",
+                "\"block_jacobi\", \"incomplete_cholesky\", \"cholesky\", \"multigrid\""}));
 }
 
 TEST(SceneParse, SiUnitsAreAccepted) {

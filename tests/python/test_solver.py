@@ -27,7 +27,7 @@ def test_scene_solver_keys_reach_the_integrator_settings(small_scene_dict):
     assert solver.method == sphcut.KrylovMethod.CG
     assert solver.tolerance == 1e-9 and solver.max_iterations == 50
     assert solver.preconditioner == sphcut.PreconditionerKind.INCOMPLETE_CHOLESKY
-    small_scene_dict["time"]["solver"]["preconditioner"] = "multigrid"
+    small_scene_dict["time"]["solver"]["preconditioner"] = "ilu"
     with pytest.raises(sphcut.SceneError, match=r"time\.solver\.preconditioner"):
         sphcut.Scene.from_dict(small_scene_dict)
 

@@ -5,7 +5,9 @@
 // matrix is the identity) and beta = dt (dt + T) for backward Euler, dt^2/4 + T dt/2 for
 // Newmark; rows held by a clamp are eliminated (KrylovWorkspace::fixed). Solved matrix-free
 // with a block-Jacobi preconditioner (the inverse of each row's 3x3 diagonal block of
-// I - beta K) or a kept factorisation (PreconditionerKind): conjugate gradients when K is symmetric
+// I - beta K), a kept factorisation or a multigrid V-cycle (PreconditionerKind), the
+// mat-vec through the compiled operator's `apply` (the lattice's shared stencil where rows
+// are bitwise the stencil): conjugate gradients when K is symmetric
 // (the variational operator, before and after cuts: I - beta K is then symmetric positive
 // definite), BiCGSTAB otherwise (the strong-form operators with ghost rules).
 //
@@ -17,6 +19,7 @@
 #include <vector>
 
 #include "sphcut/core/compiled_operator.hpp"
+#include "sphcut/core/multigrid.hpp"
 #include "sphcut/core/types.hpp"
 
 namespace sphcut {
@@ -39,6 +42,9 @@ enum class PreconditionerKind : std::uint8_t {
   BlockJacobi,         // the inverse of each row's 3x3 diagonal block
   IncompleteCholesky,  // Eigen::IncompleteCholesky (Lin-More, AMD ordering)
   Cholesky,            // Eigen::SimplicialLLT (AMD ordering): exact until the operator changes
+  // A smoothed-aggregation V-cycle (multigrid.hpp), built in parallel for each operator,
+  // fixed rows and beta (so rebuilt at every topology change); symmetric operators only.
+  Multigrid,
 };
 
 struct SolverSettings {
@@ -55,7 +61,9 @@ struct SolverSettings {
 struct SolveReport {
   KrylovMethod method = KrylovMethod::Automatic;  // the one used (never Automatic after a solve)
   PreconditionerKind preconditioner = PreconditionerKind::BlockJacobi;  // the one used
-  bool refactored = false;  // a factorisation preconditioner was (re)computed for this solve
+  // A factorisation preconditioner was (re)computed, or the multigrid hierarchy built, for
+  // this solve.
+  bool refactored = false;
   int iterations = 0;
   Real residual = 0;  // |b - A x| / |b| reached (0 when b = 0)
   Real tolerance = 0;
@@ -83,8 +91,15 @@ struct KrylovWorkspace {
   Real factor_excess = 0;                 // iterations beyond those since, with a stale factor
   bool refactor = false;                  // the next prepare_workspace factors afresh
   Eigen::VectorXd factor_in, factor_out;  // (unknowns of `factor`) scratch of its solves
-  std::vector<Real> partial;              // (chunks) partial sums of dot products
-  Real beta = -1;                         // the beta of `preconditioner`
+  // The multigrid preconditioner of the current operator, fixed rows and beta (null: none),
+  // immutable and shared by copies of the workspace, and its scratch.
+  std::shared_ptr<const MultigridHierarchy> multigrid;
+  MultigridScratch multigrid_scratch;
+  std::vector<Vec3> multigrid_in, multigrid_out;  // (fine unknowns)
+  bool multigrid_built = false;                   // built by the latest prepare_workspace
+  std::vector<Vec3> product;                      // (particles) K x of the mat-vec
+  std::vector<Real> partial;                      // (chunks) partial sums of dot products
+  Real beta = -1;                                 // the beta of `preconditioner`
   // Largest |K_ab - K_ba^T| over the largest |K_ab| entry, measured on the operator.
   Real asymmetry = 0;
   bool symmetric = false;
@@ -105,9 +120,12 @@ constexpr Real symmetry_tolerance = 1e-10;
 // particle count grows). A factorisation preconditioner is computed when there is none, when
 // beta changed, or when `refactor` is set (by the previous solve, or by
 // restart_preconditioner).
+// `lattice` (the model's) lets the multigrid aggregate by the lattice's parity classes
+// (multigrid.hpp); without it the aggregation is algebraic (strong couplings).
 void prepare_workspace(const CompiledOperator& op, Index particle_count, Real beta,
                        KrylovWorkspace& work,
-                       PreconditionerKind preconditioner = PreconditionerKind::BlockJacobi);
+                       PreconditionerKind preconditioner = PreconditionerKind::BlockJacobi,
+                       const Lattice* lattice = nullptr);
 
 // Drops a kept factorisation, so that the next step factors the operator in force: a run
 // calls it where it writes a checkpoint, since a resumed run starts without one, and both
