@@ -359,9 +359,9 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
     if (!unchanged || !w.multigrid) {
       w.multigrid = build_multigrid(op, particle_count, beta, w.fixed, lattice);
       if (w.multigrid) {
-        const std::size_t n = w.multigrid->particle.size();
-        w.multigrid_in.assign(n, Vec3::Zero());
-        w.multigrid_out.assign(n, Vec3::Zero());
+        const std::size_t unknowns = w.multigrid->particle.size();
+        w.multigrid_in.assign(unknowns, Vec3::Zero());
+        w.multigrid_out.assign(unknowns, Vec3::Zero());
         w.multigrid_built = true;
       }
     }

@@ -362,16 +362,22 @@ Index coarsen(MultigridLevel& fine, const MultigridSettings& settings, std::vect
 }
 
 // x += Chebyshev smoothing of a x = b (degree steps on D^-1 a over [lambda/10, lambda]).
+// `zero`: x is zero on entry (the residual is b, no product needed).
 void smooth(const MultigridLevel& level, int degree, std::vector<Vec3>& x,
-            const std::vector<Vec3>& b, std::vector<Vec3>& r, std::vector<Vec3>& d) {
+            const std::vector<Vec3>& b, std::vector<Vec3>& r, std::vector<Vec3>& d,
+            bool zero = false) {
   const Real upper = level.lambda_max, lower = upper / 10;
   const Real theta = 0.5 * (upper + lower), delta = 0.5 * (upper - lower);
   const Real sigma = theta / delta;
   Real rho = 1 / sigma;
   const Index n = level.a.rows();
   const std::vector<Mat3>& inv = level.inverse_diagonal;
-  residual(level.a, x, b, r);
-  for_rows(n, [&](Index i) { d[i] = (inv[static_cast<std::size_t>(i)] * r[i]) / theta; });
+  if (zero)
+    for_rows(n, [&](Index i) { x[i].setZero(); });
+  else
+    residual(level.a, x, b, r);
+  const std::vector<Vec3>& r0 = zero ? b : r;
+  for_rows(n, [&](Index i) { d[i] = (inv[static_cast<std::size_t>(i)] * r0[i]) / theta; });
   for (int k = 0; k < degree; ++k) {
     for_rows(n, [&](Index i) { x[i] += d[i]; });
     if (k + 1 == degree) break;
@@ -406,13 +412,11 @@ void cycle(const MultigridHierarchy& h, MultigridScratch& s, std::size_t l, int 
         x[i / 3](i % 3) = v / h.coarsest_factor[i * m + i];
       }
     } else {
-      for_rows(n, [&](Index i) { x[i].setZero(); });
-      smooth(level, 4 * degree, x, b, s.r[l], s.d[l]);
+      smooth(level, 4 * degree, x, b, s.r[l], s.d[l], true);
     }
     return;
   }
-  for_rows(n, [&](Index i) { x[i].setZero(); });
-  smooth(level, degree, x, b, s.r[l], s.d[l]);
+  smooth(level, degree, x, b, s.r[l], s.d[l], true);
   residual(level.a, x, b, s.r[l]);
   multiply(level.restriction, s.r[l], s.b[l + 1]);
   cycle(h, s, l + 1, degree);
