@@ -118,8 +118,7 @@ std::string cut_scene(double spacing, int integrator, double dt, int preconditio
   j["boundaries"] = {{"-z", {{"type", "fixed"}}}};
   j["gravity"] = {0, 0, -9.81};
   const char* kinds[] = {"beeman", "euler_cromer", "backward_euler", "newmark"};
-  const char* preconditioners[] = {"block_jacobi", "incomplete_cholesky", "cholesky",
-                                   "multigrid"};
+  const char* preconditioners[] = {"block_jacobi", "incomplete_cholesky", "cholesky", "multigrid"};
   j["time"] = {
       {"dt", dt}, {"steps", static_cast<int>(0.3 / dt + 0.5)}, {"integrator", kinds[integrator]}};
   if (integrator >= 2)

@@ -23,7 +23,9 @@ void bind_solver(py::module_& m) {
       .value("CHOLESKY", PreconditionerKind::Cholesky,
              "A sparse Cholesky factor of I - beta K (exact until the operator changes), kept "
              "across cuts as a preconditioner until it needs too many iterations.")
-      .value("MULTIGRID", PreconditionerKind::Multigrid, "Smoothed-aggregation AMG V-cycle, rebuilt at each operator change (symmetric operators; else block Jacobi).");
+      .value("MULTIGRID", PreconditionerKind::Multigrid,
+             "Aggregation AMG V-cycle on the lattice, rebuilt at each operator change "
+             "(symmetric operators; else block Jacobi).");
 
   py::class_<SolverSettings>(m, "SolverSettings",
                              "Linear solver of the implicit integrators (scene key time.solver).")
