@@ -50,8 +50,8 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 #   deflection run against the elastica (34 s in Release, its own static Newton solve at 8
 #   particles across). The nonlinear force path stays here through Nonlinear/*, Force/*,
 #   FreedPiece.*, SmallStrainLimit.* and the other Cantilever tests.
-# - Multigrid.IterationsAreIndependentOfTheRefinement: solves at 8^3, 16^3, 24^3 (about 12 s of
-#   CPU in Release); the other Multigrid tests keep the V-cycle under the sanitizers.
+# - Multigrid.IterationsAreIndependentOfTheRefinement: solves at 8^3, 16^3, 24^3 (20 s in
+#   Release at load 4); the other Multigrid tests keep the V-cycle under the sanitizers.
 # SPHCUT_SANITIZE_ALL=1 runs them too (about 6 more minutes on an idle machine).
 slow='^(Multigrid\.IterationsAreIndependentOfTheRefinement|Cantilever\.CorotationalLargeDeflectionMatchesTheElastica|VtkOutput\.WritesHundredThousandParticlesQuickly|UniaxialStretch\.VariationalOperatorGivesAxialAndLateralStrain|WaveSpeed\.VariationalOperatorAtSixCellPulse)$'
 exclude=()
