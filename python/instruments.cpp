@@ -242,7 +242,8 @@ probe.after_step(model, state); invalidate the workspace when `changed`. reactio
 force the tissue exerts on it.)")
       .def(py::init<const Capsule&, InstrumentPath>(), py::arg("shape"), py::arg("path"),
            "A probe of `shape` (at rest) moving along `path` (PrescribedMotion.translation).")
-      .def("update", &BluntProbe::update, py::arg("model"), py::arg("state"), py::arg("t_next"),
+      .def("update", py::overload_cast<const Model&, const State&, Real>(&BluntProbe::update),
+           py::arg("model"), py::arg("state"), py::arg("t_next"),
            "Takes up the particles that enter the probe at t_next.")
       .def("after_step", &BluntProbe::after_step, py::arg("model"), py::arg("state"),
            "Lets go of the particles the tissue pulls off the probe.")
@@ -318,8 +319,13 @@ force exceeds the threshold).)")
       .def(py::init<const Model&, const PenetrationSettings&, const ScalpelPath&, const Blade&>(),
            py::arg("model"), py::arg("settings"), py::arg("path"), py::arg("blade"),
            "A scripted scalpel (path, blade) that pushes before it cuts.")
-      .def("before_step", &PenetratingScalpel::before_step, py::arg("model"), py::arg("state"),
-           py::arg("t_next"), "The pressing blade takes up the particles it meets.")
+      .def(
+          "before_step",
+          [](PenetratingScalpel& s, const Model& model, const State& state, Real t_next) {
+            s.before_step(model, state, t_next);
+          },
+          py::arg("model"), py::arg("state"), py::arg("t_next"),
+          "The pressing blade takes up the particles it meets.")
       .def("after_step", &PenetratingScalpel::after_step, py::arg("model"), py::arg("state"),
            py::arg("session"), "Releases, then cuts or keeps pushing; returns whether it cut.")
       .def_property_readonly("held", &PenetratingScalpel::held, "The pushed particles (Clamp).")
