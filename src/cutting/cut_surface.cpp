@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -121,6 +122,13 @@ std::optional<CutSurface> CutSurfaceGenerator::update(const BladePose& pose, boo
   return std::nullopt;
 }
 
+std::optional<CutSurface> CutSurfaceGenerator::corner(const BladePose& pose, bool blade_in_body) {
+  if (!cutting_ || !blade_in_body) return update(pose, blade_in_body);
+  last_pose_ = pose;
+  if (edge_displacement(last_issue_, pose, blade_) > 0) return issue(pose);
+  return std::nullopt;
+}
+
 void CutSurfaceGenerator::restore(const Progress& progress) {
   cutting_ = progress.cutting;
   last_issue_ = progress.last_issue;
@@ -151,11 +159,25 @@ std::vector<CutSurface> surfaces_along(const ScalpelPath& path, const Blade& bla
 
   CutSurfaceGenerator generator(dx, blade);
   std::vector<CutSurface> surfaces;
+  // The keyframes strictly between samples are reported too, as corners, as the run loop
+  // reports them (a turning point is reached whatever sample_dt).
+  std::size_t key = 0;
+  const auto& keys = path.keyframes;
+  Real previous = -std::numeric_limits<Real>::infinity();
   for (std::int64_t k = 0; k <= n; ++k) {
     // Times from the step count, not accumulated, so that round-off does not drift.
     const Real t = k == n ? t1 : t0 + static_cast<Real>(k) * sample_dt;
+    for (; key < keys.size() && keys[key].time < t; ++key) {
+      if (keys[key].time <= previous || keys[key].time < t0) continue;
+      const BladePose corner{keys[key].tip, keys[key].edge.normalized()};
+      if (auto s = generator.corner(corner, inside(corner))) surfaces.push_back(*s);
+    }
+    const bool at_key = key < keys.size() && keys[key].time == t;
     const BladePose pose = pose_at(path, t);
-    if (auto s = generator.update(pose, inside(pose))) surfaces.push_back(*s);
+    if (auto s =
+            at_key ? generator.corner(pose, inside(pose)) : generator.update(pose, inside(pose)))
+      surfaces.push_back(*s);
+    previous = t;
   }
   if (auto s = generator.finish()) surfaces.push_back(*s);
   return surfaces;

@@ -105,12 +105,6 @@ CuttingSession::CuttingSession(const Model& model, const CuttingSettings& settin
     : settings_((validate(settings), settings)),
       generator_(model.lattice.body.spacing, settings.blade) {}
 
-std::vector<Vec3> CuttingSession::separation_positions(const Model& model,
-                                                       const State& state) const {
-  return settings_.positions == CutPositions::Current ? current_positions(model, state)
-                                                      : model.reference_position;
-}
-
 bool CuttingSession::apply(Model& model, State& state, const CutSurface& surface) {
   // The reference positions are passed as they are (no copy of a whole array per surface).
   const SplitResult r = settings_.positions == CutPositions::Current
@@ -126,7 +120,7 @@ bool CuttingSession::apply(Model& model, State& state, const CutSurface& surface
   return true;
 }
 
-bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose) {
+bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose, bool corner) {
   Stopwatch watch(statistics_.seconds);
   // The collision test runs on the current geometry (thesis 3.3.1), whatever decides
   // the sides.
@@ -147,7 +141,8 @@ bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose) 
     mark_topology_change(state);
     return true;
   }
-  const std::optional<CutSurface> surface = generator_.update(pose, inside);
+  const std::optional<CutSurface> surface =
+      corner ? generator_.corner(pose, inside) : generator_.update(pose, inside);
   return surface && apply(model, state, *surface);
 }
 

@@ -98,6 +98,25 @@ std::string describe_particle(const Model& model, Index p) {
   return s.str();
 }
 
+// Moves the blade along `path` over the step that went from `step_start` to state.time:
+// through every keyframe inside the step, as a corner (CutSurfaceGenerator::corner), then
+// to the pose at the new time. So the scalpel reaches each keyframe (a turning point
+// included) whatever the step, and the cut does not depend on where the steps fall.
+bool move_along(CuttingSession& cutter, Model& model, State& state, const ScalpelPath& path,
+                Real step_start) {
+  bool edited = false;
+  bool at_keyframe = false;
+  for (const ScalpelKeyframe& k : path.keyframes) {
+    if (k.time <= step_start || k.time > state.time) continue;
+    if (k.time == state.time) {
+      at_keyframe = true;
+      break;
+    }
+    edited = cutter.move_to(model, state, BladePose{k.tip, k.edge.normalized()}, true) || edited;
+  }
+  return cutter.move_to(model, state, pose_at(path, state.time), at_keyframe) || edited;
+}
+
 // Probe recorder: snaps each probe once, appends one CSV line per step. The text is kept
 // whole so that a checkpoint can store it and a resumed run continue it.
 class ProbeRecorder {
@@ -575,6 +594,7 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   };
   if (start.replay) apply_events();
   while (state.step < total) {
+    const Real step_start = state.time;
     if (instruments.active()) instruments.before_step(model, state, state.time + controls.dt);
     clamps.step(model, state, controls.dt, scene.integrator, instruments.held(),
                 instruments.changed());
@@ -594,9 +614,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       // scans every particle).
       const ScalpelPath& path = scene.cutting->path;
       // A pressing scalpel (cutting.penetration) pushes until it cuts: it moves the session.
-      bool edited = instruments.penetrating()
-                        ? instrument_edit
-                        : cutter->move_to(model, state, pose_at(path, state.time));
+      bool edited = instruments.penetrating() ? instrument_edit
+                                              : move_along(*cutter, model, state, path, step_start);
       if (!cut_finished && state.time >= path.keyframes.back().time) {
         cut_finished = true;
         edited = cutter->finish(model, state) || edited;

@@ -237,6 +237,29 @@ TEST(CutSurfaceGenerator, DiagonalMotionKeepsTheEdgeAndDropsItsComponent) {
   EXPECT_NEAR(surfaces.front().sweep_length, 1.23, kRoundOff);
 }
 
+TEST(CutSurfaceGenerator, AReversalReachesItsTurningPointWhateverTheSampleStep) {
+  // In along x to 5.3 and back to 0 at speed 1 (dx sqrt 3 = 1.73 between issues). The
+  // turning point at t = 5.3 falls between samples for these steps; reported as a corner
+  // (surfaces_along, like the run loop, reports every keyframe), the cut still reaches
+  // x = 5.3 and covers [0, 5.3] whatever the step. Without the corner, a reversal between
+  // two issues lost up to one issue distance of depth.
+  const ScalpelPath path{{{0.0, Vec3::Zero(), Vec3::UnitZ()},
+                          {5.3, Vec3(5.3, 0, 0), Vec3::UnitZ()},
+                          {10.6, Vec3::Zero(), Vec3::UnitZ()}}};
+  for (const Real dt : {0.1, 0.3, 0.7, 1.9}) {
+    SCOPED_TRACE("dt = " + std::to_string(dt));
+    const auto surfaces = surfaces_along(path, Blade{2}, 1.0, 0, 10.6, dt, always_inside);
+    Real deepest = 0;
+    for (const CutSurface& c : surfaces)
+      deepest = std::max({deepest, c.origin.x(), (c.origin + c.sweep_length * c.sweep).x()});
+    EXPECT_NEAR(deepest, 5.3, kRoundOff);
+    for (int i = 0; i <= 53; ++i)
+      for (int j = 0; j <= 20; ++j)
+        EXPECT_TRUE(covered(surfaces, Vec3(0.1 * i, 0, 0.1 * j), kRoundOff))
+            << "x = " << 0.1 * i << ", z = " << 0.1 * j;
+  }
+}
+
 TEST(CutSurfaceGenerator, NothingIsIssuedOutsideTheBody) {
   const ScalpelPath path = straight_path(Vec3::Zero(), Vec3(10, 0, 0), 10, Vec3::UnitZ());
   EXPECT_TRUE(surfaces_along(path, Blade{2}, 1.0, 0, 10, 0.1, [](const BladePose&) {

@@ -2,12 +2,13 @@
 // outputs show it (cut surfaces, hybrid particles, summary figures).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "test_support.hpp"
 #include "sphcut/driver/run.hpp"
+#include "test_support.hpp"
 
 namespace sphcut {
 namespace {
@@ -77,6 +78,35 @@ TEST(RunCutting, ScriptedVerticalCutSplitsTheBodyAndReportsIt) {
   ASSERT_NE(kinds, std::string::npos);
   const std::string values = vtu.substr(kinds, vtu.find("</DataArray>", kinds) - kinds);
   EXPECT_NE(values.find(" 2"), std::string::npos);
+}
+
+TEST(RunCutting, AReversingCutSeversTheSamePairsWhateverTheStep) {
+  // The blade starts inside the cube at y = 0.3 (particles at y = 0, 0.25, ... 2.0), goes in
+  // to y = 1.3 at t = 0.37 and back out: the turning point falls between steps for these
+  // dt. The run loop reports it as a corner, so the cut reaches y = 1.3 at every dt and the
+  // plane x = 1.0 severs the same pairs at every step (positions "reference": the geometry
+  // alone decides). Without corners the depth depended on where the steps fell: 540 pairs
+  // at dt = 0.004, 108 at dt = 0.03.
+  std::int64_t first = -1;
+  for (const Real dt : {0.004, 0.01, 0.03}) {
+    SCOPED_TRACE("dt = " + std::to_string(dt));
+    Scene s = vertical_cut_scene();
+    s.dt = dt;
+    s.steps = static_cast<std::int64_t>(std::lround(0.8 / dt));
+    s.output_interval = 0;
+    s.cutting->path.keyframes = {{0.0, Vec3(1.0, 0.3, -0.4), Vec3::UnitZ()},
+                                 {0.37, Vec3(1.0, 1.3, -0.4), Vec3::UnitZ()},
+                                 {0.74, Vec3(1.0, 0.3, -0.4), Vec3::UnitZ()}};
+    const fs::path dir = test_support::fresh_directory("RunCutting", "reversing");
+    RunOptions options;
+    options.output_directory = dir;
+    const RunSummary r = run_scene(s, options);
+    ASSERT_EQ(r.status, RunStatus::Completed) << r.message;
+    ASSERT_TRUE(r.cutting);
+    EXPECT_GT(r.cutting->pairs_severed, 0);
+    if (first < 0) first = r.cutting->pairs_severed;
+    EXPECT_EQ(r.cutting->pairs_severed, first);
+  }
 }
 
 TEST(RunCutting, ConvertingReportsTheLostVolume) {

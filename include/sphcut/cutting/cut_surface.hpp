@@ -121,6 +121,12 @@ class CutSurfaceGenerator {
   // Reports the blade at its next sample; returns the surface issued there, if any.
   // pose.edge must be unit (pose_at's are).
   std::optional<CutSurface> update(const BladePose& pose, bool blade_in_body);
+  // Reports a corner of the blade's path (a keyframe: the motion may turn or reverse
+  // there): as update, but inside the body it issues the surface up to this pose whatever
+  // the distance moved since the last issue. Without it, a reversal between two issues
+  // would lose the stretch up to the turning point, so that the cut's depth would depend
+  // on where the samples fall (on the time step).
+  std::optional<CutSurface> corner(const BladePose& pose, bool blade_in_body);
   // Ends the cut at the last pose reported (end of a path while inside the body): the
   // final surface for the movement since the last issue, if any. The generator is then
   // outside again and may be reused.

@@ -59,7 +59,8 @@ class CuttingSession {
 
   // The blade's next pose. Cuts what it passed since the last pose, if it is in the body,
   // and then marks the state's topology change. Returns whether the model changed.
-  bool move_to(Model& model, State& state, const BladePose& pose);
+  // `corner`: the pose is a corner of the path (CutSurfaceGenerator::corner).
+  bool move_to(Model& model, State& state, const BladePose& pose, bool corner = false);
   // The end of the blade's motion: completes a cut the blade has not left yet.
   bool finish(Model& model, State& state);
 
@@ -75,7 +76,6 @@ class CuttingSession {
 
  private:
   bool apply(Model& model, State& state, const CutSurface& surface);
-  std::vector<Vec3> separation_positions(const Model& model, const State& state) const;
 
   CuttingSettings settings_;
   CutSurfaceGenerator generator_;
