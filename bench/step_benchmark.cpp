@@ -19,11 +19,13 @@
 #include <cstddef>
 #include <map>
 #include <memory>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/shared_stencil.hpp"
 #include "sphcut/core/state.hpp"
 
 namespace {
@@ -31,16 +33,18 @@ namespace {
 constexpr double kDt = 0.01;
 constexpr int kWarmupSteps = 20;
 
-// Building the 46^3 model takes a while; build each (size, operator) once per process.
-const sphcut::Model& model_for(int n, sphcut::OperatorKind op) {
-  static std::map<std::pair<int, int>, std::unique_ptr<sphcut::Model>> cache;
-  std::unique_ptr<sphcut::Model>& slot = cache[{n, static_cast<int>(op)}];
+// Building the 46^3 model takes a while; build each (size, operator, paired) once per
+// process. `paired`: the stencil's point-symmetric pairs (sphcut::pair_stencil) are on.
+const sphcut::Model& model_for(int n, sphcut::OperatorKind op, bool paired) {
+  static std::map<std::tuple<int, int, bool>, std::unique_ptr<sphcut::Model>> cache;
+  std::unique_ptr<sphcut::Model>& slot = cache[{n, static_cast<int>(op), paired}];
   if (!slot) {
     sphcut::ModelSpec spec;
     spec.body.counts = {n, n, n};
     spec.body.spacing = 1.0;
     spec.operator_kind = op;
     slot = std::make_unique<sphcut::Model>(sphcut::build_model(spec));
+    if (paired) sphcut::pair_stencil(slot->op.stencil, sphcut::kPairTolerance);
   }
   return *slot;
 }
@@ -62,13 +66,15 @@ bool all_finite(const sphcut::State& s) {
 
 // range(0): material particles per edge; range(1): OpenMP threads; range(2): operator
 // (0 corrected, 2 variational); range(3): 1 sphcut::step (fused Beeman), 2 the same with
-// IntegratorSettings::float_blocks, 0 the unfused passes of integrate_step.
+// IntegratorSettings::float_blocks, 3 the same with the stencil's pairs as well
+// (sphcut::pair_stencil), 0 the unfused passes of integrate_step.
 void BM_Step(benchmark::State& bench) {
   const int n = static_cast<int>(bench.range(0));
   const int threads = static_cast<int>(bench.range(1));
   omp_set_num_threads(threads);
 
-  const sphcut::Model& model = model_for(n, static_cast<sphcut::OperatorKind>(bench.range(2)));
+  const sphcut::Model& model =
+      model_for(n, static_cast<sphcut::OperatorKind>(bench.range(2)), bench.range(3) == 3);
   sphcut::State state = sphcut::make_state(model);
   // A small uniform dilation about the centre: the free body oscillates, so every step
   // works on non-trivial values.
@@ -79,7 +85,7 @@ void BM_Step(benchmark::State& bench) {
   // Warm-up: the start-up Euler-Cromer step, caches and (float_blocks) the float copy; the
   // timed steps are all Beeman.
   sphcut::IntegratorSettings settings;
-  settings.float_blocks = bench.range(3) == 2;
+  settings.float_blocks = bench.range(3) >= 2;
   for (int k = 0; k < kWarmupSteps; ++k) sphcut::step(model, state, kDt, settings);
 
   if (bench.range(3) == 0) {
@@ -126,7 +132,7 @@ void BM_Step(benchmark::State& bench) {
 
 BENCHMARK(BM_Step)
     ->ArgNames({"n", "threads", "operator", "fused"})
-    ->ArgsProduct({{9, 13, 46}, {1, 2}, {0, 2}, {0, 1, 2}})
+    ->ArgsProduct({{9, 13, 46}, {1, 2}, {0, 2}, {0, 1, 2, 3}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
@@ -136,7 +142,7 @@ BENCHMARK(BM_Step)
 BENCHMARK(BM_Step)
     ->Name("BM_StepLarge")
     ->ArgNames({"n", "threads", "operator", "fused"})
-    ->ArgsProduct({{100}, {1, 2}, {0}, {0, 1, 2}})
+    ->ArgsProduct({{100}, {1, 2}, {0}, {0, 1, 2, 3}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

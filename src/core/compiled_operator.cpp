@@ -25,7 +25,9 @@ namespace {
 // Shared rows come in runs of consecutive particles (lattice lines along x). A run is
 // applied stencil entry by stencil entry: one block times the run's values, so the block
 // stays in registers and the rows' sums are independent dependency chains instead of one long
-// dependency chain per row. Every row still adds the same products in the same order.
+// dependency chain per row. A point-symmetric stencil is applied pair by pair (half the
+// products; the sum's order differs from the row's own, docs/performance.md gives the
+// bound); otherwise every row adds the same products in the same order as its own blocks.
 // `finish(p, sum)` stores row p's result (and, fused, what the integrator does with it).
 // Without a stencil (`shared` null) every row is its own.
 constexpr Index kRun = 32;
@@ -59,10 +61,25 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared, const Fl
     while (n < kRun && r + n < end && shared[r + n] && op.rows[r + n] == p + n) ++n;
     for (Index j = 0; j < n; ++j) sum[j] = with_constant ? op.constant[r + j] : Vec3::Zero();
     const Vec3* wp = w.data() + p;
-    for (Index s = 0; s < length; ++s) {
-      const Mat3 b = stencil.block[s];
-      const Vec3* ws = wp + stencil.offset[s];
-      for (Index j = 0; j < n; ++j) sum[j] += b * ws[j];
+    if (stencil.paired()) {
+      // P (w[p + o] + w[p - o]): one product per pair (shared_stencil.hpp).
+      const Index pairs = static_cast<Index>(stencil.pair_offset.size());
+      for (Index k = 0; k < pairs; ++k) {
+        const Mat3 b = stencil.pair_block[k];
+        const Vec3* wa = wp + stencil.pair_offset[k];
+        const Vec3* wb = wp - stencil.pair_offset[k];
+        for (Index j = 0; j < n; ++j) sum[j] += b * (wa[j] + wb[j]);
+      }
+      if (stencil.centre >= 0) {
+        const Mat3 b = stencil.block[stencil.centre];
+        for (Index j = 0; j < n; ++j) sum[j] += b * wp[j];
+      }
+    } else {
+      for (Index s = 0; s < length; ++s) {
+        const Mat3 b = stencil.block[s];
+        const Vec3* ws = wp + stencil.offset[s];
+        for (Index j = 0; j < n; ++j) sum[j] += b * ws[j];
+      }
     }
     for (Index j = 0; j < n; ++j) finish(p + j, sum[j]);
     r += n;

@@ -1,5 +1,6 @@
 #include "sphcut/core/shared_stencil.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <unordered_map>
 
@@ -30,7 +31,42 @@ std::uint64_t row_hash(const CompiledOperator& op, Index r) {
 
 std::size_t SharedStencil::memory_bytes() const {
   return offset.capacity() * sizeof(Index) + block.capacity() * sizeof(Mat3) +
-         shared.capacity() * sizeof(std::uint8_t);
+         shared.capacity() * sizeof(std::uint8_t) + pair_offset.capacity() * sizeof(Index) +
+         pair_block.capacity() * sizeof(Mat3);
+}
+
+void pair_stencil(SharedStencil& stencil, Real tolerance) {
+  stencil.pair_offset.clear();
+  stencil.pair_block.clear();
+  stencil.centre = -1;
+  const std::size_t n = stencil.offset.size();
+  std::vector<Index> pair_offset;
+  std::vector<Mat3> pair_block;
+  Index centre = -1;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Index o = stencil.offset[i];
+    if (o == 0) {
+      if (centre >= 0) return;
+      centre = static_cast<Index>(i);
+      continue;
+    }
+    std::size_t j = 0;
+    while (j < n && stencil.offset[j] != -o) ++j;
+    if (j == n) return;
+    const Mat3& a = stencil.block[i];
+    const Mat3& b = stencil.block[j];
+    const Real scale = std::max(a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff());
+    if (!((a - b).cwiseAbs().maxCoeff() <= tolerance * scale)) return;
+    if (o > 0) {
+      pair_offset.push_back(o);
+      pair_block.push_back(0.5 * (a + b));
+    }
+  }
+  // Offsets are distinct within a row, so this also rules out an o met twice.
+  if (2 * pair_offset.size() + (centre >= 0 ? 1 : 0) != n || pair_offset.empty()) return;
+  stencil.pair_offset = std::move(pair_offset);
+  stencil.pair_block = std::move(pair_block);
+  stencil.centre = centre;
 }
 
 bool row_matches(const SharedStencil& stencil, const CompiledOperator& op, Index r) {

@@ -47,21 +47,22 @@ std::vector<Vec3> test_field(const Model& m) {
 bool bitwise_equal(const Vec3& a, const Vec3& b) { return std::memcmp(&a, &b, sizeof(Vec3)) == 0; }
 
 // apply_float against apply_reference, row by row, within the bound above; shared rows
-// (double stencil) bit for bit. Returns how many rows differ at all.
+// (the double stencil) bit for bit apply's. Returns how many rows differ at all.
 Index expect_within_bound(const Model& m) {
   const CompiledOperator& op = m.op;
   const FloatRows f = make_float_rows(op);
   EXPECT_TRUE(f.describes(op));
   const std::vector<Vec3> w = test_field(m);
-  std::vector<Vec3> fast(m.particle_count(), Vec3::Zero()), ref = fast;
+  std::vector<Vec3> fast(m.particle_count(), Vec3::Zero()), ref = fast, double_path = fast;
   apply_float(op, f, w, fast);
   apply_reference(op, w, ref);
+  apply(op, w, double_path);
   const bool stencil = op.stencil.describes(op.row_count());
   Index differing = 0;
   for (Index r = 0; r < op.row_count(); ++r) {
     const Index p = op.rows[r];
     if (stencil && op.stencil.shared[r]) {
-      EXPECT_TRUE(bitwise_equal(fast[p], ref[p])) << "shared row " << r;
+      EXPECT_TRUE(bitwise_equal(fast[p], double_path[p])) << "shared row " << r;
       continue;
     }
     Vec3 magnitude = op.constant[r].cwiseAbs();

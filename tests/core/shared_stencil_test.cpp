@@ -1,12 +1,16 @@
 // The shared lattice stencil (shared_stencil.hpp): derived bitwise from the compiled
-// operator, maintained through cuts and conversions, and the optimised apply/step agree
-// with the plain per-row reference bit for bit (bound 0: a shared row multiplies the same
-// blocks by the same values and sums them in the same order, so nothing may differ).
+// operator, maintained through cuts and conversions, optionally paired by point symmetry,
+// and the optimised apply/step agree with the plain per-row reference: bit for bit
+// without pairs (the same products in the same order), shared rows within the paired
+// kernel's round-off bound with them (paired_bound below), 1 and 2 threads bit for bit.
 #include "sphcut/core/shared_stencil.hpp"
 
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <vector>
 
@@ -62,13 +66,53 @@ void expect_consistent(const CompiledOperator& op) {
   EXPECT_EQ(shared, op.stencil.shared_rows);
 }
 
+// The pair block the kernel uses for entry s of the stencil (the centre: its own block).
+Mat3 pair_block_of(const SharedStencil& st, std::size_t s) {
+  const Index o = st.offset[s];
+  if (o == 0) return st.block[s];
+  for (std::size_t k = 0; k < st.pair_offset.size(); ++k)
+    if (st.pair_offset[k] == std::abs(o)) return st.pair_block[k];
+  ADD_FAILURE() << "offset " << o << " has no pair";
+  return st.block[s];
+}
+
+// What a paired shared row r may differ from its own blocks' sum by, per component: both
+// sums' round-off, gamma(m + 2) sum_e |B_e| |w_e| each (m products and sums, plus the
+// pair's w[p + o] + w[p - o]; gamma(n) = n u / (1 - n u), u = 2^-53), plus the pair
+// blocks' departure from the row's own, sum_e |P_e - B_e| |w_e| (B_o and B_-o differ by
+// their assembly's round-off, below 1e-13 relative: shared_stencil.hpp). 0 for a row that
+// is not shared or a stencil without pairs: then the same products in the same order.
+Vec3 paired_bound(const CompiledOperator& op, const std::vector<Vec3>& w, Index r) {
+  const SharedStencil& st = op.stencil;
+  if (!st.describes(op.row_count()) || !st.shared[r] || !st.paired()) return Vec3::Zero();
+  const double m = static_cast<double>(st.offset.size()) + 2;
+  const double u = std::ldexp(1.0, -53);
+  const double gamma = m * u / (1 - m * u);
+  Vec3 magnitude = op.constant[r].cwiseAbs(), departure = Vec3::Zero();
+  const Index p = op.rows[r];
+  for (std::size_t s = 0; s < st.offset.size(); ++s) {
+    const Vec3 wa = w[p + st.offset[s]].cwiseAbs();
+    magnitude += st.block[s].cwiseAbs() * wa;
+    departure += (pair_block_of(st, s) - st.block[s]).cwiseAbs() * wa;
+  }
+  return 2 * gamma * magnitude + departure;
+}
+
+// apply against apply_reference: rows that are not shared bit for bit, shared rows within
+// paired_bound.
 void expect_apply_matches_reference(const Model& m) {
   const std::vector<Vec3> w = test_field(m);
   for (bool with_constant : {true, false}) {
     std::vector<Vec3> fast(m.particle_count(), Vec3::Zero()), ref = fast;
     apply(m.op, w, fast, with_constant);
     apply_reference(m.op, w, ref, with_constant);
-    EXPECT_TRUE(bitwise_equal(fast, ref)) << "with_constant " << with_constant;
+    for (Index r = 0; r < m.op.row_count(); ++r) {
+      const Index p = m.op.rows[r];
+      const Vec3 bound = paired_bound(m.op, w, r);
+      for (int c = 0; c < 3; ++c)
+        ASSERT_LE(std::abs(fast[p][c] - ref[p][c]), bound[c])
+            << "row " << r << " component " << c << ", with_constant " << with_constant;
+    }
   }
 }
 
@@ -96,6 +140,42 @@ TEST(SharedStencil, InteriorRowsShareOneStencilAndRowsNearFacesDoNot) {
   }
 }
 
+TEST(SharedStencil, InteriorStencilsArePointSymmetricAndPaired) {
+  // Every operator's interior stencil pairs o with -o: (length - 1) / 2 pairs and the
+  // centre, each pair block within the assembly's round-off of both of its blocks.
+  for (OperatorKind kind : kOperators) {
+    Model m = build_model(cube(12, kind));
+    EXPECT_FALSE(m.op.stencil.paired()) << "pairs are opt-in";
+    pair_stencil(m.op.stencil, kPairTolerance);
+    const SharedStencil& st = m.op.stencil;
+    ASSERT_TRUE(st.paired()) << int(kind);
+    EXPECT_EQ(2 * st.pair_offset.size() + 1, st.offset.size()) << int(kind);
+    ASSERT_GE(st.centre, 0);
+    EXPECT_EQ(st.offset[st.centre], 0);
+    for (std::size_t s = 0; s < st.offset.size(); ++s) {
+      const Mat3 d = pair_block_of(st, s) - st.block[s];
+      EXPECT_LE(d.cwiseAbs().maxCoeff(), 1e-15 * st.block[s].cwiseAbs().maxCoeff())
+          << "kind " << int(kind) << ", offset " << st.offset[s];
+    }
+  }
+}
+
+TEST(SharedStencil, AnAsymmetricStencilIsNotPaired) {
+  SharedStencil st;
+  st.offset = {-1, 0, 1};
+  st.block = {Mat3::Identity(), -2.0 * Mat3::Identity(), 1.5 * Mat3::Identity()};
+  pair_stencil(st, kPairTolerance);
+  EXPECT_FALSE(st.paired());
+  st.block[2] = Mat3::Identity();
+  pair_stencil(st, kPairTolerance);
+  ASSERT_TRUE(st.paired());
+  EXPECT_EQ(st.pair_offset, std::vector<Index>{1});
+  EXPECT_EQ(st.centre, 1);
+  st.offset = {-1, 0, 2};  // no partner for 2
+  pair_stencil(st, kPairTolerance);
+  EXPECT_FALSE(st.paired());
+}
+
 TEST(SharedStencil, NoStencilWhenNoTwoRowsAgree) {
   CompiledOperator op;
   op.rows = {0, 1};
@@ -109,15 +189,24 @@ TEST(SharedStencil, NoStencilWhenNoTwoRowsAgree) {
   EXPECT_FALSE(row_matches(s, op, 0));
 }
 
-TEST(SharedStencil, ApplyIsBitwiseTheReferenceOnOneAndTwoThreads) {
+TEST(SharedStencil, ApplyIsTheReferenceWithinTheBoundAndBitIdenticalOnOneAndTwoThreads) {
   // 17^3 = 4913 rows: above parallel_threshold, so two threads really split the rows.
-  for (OperatorKind kind : kOperators) {
-    const Model m = build_model(cube(17, kind));
-    for (int threads : {1, 2}) {
-      omp_set_num_threads(threads);
-      expect_apply_matches_reference(m);
+  // Without pairs (the default) the bound is 0: bit for bit.
+  for (OperatorKind kind : kOperators)
+    for (bool paired : {false, true}) {
+      Model m = build_model(cube(17, kind));
+      if (paired) pair_stencil(m.op.stencil, kPairTolerance);
+      ASSERT_EQ(m.op.stencil.paired(), paired);
+      const std::vector<Vec3> w = test_field(m);
+      std::vector<Vec3> out[2];
+      for (int threads : {1, 2}) {
+        omp_set_num_threads(threads);
+        expect_apply_matches_reference(m);
+        out[threads - 1].assign(m.particle_count(), Vec3::Zero());
+        apply(m.op, w, out[threads - 1]);
+      }
+      EXPECT_TRUE(bitwise_equal(out[0], out[1])) << int(kind) << " paired " << paired;
     }
-  }
   omp_set_num_threads(2);
 }
 
@@ -133,45 +222,57 @@ CutSurface mid_plane() {
 }
 
 TEST(SharedStencil, ACutsRecompiledRowsLeaveTheClassAndTheRestStays) {
-  for (OperatorKind kind : kOperators) {
-    Model m = build_model(cube(13, kind));
-    const Index before = m.op.stencil.shared_rows;
-    const SplitResult cut = split_along(m, mid_plane(), m.reference_position);
-    ASSERT_GT(cut.edit.rows_recompiled, 0);
-    expect_consistent(m.op);
-    EXPECT_LT(m.op.stencil.shared_rows, before);
-    EXPECT_GT(m.op.stencil.shared_rows, 0);
-    // The maintained class is what a fresh derivation with the same stencil finds.
-    const CompiledOperator fresh = compile_operator(m);
-    ASSERT_EQ(fresh.stencil.offset, m.op.stencil.offset);
-    EXPECT_EQ(fresh.stencil.shared, m.op.stencil.shared);
-    expect_apply_matches_reference(m);
+  for (OperatorKind kind : kOperators)
+    for (bool paired : {false, true}) {
+      Model m = build_model(cube(13, kind));
+      if (paired) pair_stencil(m.op.stencil, kPairTolerance);
+      const Index before = m.op.stencil.shared_rows;
+      const SplitResult cut = split_along(m, mid_plane(), m.reference_position);
+      ASSERT_GT(cut.edit.rows_recompiled, 0);
+      expect_consistent(m.op);
+      EXPECT_LT(m.op.stencil.shared_rows, before);
+      EXPECT_GT(m.op.stencil.shared_rows, 0);
+      // The maintained class is what a fresh derivation with the same stencil finds.
+      const CompiledOperator fresh = compile_operator(m);
+      ASSERT_EQ(fresh.stencil.offset, m.op.stencil.offset);
+      EXPECT_EQ(fresh.stencil.shared, m.op.stencil.shared);
+      expect_apply_matches_reference(m);
 
-    // A conversion removes rows (the splice's other path): still consistent and exact.
-    std::vector<Index> doomed;
-    for (Index p : m.op.rows)
-      if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
-        doomed.push_back(p);
-    const EditResult converted = convert_to_ghosts(m, doomed);
-    ASSERT_GT(converted.particles_converted, 0);
-    expect_consistent(m.op);
-    expect_apply_matches_reference(m);
-  }
+      // A conversion removes rows (the splice's other path): still consistent and exact.
+      std::vector<Index> doomed;
+      for (Index p : m.op.rows)
+        if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
+          doomed.push_back(p);
+      const EditResult converted = convert_to_ghosts(m, doomed);
+      ASSERT_GT(converted.particles_converted, 0);
+      expect_consistent(m.op);
+      EXPECT_EQ(m.op.stencil.paired(), paired) << "the pairs survive the splices";
+      expect_apply_matches_reference(m);
+    }
 }
 
-// Steps of a model on the stencil path against the same model with its stencil removed
-// (every row from its own blocks), through a cut: bit-identical states.
+// Steps of a model on the paired stencil path against the same model with its stencil
+// removed (every row from its own blocks), through a cut. Per step the paired kernel changes a
+// row's acceleration by at most B_k = max_r paired_bound (this step's w); an acceleration
+// error entering at step k moves d by about (N - k) dt^2 of it by step N, and the elastic
+// coupling over these 30 steps (omega dt < 0.05, omega t < 1.5) amplifies that by less
+// than the factor 10 allowed (as for the float blocks, tests/core/integrator_test.cpp).
 TEST(SharedStencil, StepsMatchThePerRowReferenceThroughACut) {
   for (OperatorKind kind : {OperatorKind::Variational, OperatorKind::Corrected}) {
     Model fast = build_model(cube(13, kind));
     Model ref = fast;
     ref.op.stencil = SharedStencil{};
+    pair_stencil(fast.op.stencil, kPairTolerance);
+    ASSERT_TRUE(fast.op.stencil.paired());
     ASSERT_FALSE(ref.op.stencil.describes(ref.op.row_count()));
     State sf = make_state(fast), sr = make_state(ref);
     const Vec3 centre = 0.5 * fast.lattice.body.extent();
     for (Index p : fast.op.rows) sf.displacement[p] = 0.01 * (fast.reference_position[p] - centre);
     sr.displacement = sf.displacement;
-    for (int k = 0; k < 30; ++k) {
+    const int n = 30;
+    const double dt = 0.01;
+    double estimate_d = 0, estimate_u = 0;
+    for (int k = 0; k < n; ++k) {
       if (k == 10) {
         split_along(fast, mid_plane(), fast.reference_position);
         split_along(ref, mid_plane(), ref.reference_position);
@@ -179,11 +280,24 @@ TEST(SharedStencil, StepsMatchThePerRowReferenceThroughACut) {
         mark_topology_change(sf);
         mark_topology_change(sr);
       }
-      step(fast, sf, 0.01, {});
-      step(ref, sr, 0.01, {});
+      step(fast, sf, dt, {});
+      step(ref, sr, dt, {});
+      double b = 0;  // B_k, from the w of this step's force evaluation (state.work)
+      for (Index r = 0; r < fast.op.row_count(); ++r)
+        b = std::max(b, paired_bound(fast.op, sf.work, r).maxCoeff());
+      estimate_d += (n - k) * dt * dt * b;
+      estimate_u += dt * b;
     }
-    EXPECT_TRUE(bitwise_equal(sf.displacement, sr.displacement)) << "operator " << int(kind);
-    EXPECT_TRUE(bitwise_equal(sf.velocity, sr.velocity)) << "operator " << int(kind);
+    double dd = 0, du = 0;
+    for (Index p : fast.op.rows) {
+      dd = std::max(dd, (sf.displacement[p] - sr.displacement[p]).cwiseAbs().maxCoeff());
+      du = std::max(du, (sf.velocity[p] - sr.velocity[p]).cwiseAbs().maxCoeff());
+    }
+    EXPECT_GT(estimate_d, 0.0) << "the paired kernel ran";
+    EXPECT_LE(dd, 10 * estimate_d) << "operator " << int(kind);
+    EXPECT_LE(du, 10 * estimate_u) << "operator " << int(kind);
+    std::printf("operator %d: max |d - d_ref| = %.3g (bound %.3g), |u - u_ref| = %.3g (%.3g)\n",
+                int(kind), dd, 10 * estimate_d, du, 10 * estimate_u);
   }
 }
 

@@ -22,6 +22,19 @@ struct SharedStencil {
   std::vector<std::uint8_t> shared;
   Index shared_rows = 0;  // how many rows are 1 in `shared`
 
+  // The stencil's pairs (pair_stencil, opt-in): the interior stencils of the elasticity
+  // operators are point-symmetric (a lattice and an isotropic material are unchanged by
+  // x -> -x), so the entries at offsets o and -o hold the same block up to the round-off
+  // of their assembly (1.9e-16 relative, measured). The kernel then adds
+  // P (w[p + o] + w[p - o]) once per pair, P the mean of the two blocks: half the block
+  // products of a shared row. Its result is the row's own up to a stated round-off
+  // (docs/performance.md), no longer bit for bit. Empty (the default): every entry is
+  // applied, bit for bit the row's own blocks.
+  std::vector<Index> pair_offset;  // o > 0 of each pair
+  std::vector<Mat3> pair_block;    // (B_o + B_-o) / 2
+  Index centre = -1;               // the entry at offset 0 (with pairs), or -1
+  bool paired() const { return !pair_offset.empty(); }
+
   // Whether this describes an operator with `rows` rows (else it is ignored).
   bool describes(Index rows) const { return shared.size() == static_cast<std::size_t>(rows); }
   std::size_t memory_bytes() const;
@@ -30,6 +43,18 @@ struct SharedStencil {
 // The most common row of `op` (ties: the first), and the rows bitwise equal to it. No
 // stencil (every row its own) when no row pattern occurs twice.
 SharedStencil derive_shared_stencil(const CompiledOperator& op);
+
+// Fills the pairs of a stencil whose entries at o and -o exist for every o and agree
+// within `tolerance` relative to the larger block (entrywise); leaves them empty
+// otherwise. Opt-in, not done by derive_shared_stencil: which row pattern is the stencil
+// depends on the model's history (derived before a cut and kept through it, or derived
+// afresh on the cut model by a checkpoint restore or a rebuild), and with pairs that
+// choice changes the shared rows' rounding, so a resumed or rebuilt run would no longer
+// be bit-identical to the uninterrupted one. The pairs survive cuts (splice_rows keeps
+// the stencil) but not a recompile. kPairTolerance is far above the assembly's round-off
+// and far below any physical asymmetry (a face or a cut changes blocks by O(1)).
+constexpr Real kPairTolerance = 1e-13;
+void pair_stencil(SharedStencil& stencil, Real tolerance);
 
 // Whether row r of `op` is bitwise the stencil: same length, same column offsets, same
 // blocks (compared as bits, so -0.0 and 0.0 differ and NaN equals itself).
