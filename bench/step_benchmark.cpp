@@ -13,6 +13,9 @@
 //   blocks_per_row   average 3x3 blocks per row of the compiled operator
 //   shared_rows      fraction of the rows that are bitwise the common stencil
 //   stencil_entries  blocks in that stencil
+//   classed_rows     fraction of the rows that are bitwise one of the stencil's classes
+//                    (face, edge and corner patterns: they stream no blocks either)
+//   classes          how many classes
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -128,6 +131,10 @@ void BM_Step(benchmark::State& bench) {
       benchmark::Counter(static_cast<double>(model.op.stencil.offset.size()));
   bench.counters["shared_rows"] =
       benchmark::Counter(static_cast<double>(model.op.stencil.shared_rows) / rows);
+  bench.counters["classed_rows"] =
+      benchmark::Counter(static_cast<double>(model.op.stencil.classed_rows) / rows);
+  bench.counters["classes"] =
+      benchmark::Counter(static_cast<double>(model.op.stencil.class_count()));
 }
 
 BENCHMARK(BM_Step)

@@ -152,6 +152,9 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   SharedStencil& stencil = op.stencil;
   const bool track = stencil.describes(op.row_count());
   if (!track) stencil.shared.clear();
+  // Classes: kept rows keep theirs, patch rows have none (a class never shows in a result).
+  const bool classes = stencil.classes_describe(op.row_count());
+  if (!classes) stencil.class_of.clear();
   if (const std::optional<std::vector<Index>> plan = in_place_plan(op, patch, kind)) {
     Index first = 0;
     while (first < op.row_count() && (*plan)[first] < 0 && has_state(kind[op.rows[first]])) ++first;
@@ -180,6 +183,7 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       if (track)  // write_row <= r: the flag of row r is read before anything overwrites it
         stencil.shared[write_row] =
             from >= 0 ? (row_matches(stencil, patch, from) ? 1 : 0) : stencil.shared[r];
+      if (classes) stencil.class_of[write_row] = from >= 0 ? 0 : stencil.class_of[r];
       op.rows[write_row] = particle;
       op.constant[write_row] = constant;
       op.offsets[write_row + 1] = write;
@@ -195,12 +199,17 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       stencil.shared_rows =
           static_cast<Index>(std::count(stencil.shared.begin(), stencil.shared.end(), 1));
     }
+    if (classes) stencil.class_of.resize(write_row);
+    count_classes(stencil, op);
     return;
   }
   CompiledOperator out;
   out.offsets.push_back(0);
   std::vector<std::uint8_t> shared;
-  auto append = [&out, &shared, &op, &stencil, track](const CompiledOperator& from, Index r) {
+  std::vector<std::uint16_t> class_of;
+  auto append = [&out, &shared, &class_of, &op, &stencil, track, classes](
+                    const CompiledOperator& from, Index r) {
+    if (classes) class_of.push_back(&from == &op ? stencil.class_of[r] : 0);
     if (track)
       shared.push_back(&from == &op ? stencil.shared[r]
                                     : static_cast<std::uint8_t>(row_matches(stencil, from, r)));
@@ -227,9 +236,20 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   if (track) {
     out.stencil.offset = std::move(stencil.offset);
     out.stencil.block = std::move(stencil.block);
+    out.stencil.pair_offset = std::move(stencil.pair_offset);
+    out.stencil.pair_block = std::move(stencil.pair_block);
+    out.stencil.centre = stencil.centre;
     out.stencil.shared_rows = static_cast<Index>(std::count(shared.begin(), shared.end(), 1));
     out.stencil.shared = std::move(shared);
   }
+  if (classes) {
+    out.stencil.class_of = std::move(class_of);
+    out.stencil.class_begin = std::move(stencil.class_begin);
+    out.stencil.class_offset = std::move(stencil.class_offset);
+    out.stencil.class_block = std::move(stencil.class_block);
+    out.stencil.class_block_float = std::move(stencil.class_block_float);
+  }
+  count_classes(out.stencil, out);
   op = std::move(out);
 }
 

@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <cstddef>
 #include <cstdint>
 
 #include "sphcut/core/parallel.hpp"
@@ -32,23 +33,145 @@ namespace {
 // Without a stencil (`shared` null) every row is its own.
 constexpr Index kRun = 32;
 
+// One run's sums, component by component (structure of arrays), so that the loop over the
+// run's particles vectorises: each lane is one particle, doing that particle's operations
+// in their scalar order. Written by hand rather than with Eigen's 3x3 product because the
+// row's values sit interleaved (x y z x y z ...) and Eigen vectorises within one product,
+// not across the run. Each component is summed in the order Eigen's Mat3 * Vec3 uses
+// (rows 0 and 1: (b0 x + b1 y) + b2 z, row 2: b0 x + (b1 y + b2 z), measured), so a shared
+// row stays bit for bit its own blocks' sum. No FMA: the AVX2 variant is compiled without
+// it, so both variants round every product and sum alike.
+struct RunSums {
+  double x[kRun], y[kRun], z[kRun];
+};
+
+// sums += sum over entries s of B_s (w[p + o_s] (+ w[p - o_s] when Paired)), B_s column-major
+// at blocks + 9 s, `w` the interleaved values at particle p.
+template <bool Paired>
+inline __attribute__((always_inline)) void accumulate_run(const double* __restrict w, Index n,
+                                                          const Index* __restrict offset,
+                                                          const double* __restrict blocks,
+                                                          Index entries, RunSums& __restrict s) {
+  for (Index e = 0; e < entries; ++e) {
+    const double* b = blocks + 9 * e;
+    const double b00 = b[0], b10 = b[1], b20 = b[2], b01 = b[3], b11 = b[4], b21 = b[5], b02 = b[6],
+                 b12 = b[7], b22 = b[8];
+    const double* __restrict qa = w + 3 * static_cast<std::ptrdiff_t>(offset[e]);
+    const double* __restrict qb = w - 3 * static_cast<std::ptrdiff_t>(offset[e]);
+    for (Index j = 0; j < n; ++j) {
+      double x = qa[3 * j], y = qa[3 * j + 1], z = qa[3 * j + 2];
+      if constexpr (Paired) {
+        x += qb[3 * j];
+        y += qb[3 * j + 1];
+        z += qb[3 * j + 2];
+      }
+      s.x[j] += (b00 * x + b01 * y) + b02 * z;
+      s.y[j] += (b10 * x + b11 * y) + b12 * z;
+      s.z[j] += b20 * x + (b21 * y + b22 * z);
+    }
+  }
+}
+
+// The same code twice: for the x86-64 baseline (SSE2, two lanes) and for AVX2 (four lanes),
+// chosen once by what the CPU has. The build stays portable, and the result does not depend
+// on which runs (lanes are particles; no FMA in either).
+void run_baseline(const double* w, Index n, const Index* offset, const double* blocks,
+                  Index entries, bool paired, RunSums& s) {
+  if (paired)
+    accumulate_run<true>(w, n, offset, blocks, entries, s);
+  else
+    accumulate_run<false>(w, n, offset, blocks, entries, s);
+}
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("avx2"))) void run_avx2(const double* w, Index n, const Index* offset,
+                                              const double* blocks, Index entries, bool paired,
+                                              RunSums& s) {
+  if (paired)
+    accumulate_run<true>(w, n, offset, blocks, entries, s);
+  else
+    accumulate_run<false>(w, n, offset, blocks, entries, s);
+}
+__attribute__((target("avx512f"))) void run_avx512(const double* w, Index n, const Index* offset,
+                                                   const double* blocks, Index entries, bool paired,
+                                                   RunSums& s) {
+  if (paired)
+    accumulate_run<true>(w, n, offset, blocks, entries, s);
+  else
+    accumulate_run<false>(w, n, offset, blocks, entries, s);
+}
+#endif
+
+bool cpu_has_avx512() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512f");
+#else
+  return false;
+#endif
+}
+
+bool cpu_has_avx2() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  __builtin_cpu_init();  // this may run in a static initializer, before the CPU was probed
+  return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
+
+using RunKernel = void (*)(const double*, Index, const Index*, const double*, Index, bool,
+                           RunSums&);
+RunKernel kernel_for(KernelIsa isa) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (isa == KernelIsa::Avx2) return run_avx2;
+  if (isa == KernelIsa::Avx512) return run_avx512;
+#endif
+  (void)isa;
+  return run_baseline;
+}
+KernelIsa chosen_isa = cpu_has_avx512() ? KernelIsa::Avx512
+                       : cpu_has_avx2() ? KernelIsa::Avx2
+                                        : KernelIsa::Baseline;
+RunKernel run_kernel = kernel_for(chosen_isa);
+
+// The stencil's run: every entry, or the pairs and then the centre.
+void apply_stencil(const SharedStencil& st, const double* w, Index n, RunSums& s) {
+  if (st.paired()) {
+    run_kernel(w, n, st.pair_offset.data(), st.pair_block.data()->data(),
+               static_cast<Index>(st.pair_offset.size()), true, s);
+    if (st.centre >= 0)
+      run_kernel(w, n, st.offset.data() + st.centre,
+                 st.block[static_cast<std::size_t>(st.centre)].data(), 1, false, s);
+  } else {
+    run_kernel(w, n, st.offset.data(), st.block.data()->data(),
+               static_cast<Index>(st.offset.size()), false, s);
+  }
+}
+
 template <class Finish>
-void apply_rows(const CompiledOperator& op, const std::uint8_t* shared, const FloatRows* rows_f,
-                const std::vector<Vec3>& w, bool with_constant, Index begin, Index end,
-                const Finish& finish) {
+void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
+                const std::uint16_t* class_of, const FloatRows* rows_f, const std::vector<Vec3>& w,
+                bool with_constant, Index begin, Index end, const Finish& finish) {
   const SharedStencil& stencil = op.stencil;
-  const Index length = static_cast<Index>(stencil.offset.size());
-  Vec3 sum[kRun];
+  const std::vector<Mat3>& class_block = rows_f ? stencil.class_block_float : stencil.class_block;
+  RunSums sums;
   Index r = begin;
   while (r < end) {
     const Index p = op.rows[r];
-    if (!shared || !shared[r]) {
+    const bool own = !shared || !shared[r];
+    const Index c = own && class_of ? class_of[r] : 0;
+    if (own && c == 0) {
       Vec3 row = with_constant ? op.constant[r] : Vec3::Zero();
       if (rows_f) {
         const Index* column = op.columns.data() + op.offsets[r];
         const Eigen::Matrix3f* block = rows_f->block.data() + rows_f->begin[r];
         const Index entries = rows_f->begin[r + 1] - rows_f->begin[r];
-        for (Index k = 0; k < entries; ++k) row += block[k].cast<Real>() * w[column[k]];
+        // Through a Mat3, so the product sums in Mat3 * Vec3's order (a cast expression
+        // sums differently), the order the class kernel keeps: bit for bit the same.
+        for (Index k = 0; k < entries; ++k) {
+          const Mat3 b = block[k].cast<Real>();
+          row += b * w[column[k]];
+        }
       } else {
         for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
           row += op.blocks[e] * w[op.columns[e]];
@@ -57,31 +180,29 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared, const Fl
       ++r;
       continue;
     }
+    // A run: consecutive particles of the stencil, or of one class.
     Index n = 1;
-    while (n < kRun && r + n < end && shared[r + n] && op.rows[r + n] == p + n) ++n;
-    for (Index j = 0; j < n; ++j) sum[j] = with_constant ? op.constant[r + j] : Vec3::Zero();
-    const Vec3* wp = w.data() + p;
-    if (stencil.paired()) {
-      // P (w[p + o] + w[p - o]): one product per pair (shared_stencil.hpp).
-      const Index pairs = static_cast<Index>(stencil.pair_offset.size());
-      for (Index k = 0; k < pairs; ++k) {
-        const Mat3 b = stencil.pair_block[k];
-        const Vec3* wa = wp + stencil.pair_offset[k];
-        const Vec3* wb = wp - stencil.pair_offset[k];
-        for (Index j = 0; j < n; ++j) sum[j] += b * (wa[j] + wb[j]);
-      }
-      if (stencil.centre >= 0) {
-        const Mat3 b = stencil.block[stencil.centre];
-        for (Index j = 0; j < n; ++j) sum[j] += b * wp[j];
-      }
+    if (own) {
+      while (n < kRun && r + n < end && class_of[r + n] == c && !shared[r + n] &&
+             op.rows[r + n] == p + n)
+        ++n;
     } else {
-      for (Index s = 0; s < length; ++s) {
-        const Mat3 b = stencil.block[s];
-        const Vec3* ws = wp + stencil.offset[s];
-        for (Index j = 0; j < n; ++j) sum[j] += b * ws[j];
-      }
+      while (n < kRun && r + n < end && shared[r + n] && op.rows[r + n] == p + n) ++n;
     }
-    for (Index j = 0; j < n; ++j) finish(p + j, sum[j]);
+    for (Index j = 0; j < n; ++j) {
+      const Vec3 k = with_constant ? op.constant[r + j] : Vec3::Zero();
+      sums.x[j] = k.x();
+      sums.y[j] = k.y();
+      sums.z[j] = k.z();
+    }
+    if (own) {
+      const Index b = stencil.class_begin[c - 1];
+      run_kernel(w[p].data(), n, stencil.class_offset.data() + b, class_block[b].data(),
+                 stencil.class_begin[c] - b, false, sums);
+    } else {
+      apply_stencil(stencil, w[p].data(), n, sums);
+    }
+    for (Index j = 0; j < n; ++j) finish(p + j, Vec3(sums.x[j], sums.y[j], sums.z[j]));
     r += n;
   }
 }
@@ -93,14 +214,16 @@ void apply_parallel(const CompiledOperator& op, const FloatRows* rows_f, const s
                     bool with_constant, const Finish& finish) {
   const Index rows = op.row_count();
   const SharedStencil& stencil = op.stencil;
-  const std::uint8_t* shared =
-      stencil.describes(rows) && stencil.shared_rows > 0 ? stencil.shared.data() : nullptr;
+  const std::uint8_t* shared = stencil.describes(rows) ? stencil.shared.data() : nullptr;
+  const std::uint16_t* class_of = stencil.classes_describe(rows) && stencil.classed_rows > 0
+                                      ? stencil.class_of.data()
+                                      : nullptr;
 #pragma omp parallel if (rows > parallel_threshold)
   {
     const Index threads = omp_get_num_threads(), t = omp_get_thread_num();
     const Index begin = static_cast<Index>(static_cast<std::int64_t>(rows) * t / threads);
     const Index end = static_cast<Index>(static_cast<std::int64_t>(rows) * (t + 1) / threads);
-    apply_rows(op, shared, rows_f, w, with_constant, begin, end, finish);
+    apply_rows(op, shared, class_of, rows_f, w, with_constant, begin, end, finish);
   }
 }
 
@@ -109,7 +232,8 @@ void apply_parallel(const CompiledOperator& op, const FloatRows* rows_f, const s
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
            bool with_constant) {
   const SharedStencil& stencil = op.stencil;
-  if (!stencil.describes(op.row_count()) || stencil.shared_rows == 0) {
+  if (!stencil.describes(op.row_count()) ||
+      (stencil.shared_rows == 0 && stencil.classed_rows == 0)) {
     apply_reference(op, w, out, with_constant);
     return;
   }
@@ -117,13 +241,24 @@ void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<V
   apply_parallel(op, nullptr, w, with_constant, [o](Index p, const Vec3& sum) { o[p] = sum; });
 }
 
+KernelIsa kernel_isa() { return chosen_isa; }
+
+bool set_kernel_isa(KernelIsa isa) {
+  if (isa == KernelIsa::Avx2 && !cpu_has_avx2()) return false;
+  if (isa == KernelIsa::Avx512 && !cpu_has_avx512()) return false;
+  chosen_isa = isa;
+  run_kernel = kernel_for(isa);
+  return true;
+}
+
 bool FloatRows::describes(const CompiledOperator& op) const {
   const Index rows = op.row_count();
   if (begin.size() != static_cast<std::size_t>(rows) + 1) return false;
-  const bool stencil = op.stencil.describes(rows) && op.stencil.shared_rows > 0;
-  const Index copied =
-      static_cast<Index>(op.columns.size()) -
-      (stencil ? op.stencil.shared_rows * static_cast<Index>(op.stencil.offset.size()) : 0);
+  const SharedStencil& st = op.stencil;
+  const bool stencil = st.describes(rows);
+  const Index copied = static_cast<Index>(op.columns.size()) -
+                       (stencil ? st.shared_rows * static_cast<Index>(st.offset.size()) : 0) -
+                       (st.classes_describe(rows) ? st.class_entries : 0);
   return begin.back() == copied && block.size() == static_cast<std::size_t>(copied);
 }
 
@@ -133,13 +268,16 @@ std::size_t FloatRows::memory_bytes() const {
 
 FloatRows make_float_rows(const CompiledOperator& op) {
   const Index rows = op.row_count();
-  const bool stencil = op.stencil.describes(rows) && op.stencil.shared_rows > 0;
+  const SharedStencil& st = op.stencil;
+  const bool stencil = st.describes(rows);
+  const bool classes = st.classes_describe(rows);
   FloatRows f;
   f.begin.resize(static_cast<std::size_t>(rows) + 1);
   f.begin[0] = 0;
-  for (Index r = 0; r < rows; ++r)
-    f.begin[r + 1] =
-        f.begin[r] + (stencil && op.stencil.shared[r] ? 0 : op.offsets[r + 1] - op.offsets[r]);
+  for (Index r = 0; r < rows; ++r) {
+    const bool own = !(stencil && st.shared[r]) && !(classes && st.class_of[r] > 0);
+    f.begin[r + 1] = f.begin[r] + (own ? op.offsets[r + 1] - op.offsets[r] : 0);
+  }
   f.block.resize(static_cast<std::size_t>(f.begin[rows]));
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r)

@@ -27,12 +27,68 @@ std::uint64_t row_hash(const CompiledOperator& op, Index r) {
   return h;
 }
 
+// The classes beside the stencil (shared_stencil.hpp). `count` holds how many rows have
+// each hash; a candidate row joins a class only when bitwise equal to the class's first
+// row, so a hash collision cannot class a row wrongly.
+void derive_classes(SharedStencil& stencil, const CompiledOperator& op,
+                    const std::vector<std::uint64_t>& hash,
+                    const std::unordered_map<std::uint64_t, Index>& count,
+                    std::uint64_t stencil_hash) {
+  const Index rows = op.row_count();
+  // The first row of every frequent pattern, most common first, ties by first row.
+  std::vector<Index> first;
+  std::unordered_map<std::uint64_t, Index> seen;
+  for (Index r = 0; r < rows; ++r) {
+    if (hash[r] == stencil_hash || count.at(hash[r]) < kMinClassRows) continue;
+    if (seen.emplace(hash[r], r).second) first.push_back(r);
+  }
+  std::stable_sort(first.begin(), first.end(),
+                   [&](Index a, Index b) { return count.at(hash[a]) > count.at(hash[b]); });
+  if (first.size() > static_cast<std::size_t>(kMaxClasses)) first.resize(kMaxClasses);
+  std::sort(first.begin(), first.end());
+
+  std::unordered_map<std::uint64_t, Index> class_of_hash;
+  stencil.class_begin.assign(1, 0);
+  for (const Index r : first) {
+    class_of_hash.emplace(hash[r], static_cast<Index>(stencil.class_begin.size()) - 1);
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
+      stencil.class_offset.push_back(op.columns[e] - op.rows[r]);
+      stencil.class_block.push_back(op.blocks[e]);
+      stencil.class_block_float.push_back(op.blocks[e].cast<float>().cast<Real>());
+    }
+    stencil.class_begin.push_back(static_cast<Index>(stencil.class_offset.size()));
+  }
+  stencil.class_of.assign(rows, 0);
+  if (first.empty()) return;
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
+  for (Index r = 0; r < rows; ++r) {
+    if (stencil.shared[r]) continue;
+    const auto c = class_of_hash.find(hash[r]);
+    if (c != class_of_hash.end() && row_matches_class(stencil, c->second, op, r))
+      stencil.class_of[r] = static_cast<std::uint16_t>(c->second + 1);
+  }
+  count_classes(stencil, op);
+}
+
 }  // namespace
+
+bool row_matches_class(const SharedStencil& stencil, Index c, const CompiledOperator& op, Index r) {
+  const Index begin = op.offsets[r];
+  const Index length = op.offsets[r + 1] - begin;
+  const Index class_begin = stencil.class_begin[c];
+  if (length != stencil.class_begin[c + 1] - class_begin) return false;
+  for (Index s = 0; s < length; ++s)
+    if (op.columns[begin + s] - op.rows[r] != stencil.class_offset[class_begin + s]) return false;
+  return std::memcmp(op.blocks.data() + begin, stencil.class_block.data() + class_begin,
+                     static_cast<std::size_t>(length) * sizeof(Mat3)) == 0;
+}
 
 std::size_t SharedStencil::memory_bytes() const {
   return offset.capacity() * sizeof(Index) + block.capacity() * sizeof(Mat3) +
          shared.capacity() * sizeof(std::uint8_t) + pair_offset.capacity() * sizeof(Index) +
-         pair_block.capacity() * sizeof(Mat3);
+         pair_block.capacity() * sizeof(Mat3) + class_of.capacity() * sizeof(std::uint16_t) +
+         (class_begin.capacity() + class_offset.capacity()) * sizeof(Index) +
+         (class_block.capacity() + class_block_float.capacity()) * sizeof(Mat3);
 }
 
 void pair_stencil(SharedStencil& stencil, Real tolerance) {
@@ -113,7 +169,19 @@ SharedStencil derive_shared_stencil(const CompiledOperator& op) {
     shared += match ? 1 : 0;
   }
   stencil.shared_rows = shared;
+  derive_classes(stencil, op, hash, count, hash[best]);
   return stencil;
+}
+
+void count_classes(SharedStencil& stencil, const CompiledOperator& op) {
+  stencil.class_entries = 0;
+  stencil.classed_rows = 0;
+  if (!stencil.classes_describe(op.row_count())) return;
+  for (Index r = 0; r < op.row_count(); ++r)
+    if (stencil.class_of[r] > 0) {
+      stencil.class_entries += op.offsets[r + 1] - op.offsets[r];
+      ++stencil.classed_rows;
+    }
 }
 
 }  // namespace sphcut

@@ -87,15 +87,17 @@ CutSurface mid_plane() {
   return s;
 }
 
-TEST(CompiledOperator, FloatRowsCopyExactlyTheNonSharedRowsBlocks) {
+TEST(CompiledOperator, FloatRowsCopyExactlyTheOwnRowsBlocks) {
   const Model m = build_model(cube(12, OperatorKind::Corrected));
   const CompiledOperator& op = m.op;
   ASSERT_GT(op.stencil.shared_rows, 0);
+  ASSERT_GT(op.stencil.classed_rows, 0);
   const FloatRows f = make_float_rows(op);
   ASSERT_TRUE(f.describes(op));
   for (Index r = 0; r < op.row_count(); ++r) {
     const Index length = f.begin[r + 1] - f.begin[r];
-    ASSERT_EQ(length, op.stencil.shared[r] ? 0 : op.offsets[r + 1] - op.offsets[r]) << r;
+    const bool own = !op.stencil.shared[r] && op.stencil.class_of[r] == 0;
+    ASSERT_EQ(length, own ? op.offsets[r + 1] - op.offsets[r] : 0) << r;
     for (Index k = 0; k < length; ++k)
       ASSERT_EQ(f.block[f.begin[r] + k], op.blocks[op.offsets[r] + k].cast<float>());
   }

@@ -1,5 +1,6 @@
 // The shared lattice stencil (shared_stencil.hpp): derived bitwise from the compiled
-// operator, maintained through cuts and conversions, optionally paired by point symmetry,
+// operator with its classes (face, edge and corner rows), maintained through cuts and
+// conversions, optionally paired by point symmetry,
 // and the optimised apply/step agree with the plain per-row reference: bit for bit
 // without pairs (the same products in the same order), shared rows within the paired
 // kernel's round-off bound with them (paired_bound below), 1 and 2 threads bit for bit.
@@ -248,6 +249,100 @@ TEST(SharedStencil, ACutsRecompiledRowsLeaveTheClassAndTheRestStays) {
       expect_consistent(m.op);
       EXPECT_EQ(m.op.stencil.paired(), paired) << "the pairs survive the splices";
       expect_apply_matches_reference(m);
+    }
+}
+
+// Every classed row is bitwise its class, and the counts hold.
+void expect_classes_consistent(const CompiledOperator& op) {
+  const SharedStencil& st = op.stencil;
+  ASSERT_TRUE(st.classes_describe(op.row_count()));
+  Index classed = 0, entries = 0;
+  for (Index r = 0; r < op.row_count(); ++r) {
+    if (st.class_of[r] == 0) continue;
+    EXPECT_FALSE(st.shared[r]) << r;
+    EXPECT_TRUE(row_matches_class(st, st.class_of[r] - 1, op, r)) << r;
+    ++classed;
+    entries += op.offsets[r + 1] - op.offsets[r];
+  }
+  EXPECT_EQ(classed, st.classed_rows);
+  EXPECT_EQ(entries, st.class_entries);
+}
+
+// apply and apply_float give the same bits with the classes as without them, on both
+// instruction sets of the run kernel: so which rows are classed never shows in a result.
+void expect_classes_never_show(const Model& m) {
+  CompiledOperator unclassed = m.op;
+  unclassed.stencil.class_of.clear();
+  count_classes(unclassed.stencil, unclassed);
+  ASSERT_EQ(unclassed.stencil.classed_rows, 0);
+  const std::vector<Vec3> w = test_field(m);
+  const FloatRows fc = make_float_rows(m.op), fu = make_float_rows(unclassed);
+  ASSERT_LT(fc.block.size(), fu.block.size()) << "classed rows stream no blocks";
+  const KernelIsa native = kernel_isa();
+  std::vector<Vec3> first;
+  for (const KernelIsa isa : {KernelIsa::Baseline, KernelIsa::Avx2, KernelIsa::Avx512}) {
+    if (!set_kernel_isa(isa)) continue;
+    for (const bool with_float : {false, true}) {
+      std::vector<Vec3> a(m.particle_count(), Vec3::Zero()), b = a;
+      if (with_float) {
+        apply_float(m.op, fc, w, a);
+        apply_float(unclassed, fu, w, b);
+      } else {
+        apply(m.op, w, a);
+        apply(unclassed, w, b);
+      }
+      EXPECT_TRUE(bitwise_equal(a, b)) << "float " << with_float << " isa " << int(isa);
+      if (!with_float && first.empty()) first = a;
+      if (!with_float) {
+        EXPECT_TRUE(bitwise_equal(a, first)) << "isa " << int(isa);
+      }
+    }
+  }
+  set_kernel_isa(native);
+}
+
+TEST(SharedStencil, FacesAndEdgesFormClassesThatNeverShowInAResult) {
+  for (OperatorKind kind : kOperators)
+    for (bool paired : {false, true}) {
+      Model m = build_model(cube(13, kind));
+      if (paired) pair_stencil(m.op.stencil, kPairTolerance);
+      const SharedStencil& st = m.op.stencil;
+      EXPECT_GT(st.class_count(), 0) << int(kind);
+      expect_classes_consistent(m.op);
+      // A row in the middle of the +y face and one in the middle of the (+y, +z) edge are
+      // classed: the rows whose other coordinates are as deep share their pattern (a reach
+      // of 2 leaves 9 x 9 and 9 of them, the variational reach of 4 leaves 5 x 5 and 5).
+      const auto row_of = [&](const Int3& coord) {
+        Index r = 0;
+        while (r < m.op.row_count() && m.lattice.coord_of(m.op.rows[r]) != coord) ++r;
+        return static_cast<std::size_t>(r);
+      };
+      EXPECT_GT(st.class_of[row_of({6, 12, 6})], 0) << int(kind);
+      if (kind != OperatorKind::Variational) {
+        EXPECT_GT(st.class_of[row_of({6, 12, 12})], 0);
+      }
+      expect_classes_never_show(m);
+
+      // Through a cut (patch rows lose their class) and a conversion (rows removed).
+      split_along(m, mid_plane(), m.reference_position);
+      expect_classes_consistent(m.op);
+      expect_classes_never_show(m);
+      std::vector<Index> doomed;
+      for (Index p : m.op.rows)
+        if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
+          doomed.push_back(p);
+      ASSERT_GT(convert_to_ghosts(m, doomed).particles_converted, 0);
+      expect_classes_consistent(m.op);
+      expect_classes_never_show(m);
+      // A fresh derivation on the cut model classes other rows, with the same bits.
+      Model fresh = m;
+      fresh.op = compile_operator(m);
+      if (paired) pair_stencil(fresh.op.stencil, kPairTolerance);
+      expect_classes_consistent(fresh.op);
+      std::vector<Vec3> a(m.particle_count(), Vec3::Zero()), b = a;
+      apply(m.op, test_field(m), a);
+      apply(fresh.op, test_field(m), b);
+      EXPECT_TRUE(bitwise_equal(a, b)) << int(kind) << " paired " << paired;
     }
 }
 

@@ -3,6 +3,7 @@
 // acceleration_a = sum_k K_ak w_k + c_a, with w = d + T u, K already divided by rho and
 // c holding the boundary constants and gravity.
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "sphcut/core/shared_stencil.hpp"
@@ -38,9 +39,9 @@ void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<V
 // A float copy of the blocks of the rows that are not the shared stencil (the only blocks
 // `apply` streams from memory): IntegratorSettings::float_blocks, docs/performance.md. Row
 // r's blocks are block[begin[r]] .. block[begin[r + 1] - 1], in the order of its columns;
-// a shared row has none (it reads the double stencil). Products and sums stay double, so a
-// row's result differs from the double one by at most
-// 2^-24 sum_e |K_e| |w_e| (each block entry rounded once) plus the sums' double round-off.
+// a shared or classed row has none (it reads the stencil, or its class). Products and sums stay
+// double, so a row's result differs from the double one by at most 2^-24 sum_e |K_e| |w_e| (each
+// block entry rounded once) plus the sums' double round-off.
 struct FloatRows {
   std::vector<Eigen::Matrix3f> block;
   std::vector<Index> begin;  // (rows + 1)
@@ -67,6 +68,15 @@ struct BeemanCorrector {
 // With `rows_f` non-null, the non-shared rows' blocks come from it (apply_float).
 void apply_beeman(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
                   const BeemanCorrector& corrector, const FloatRows* rows_f = nullptr);
+
+// The instruction set of the kernel for runs of stencil or class rows: AVX2 where the CPU
+// has it (four particles per instruction), else the x86-64 baseline (two). Both do each
+// particle's operations in the same order without FMA, so they give the same bits; tests
+// switch between them to check. set_kernel_isa returns false (and changes nothing) when the
+// CPU lacks the instruction set. Process-wide: not to be switched while applying.
+enum class KernelIsa : std::uint8_t { Baseline, Avx2, Avx512 };
+KernelIsa kernel_isa();
+bool set_kernel_isa(KernelIsa isa);
 
 // The same from the per-row blocks alone (the stencil ignored): the reference path.
 void apply_reference(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,

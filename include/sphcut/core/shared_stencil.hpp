@@ -35,14 +35,45 @@ struct SharedStencil {
   Index centre = -1;               // the entry at offset 0 (with pairs), or -1
   bool paired() const { return !pair_offset.empty(); }
 
+  // Further row classes (derive_shared_stencil): row patterns other than the stencil's
+  // that at least kMinClassRows rows share bitwise, such as the rows of one kind of face,
+  // edge or corner. A classed row reads its blocks from its class (in cache) instead of
+  // streaming its own; with the same products in the same order, bit for bit. Class c's
+  // entries are class_offset/class_block[class_begin[c] .. class_begin[c + 1]);
+  // class_block_float holds them rounded to float (what a row's FloatRows copy would
+  // hold), so that float mode too gives a classed row exactly its own result: which rows
+  // are classed never shows in a result, so it may depend on history (splice_rows
+  // unclasses the rows it recompiles; a fresh derivation may class them again).
+  std::vector<std::uint16_t> class_of;  // (rows, or empty) the row's class + 1; 0: none
+  std::vector<Index> class_begin;       // (classes + 1)
+  std::vector<Index> class_offset;      // column particle - row particle
+  std::vector<Mat3> class_block;
+  std::vector<Mat3> class_block_float;
+  Index class_entries = 0;  // entries of all classed rows together
+  Index classed_rows = 0;   // how many rows have a class
+
   // Whether this describes an operator with `rows` rows (else it is ignored).
   bool describes(Index rows) const { return shared.size() == static_cast<std::size_t>(rows); }
+  // Whether the classes describe such an operator too.
+  bool classes_describe(Index rows) const {
+    return describes(rows) && class_of.size() == static_cast<std::size_t>(rows);
+  }
+  Index class_count() const {
+    return class_begin.empty() ? 0 : static_cast<Index>(class_begin.size()) - 1;
+  }
   std::size_t memory_bytes() const;
 };
 
 // The most common row of `op` (ties: the first), and the rows bitwise equal to it. No
-// stencil (every row its own) when no row pattern occurs twice.
+// stencil (every row its own) when no row pattern occurs twice. Then the classes: every
+// other pattern at least kMinClassRows rows share (at most kMaxClasses, the most common
+// first; ties by first row), numbered in order of their first row.
+constexpr Index kMinClassRows = 8;  // below it, the class's blocks cost more than they save
+constexpr Index kMaxClasses = 4096;
 SharedStencil derive_shared_stencil(const CompiledOperator& op);
+
+// Recounts class_entries and classed_rows from class_of (after splice_rows edits it).
+void count_classes(SharedStencil& stencil, const CompiledOperator& op);
 
 // Fills the pairs of a stencil whose entries at o and -o exist for every o and agree
 // within `tolerance` relative to the larger block (entrywise); leaves them empty
@@ -55,6 +86,9 @@ SharedStencil derive_shared_stencil(const CompiledOperator& op);
 // and far below any physical asymmetry (a face or a cut changes blocks by O(1)).
 constexpr Real kPairTolerance = 1e-13;
 void pair_stencil(SharedStencil& stencil, Real tolerance);
+
+// Whether row r of `op` is bitwise class c of the stencil (as row_matches).
+bool row_matches_class(const SharedStencil& stencil, Index c, const CompiledOperator& op, Index r);
 
 // Whether row r of `op` is bitwise the stencil: same length, same column offsets, same
 // blocks (compared as bits, so -0.0 and 0.0 differ and NaN equals itself).
