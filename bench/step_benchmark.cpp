@@ -37,7 +37,8 @@ constexpr double kDt = 0.01;
 constexpr int kWarmupSteps = 20;
 
 // Building the 46^3 model takes a while; build each (size, operator, paired) once per
-// process. `paired`: the stencil's point-symmetric pairs (sphcut::pair_stencil) are on.
+// process. `paired`: the point-symmetric rows applied by pairs (the default); without,
+// sphcut::clear_pairs, every row is applied bit for bit by its own blocks.
 const sphcut::Model& model_for(int n, sphcut::OperatorKind op, bool paired) {
   static std::map<std::tuple<int, int, bool>, std::unique_ptr<sphcut::Model>> cache;
   std::unique_ptr<sphcut::Model>& slot = cache[{n, static_cast<int>(op), paired}];
@@ -47,7 +48,7 @@ const sphcut::Model& model_for(int n, sphcut::OperatorKind op, bool paired) {
     spec.body.spacing = 1.0;
     spec.operator_kind = op;
     slot = std::make_unique<sphcut::Model>(sphcut::build_model(spec));
-    if (paired) sphcut::pair_stencil(slot->op.stencil, sphcut::kPairTolerance);
+    if (!paired) sphcut::clear_pairs(slot->op.stencil);
   }
   return *slot;
 }
@@ -69,15 +70,15 @@ bool all_finite(const sphcut::State& s) {
 
 // range(0): material particles per edge; range(1): OpenMP threads; range(2): operator
 // (0 corrected, 2 variational); range(3): 1 sphcut::step (fused Beeman), 2 the same with
-// IntegratorSettings::float_blocks, 3 the same with the stencil's pairs as well
-// (sphcut::pair_stencil), 0 the unfused passes of integrate_step.
+// IntegratorSettings::float_blocks, 3 the same with the pairs cleared (sphcut::clear_pairs:
+// every row bit for bit its own blocks), 0 the unfused passes of integrate_step.
 void BM_Step(benchmark::State& bench) {
   const int n = static_cast<int>(bench.range(0));
   const int threads = static_cast<int>(bench.range(1));
   omp_set_num_threads(threads);
 
   const sphcut::Model& model =
-      model_for(n, static_cast<sphcut::OperatorKind>(bench.range(2)), bench.range(3) == 3);
+      model_for(n, static_cast<sphcut::OperatorKind>(bench.range(2)), bench.range(3) != 3);
   sphcut::State state = sphcut::make_state(model);
   // A small uniform dilation about the centre: the free body oscillates, so every step
   // works on non-trivial values.

@@ -152,7 +152,9 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   SharedStencil& stencil = op.stencil;
   const bool track = stencil.describes(op.row_count());
   if (!track) stencil.shared.clear();
-  // Classes: kept rows keep theirs, patch rows have none (a class never shows in a result).
+  // Classes: kept rows keep theirs; a patch row gets one only when point-symmetric (its
+  // pairs must not depend on history, shared_stencil.hpp), else none (an unpaired class
+  // never shows in a result).
   const bool classes = stencil.classes_describe(op.row_count());
   if (!classes) stencil.class_of.clear();
   if (const std::optional<std::vector<Index>> plan = in_place_plan(op, patch, kind)) {
@@ -183,7 +185,10 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       if (track)  // write_row <= r: the flag of row r is read before anything overwrites it
         stencil.shared[write_row] =
             from >= 0 ? (row_matches(stencil, patch, from) ? 1 : 0) : stencil.shared[r];
-      if (classes) stencil.class_of[write_row] = from >= 0 ? 0 : stencil.class_of[r];
+      if (classes)
+        stencil.class_of[write_row] =
+            from < 0 ? stencil.class_of[r]
+                     : (stencil.shared[write_row] ? 0 : class_for_new_row(stencil, patch, from));
       op.rows[write_row] = particle;
       op.constant[write_row] = constant;
       op.offsets[write_row + 1] = write;
@@ -209,10 +214,16 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   std::vector<std::uint16_t> class_of;
   auto append = [&out, &shared, &class_of, &op, &stencil, track, classes](
                     const CompiledOperator& from, Index r) {
-    if (classes) class_of.push_back(&from == &op ? stencil.class_of[r] : 0);
-    if (track)
-      shared.push_back(&from == &op ? stencil.shared[r]
-                                    : static_cast<std::uint8_t>(row_matches(stencil, from, r)));
+    const bool kept = &from == &op;
+    const std::uint8_t is_shared = !track ? 0
+                                   : kept
+                                       ? stencil.shared[r]
+                                       : static_cast<std::uint8_t>(row_matches(stencil, from, r));
+    if (track) shared.push_back(is_shared);
+    if (classes)
+      class_of.push_back(kept        ? stencil.class_of[r]
+                         : is_shared ? 0
+                                     : class_for_new_row(stencil, from, r));
     out.rows.push_back(from.rows[r]);
     out.columns.insert(out.columns.end(), from.columns.begin() + from.offsets[r],
                        from.columns.begin() + from.offsets[r + 1]);
@@ -236,9 +247,11 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   if (track) {
     out.stencil.offset = std::move(stencil.offset);
     out.stencil.block = std::move(stencil.block);
+    out.stencil.block_float = std::move(stencil.block_float);
     out.stencil.pair_offset = std::move(stencil.pair_offset);
     out.stencil.pair_block = std::move(stencil.pair_block);
     out.stencil.centre = stencil.centre;
+    out.stencil.pairing = stencil.pairing;
     out.stencil.shared_rows = static_cast<Index>(std::count(shared.begin(), shared.end(), 1));
     out.stencil.shared = std::move(shared);
   }
@@ -248,6 +261,10 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
     out.stencil.class_offset = std::move(stencil.class_offset);
     out.stencil.class_block = std::move(stencil.class_block);
     out.stencil.class_block_float = std::move(stencil.class_block_float);
+    out.stencil.class_pair_begin = std::move(stencil.class_pair_begin);
+    out.stencil.class_pair_offset = std::move(stencil.class_pair_offset);
+    out.stencil.class_pair_block = std::move(stencil.class_pair_block);
+    out.stencil.class_centre = std::move(stencil.class_centre);
   }
   count_classes(out.stencil, out);
   op = std::move(out);

@@ -134,8 +134,9 @@ KernelIsa chosen_isa = cpu_has_avx512() ? KernelIsa::Avx512
                                         : KernelIsa::Baseline;
 RunKernel run_kernel = kernel_for(chosen_isa);
 
-// The stencil's run: every entry, or the pairs and then the centre.
-void apply_stencil(const SharedStencil& st, const double* w, Index n, RunSums& s) {
+// The stencil's run: every entry, or the pairs and then the centre. Unpaired in float
+// mode, from its float-rounded blocks (as its rows' own float copies would be).
+void apply_stencil(const SharedStencil& st, bool float_mode, const double* w, Index n, RunSums& s) {
   if (st.paired()) {
     run_kernel(w, n, st.pair_offset.data(), st.pair_block.data()->data(),
                static_cast<Index>(st.pair_offset.size()), true, s);
@@ -143,7 +144,8 @@ void apply_stencil(const SharedStencil& st, const double* w, Index n, RunSums& s
       run_kernel(w, n, st.offset.data() + st.centre,
                  st.block[static_cast<std::size_t>(st.centre)].data(), 1, false, s);
   } else {
-    run_kernel(w, n, st.offset.data(), st.block.data()->data(),
+    const bool rounded = float_mode && st.block_float.size() == st.block.size();
+    run_kernel(w, n, st.offset.data(), (rounded ? st.block_float : st.block).data()->data(),
                static_cast<Index>(st.offset.size()), false, s);
   }
 }
@@ -195,12 +197,21 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
       sums.y[j] = k.y();
       sums.z[j] = k.z();
     }
-    if (own) {
+    if (own && stencil.class_paired(c - 1)) {
+      // As the stencil's pairs, with double blocks in float mode too (shared_stencil.hpp).
+      const Index b = stencil.class_pair_begin[c - 1];
+      run_kernel(w[p].data(), n, stencil.class_pair_offset.data() + b,
+                 stencil.class_pair_block[b].data(), stencil.class_pair_begin[c] - b, true, sums);
+      const Index centre = stencil.class_centre[c - 1];
+      if (centre >= 0)
+        run_kernel(w[p].data(), n, stencil.class_offset.data() + centre,
+                   stencil.class_block[centre].data(), 1, false, sums);
+    } else if (own) {
       const Index b = stencil.class_begin[c - 1];
       run_kernel(w[p].data(), n, stencil.class_offset.data() + b, class_block[b].data(),
                  stencil.class_begin[c] - b, false, sums);
     } else {
-      apply_stencil(stencil, w[p].data(), n, sums);
+      apply_stencil(stencil, rows_f != nullptr, w[p].data(), n, sums);
     }
     for (Index j = 0; j < n; ++j) finish(p + j, Vec3(sums.x[j], sums.y[j], sums.z[j]));
     r += n;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <optional>
 #include <unordered_map>
 
 #include "sphcut/core/compiled_operator.hpp"
@@ -27,39 +28,113 @@ std::uint64_t row_hash(const CompiledOperator& op, Index r) {
   return h;
 }
 
+// The pairs of entries (offset[i], block[i]), i < n, when every o has its -o with a block
+// within `tolerance` (pair_stencil); nullopt otherwise. Pairs in the order of their o > 0
+// entries, so that equal entries give equal pairs.
+struct Pairs {
+  std::vector<Index> offset;
+  std::vector<Mat3> block;
+  Index centre = -1;  // the entry at offset 0, or -1
+};
+std::optional<Pairs> find_pairs(const Index* offset, const Mat3* block, std::size_t n,
+                                Real tolerance) {
+  Pairs pairs;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Index o = offset[i];
+    if (o == 0) {
+      if (pairs.centre >= 0) return std::nullopt;
+      pairs.centre = static_cast<Index>(i);
+      continue;
+    }
+    std::size_t j = 0;
+    while (j < n && offset[j] != -o) ++j;
+    if (j == n) return std::nullopt;
+    const Mat3& a = block[i];
+    const Mat3& b = block[j];
+    const Real scale = std::max(a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff());
+    if (!((a - b).cwiseAbs().maxCoeff() <= tolerance * scale)) return std::nullopt;
+    if (o > 0) {
+      pairs.offset.push_back(o);
+      pairs.block.push_back(0.5 * (a + b));
+    }
+  }
+  // Offsets are distinct within a row, so this also rules out an o met twice.
+  if (2 * pairs.offset.size() + (pairs.centre >= 0 ? 1 : 0) != n || pairs.offset.empty())
+    return std::nullopt;
+  return pairs;
+}
+
+std::optional<Pairs> row_pairs(const CompiledOperator& op, Index r) {
+  const Index begin = op.offsets[r];
+  const std::size_t n = static_cast<std::size_t>(op.offsets[r + 1] - begin);
+  std::vector<Index> offset(n);
+  for (std::size_t e = 0; e < n; ++e)
+    offset[e] = op.columns[begin + static_cast<Index>(e)] - op.rows[r];
+  return find_pairs(offset.data(), op.blocks.data() + begin, n, kPairTolerance);
+}
+
+// Appends row r's pattern as a new class (paired when `pairs`); returns its number.
+Index add_class(SharedStencil& st, const CompiledOperator& op, Index r,
+                const std::optional<Pairs>& pairs) {
+  if (st.class_begin.empty()) st.class_begin.assign(1, 0);
+  if (st.class_pair_begin.empty()) st.class_pair_begin.assign(1, 0);
+  const Index c = st.class_count();
+  const Index first = static_cast<Index>(st.class_offset.size());
+  for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
+    st.class_offset.push_back(op.columns[e] - op.rows[r]);
+    st.class_block.push_back(op.blocks[e]);
+    st.class_block_float.push_back(op.blocks[e].cast<float>().cast<Real>());
+  }
+  st.class_begin.push_back(static_cast<Index>(st.class_offset.size()));
+  if (pairs) {
+    st.class_pair_offset.insert(st.class_pair_offset.end(), pairs->offset.begin(),
+                                pairs->offset.end());
+    st.class_pair_block.insert(st.class_pair_block.end(), pairs->block.begin(), pairs->block.end());
+  }
+  st.class_pair_begin.push_back(static_cast<Index>(st.class_pair_offset.size()));
+  st.class_centre.push_back(pairs && pairs->centre >= 0 ? first + pairs->centre : -1);
+  return c;
+}
+
 // The classes beside the stencil (shared_stencil.hpp). `count` holds how many rows have
 // each hash; a candidate row joins a class only when bitwise equal to the class's first
 // row, so a hash collision cannot class a row wrongly.
 void derive_classes(SharedStencil& stencil, const CompiledOperator& op,
                     const std::vector<std::uint64_t>& hash,
-                    const std::unordered_map<std::uint64_t, Index>& count,
-                    std::uint64_t stencil_hash) {
+                    const std::unordered_map<std::uint64_t, Index>& count) {
   const Index rows = op.row_count();
-  // The first row of every frequent pattern, most common first, ties by first row.
+  // The first row of every pattern that is not the stencil's (shared rows are bitwise it).
   std::vector<Index> first;
   std::unordered_map<std::uint64_t, Index> seen;
-  for (Index r = 0; r < rows; ++r) {
-    if (hash[r] == stencil_hash || count.at(hash[r]) < kMinClassRows) continue;
-    if (seen.emplace(hash[r], r).second) first.push_back(r);
+  for (Index r = 0; r < rows; ++r)
+    if (!stencil.shared[r] && seen.emplace(hash[r], r).second) first.push_back(r);
+  std::vector<std::optional<Pairs>> pairs(first.size());
+#pragma omp parallel for schedule(static) if (first.size() > 64)
+  for (std::size_t i = 0; i < first.size(); ++i) pairs[i] = row_pairs(op, first[i]);
+  // Point-symmetric patterns always (they are applied paired wherever they occur); of the
+  // others the frequent ones, the most common first, ties by first row.
+  std::vector<Index> frequent, chosen;
+  for (std::size_t i = 0; i < first.size(); ++i) {
+    if (pairs[i])
+      chosen.push_back(static_cast<Index>(i));
+    else if (count.at(hash[first[i]]) >= kMinClassRows)
+      frequent.push_back(static_cast<Index>(i));
   }
-  std::stable_sort(first.begin(), first.end(),
-                   [&](Index a, Index b) { return count.at(hash[a]) > count.at(hash[b]); });
-  if (first.size() > static_cast<std::size_t>(kMaxClasses)) first.resize(kMaxClasses);
-  std::sort(first.begin(), first.end());
+  std::stable_sort(frequent.begin(), frequent.end(), [&](Index a, Index b) {
+    return count.at(hash[first[a]]) > count.at(hash[first[b]]);
+  });
+  if (frequent.size() > static_cast<std::size_t>(kMaxClasses)) frequent.resize(kMaxClasses);
+  chosen.insert(chosen.end(), frequent.begin(), frequent.end());
+  std::sort(chosen.begin(), chosen.end());          // in order of first row
+  if (chosen.size() > 65535) chosen.resize(65535);  // what class_of can number
 
   std::unordered_map<std::uint64_t, Index> class_of_hash;
   stencil.class_begin.assign(1, 0);
-  for (const Index r : first) {
-    class_of_hash.emplace(hash[r], static_cast<Index>(stencil.class_begin.size()) - 1);
-    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
-      stencil.class_offset.push_back(op.columns[e] - op.rows[r]);
-      stencil.class_block.push_back(op.blocks[e]);
-      stencil.class_block_float.push_back(op.blocks[e].cast<float>().cast<Real>());
-    }
-    stencil.class_begin.push_back(static_cast<Index>(stencil.class_offset.size()));
-  }
+  stencil.class_pair_begin.assign(1, 0);
+  for (const Index i : chosen)
+    class_of_hash.emplace(hash[first[i]], add_class(stencil, op, first[i], pairs[i]));
   stencil.class_of.assign(rows, 0);
-  if (first.empty()) return;
+  if (chosen.empty()) return;
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
     if (stencil.shared[r]) continue;
@@ -83,46 +158,54 @@ bool row_matches_class(const SharedStencil& stencil, Index c, const CompiledOper
                      static_cast<std::size_t>(length) * sizeof(Mat3)) == 0;
 }
 
+bool row_is_point_symmetric(const CompiledOperator& op, Index r) {
+  return row_pairs(op, r).has_value();
+}
+
+std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& from, Index r) {
+  if (!stencil.pairing) return 0;
+  const std::optional<Pairs> pairs = row_pairs(from, r);
+  if (!pairs) return 0;
+  for (Index c = 0; c < stencil.class_count(); ++c)
+    if (stencil.class_paired(c) && row_matches_class(stencil, c, from, r))
+      return static_cast<std::uint16_t>(c + 1);
+  if (stencil.class_count() >= 65535) return 0;
+  return static_cast<std::uint16_t>(add_class(stencil, from, r, pairs) + 1);
+}
+
+void clear_pairs(SharedStencil& stencil) {
+  stencil.pairing = false;
+  stencil.pair_offset.clear();
+  stencil.pair_block.clear();
+  stencil.centre = -1;
+  stencil.class_pair_offset.clear();
+  stencil.class_pair_block.clear();
+  std::fill(stencil.class_pair_begin.begin(), stencil.class_pair_begin.end(), 0);
+  std::fill(stencil.class_centre.begin(), stencil.class_centre.end(), -1);
+}
+
 std::size_t SharedStencil::memory_bytes() const {
-  return offset.capacity() * sizeof(Index) + block.capacity() * sizeof(Mat3) +
+  return offset.capacity() * sizeof(Index) +
+         (block.capacity() + block_float.capacity()) * sizeof(Mat3) +
          shared.capacity() * sizeof(std::uint8_t) + pair_offset.capacity() * sizeof(Index) +
          pair_block.capacity() * sizeof(Mat3) + class_of.capacity() * sizeof(std::uint16_t) +
-         (class_begin.capacity() + class_offset.capacity()) * sizeof(Index) +
-         (class_block.capacity() + class_block_float.capacity()) * sizeof(Mat3);
+         (class_begin.capacity() + class_offset.capacity() + class_pair_begin.capacity() +
+          class_pair_offset.capacity() + class_centre.capacity()) *
+             sizeof(Index) +
+         (class_block.capacity() + class_block_float.capacity() + class_pair_block.capacity()) *
+             sizeof(Mat3);
 }
 
 void pair_stencil(SharedStencil& stencil, Real tolerance) {
   stencil.pair_offset.clear();
   stencil.pair_block.clear();
   stencil.centre = -1;
-  const std::size_t n = stencil.offset.size();
-  std::vector<Index> pair_offset;
-  std::vector<Mat3> pair_block;
-  Index centre = -1;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Index o = stencil.offset[i];
-    if (o == 0) {
-      if (centre >= 0) return;
-      centre = static_cast<Index>(i);
-      continue;
-    }
-    std::size_t j = 0;
-    while (j < n && stencil.offset[j] != -o) ++j;
-    if (j == n) return;
-    const Mat3& a = stencil.block[i];
-    const Mat3& b = stencil.block[j];
-    const Real scale = std::max(a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff());
-    if (!((a - b).cwiseAbs().maxCoeff() <= tolerance * scale)) return;
-    if (o > 0) {
-      pair_offset.push_back(o);
-      pair_block.push_back(0.5 * (a + b));
-    }
-  }
-  // Offsets are distinct within a row, so this also rules out an o met twice.
-  if (2 * pair_offset.size() + (centre >= 0 ? 1 : 0) != n || pair_offset.empty()) return;
-  stencil.pair_offset = std::move(pair_offset);
-  stencil.pair_block = std::move(pair_block);
-  stencil.centre = centre;
+  std::optional<Pairs> pairs =
+      find_pairs(stencil.offset.data(), stencil.block.data(), stencil.offset.size(), tolerance);
+  if (!pairs) return;
+  stencil.pair_offset = std::move(pairs->offset);
+  stencil.pair_block = std::move(pairs->block);
+  stencil.centre = pairs->centre;
 }
 
 bool row_matches(const SharedStencil& stencil, const CompiledOperator& op, Index r) {
@@ -139,7 +222,7 @@ SharedStencil derive_shared_stencil(const CompiledOperator& op) {
   const Index rows = op.row_count();
   SharedStencil stencil;
   stencil.shared.assign(rows, 0);
-  if (rows < 2) return stencil;
+  if (rows == 0) return stencil;
 
   std::vector<std::uint64_t> hash(rows);
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
@@ -154,22 +237,26 @@ SharedStencil derive_shared_stencil(const CompiledOperator& op) {
     const Index c = count[hash[r]];
     if (c > best_count) best = r, best_count = c;
   }
-  if (best < 0) return stencil;
-
-  for (Index e = op.offsets[best]; e < op.offsets[best + 1]; ++e) {
-    stencil.offset.push_back(op.columns[e] - op.rows[best]);
-    stencil.block.push_back(op.blocks[e]);
-  }
-  // A hash collision cannot make a row shared: each candidate is compared bitwise.
-  Index shared = 0;
+  if (best >= 0) {
+    for (Index e = op.offsets[best]; e < op.offsets[best + 1]; ++e) {
+      stencil.offset.push_back(op.columns[e] - op.rows[best]);
+      stencil.block.push_back(op.blocks[e]);
+      stencil.block_float.push_back(op.blocks[e].cast<float>().cast<Real>());
+    }
+    // A hash collision cannot make a row shared: each candidate is compared bitwise.
+    Index shared = 0;
 #pragma omp parallel for schedule(static) reduction(+ : shared) if (rows > parallel_threshold)
-  for (Index r = 0; r < rows; ++r) {
-    const bool match = hash[r] == hash[best] && row_matches(stencil, op, r);
-    stencil.shared[r] = match ? 1 : 0;
-    shared += match ? 1 : 0;
+    for (Index r = 0; r < rows; ++r) {
+      const bool match = hash[r] == hash[best] && row_matches(stencil, op, r);
+      stencil.shared[r] = match ? 1 : 0;
+      shared += match ? 1 : 0;
+    }
+    stencil.shared_rows = shared;
   }
-  stencil.shared_rows = shared;
-  derive_classes(stencil, op, hash, count, hash[best]);
+  // Without a stencil (no pattern occurs twice) the point-symmetric rows still get classes.
+  stencil.pairing = true;
+  pair_stencil(stencil, kPairTolerance);
+  derive_classes(stencil, op, hash, count);
   return stencil;
 }
 

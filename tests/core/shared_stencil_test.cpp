@@ -67,34 +67,43 @@ void expect_consistent(const CompiledOperator& op) {
   EXPECT_EQ(shared, op.stencil.shared_rows);
 }
 
-// The pair block the kernel uses for entry s of the stencil (the centre: its own block).
-Mat3 pair_block_of(const SharedStencil& st, std::size_t s) {
-  const Index o = st.offset[s];
-  if (o == 0) return st.block[s];
-  for (std::size_t k = 0; k < st.pair_offset.size(); ++k)
-    if (st.pair_offset[k] == std::abs(o)) return st.pair_block[k];
-  ADD_FAILURE() << "offset " << o << " has no pair";
-  return st.block[s];
+// Whether the kernel applies row r by pairs: the stencil's (paired) or a paired class's.
+bool applied_paired(const CompiledOperator& op, Index r) {
+  const SharedStencil& st = op.stencil;
+  if (!st.describes(op.row_count())) return false;
+  if (st.shared[r]) return st.paired();
+  return st.classes_describe(op.row_count()) && st.class_of[r] > 0 &&
+         st.class_paired(st.class_of[r] - 1);
 }
 
-// What a paired shared row r may differ from its own blocks' sum by, per component: both
-// sums' round-off, gamma(m + 2) sum_e |B_e| |w_e| each (m products and sums, plus the
-// pair's w[p + o] + w[p - o]; gamma(n) = n u / (1 - n u), u = 2^-53), plus the pair
-// blocks' departure from the row's own, sum_e |P_e - B_e| |w_e| (B_o and B_-o differ by
-// their assembly's round-off, below 1e-13 relative: shared_stencil.hpp). 0 for a row that
-// is not shared or a stencil without pairs: then the same products in the same order.
+// The pair block the kernel uses for row r's entry e: the mean of B_o and B_-o (the
+// centre: its own block), from the row's own blocks, which the stencil or class holds
+// bitwise.
+Mat3 pair_block_of(const CompiledOperator& op, Index r, Index e) {
+  const Index o = op.columns[e] - op.rows[r];
+  if (o == 0) return op.blocks[e];
+  for (Index f = op.offsets[r]; f < op.offsets[r + 1]; ++f)
+    if (op.columns[f] - op.rows[r] == -o) return 0.5 * (op.blocks[e] + op.blocks[f]);
+  ADD_FAILURE() << "offset " << o << " has no pair";
+  return op.blocks[e];
+}
+
+// What a paired row r may differ from its own blocks' sum by, per component: both sums'
+// round-off, gamma(m + 2) sum_e |B_e| |w_e| each (m products and sums, plus the pair's
+// w[p + o] + w[p - o]; gamma(n) = n u / (1 - n u), u = 2^-53), plus the pair blocks'
+// departure from the row's own, sum_e |P_e - B_e| |w_e| (B_o and B_-o differ by their
+// assembly's round-off, below 1e-13 relative: shared_stencil.hpp). 0 for a row applied by
+// its own entries: then the same products in the same order.
 Vec3 paired_bound(const CompiledOperator& op, const std::vector<Vec3>& w, Index r) {
-  const SharedStencil& st = op.stencil;
-  if (!st.describes(op.row_count()) || !st.shared[r] || !st.paired()) return Vec3::Zero();
-  const double m = static_cast<double>(st.offset.size()) + 2;
+  if (!applied_paired(op, r)) return Vec3::Zero();
+  const double m = static_cast<double>(op.offsets[r + 1] - op.offsets[r]) + 2;
   const double u = std::ldexp(1.0, -53);
   const double gamma = m * u / (1 - m * u);
   Vec3 magnitude = op.constant[r].cwiseAbs(), departure = Vec3::Zero();
-  const Index p = op.rows[r];
-  for (std::size_t s = 0; s < st.offset.size(); ++s) {
-    const Vec3 wa = w[p + st.offset[s]].cwiseAbs();
-    magnitude += st.block[s].cwiseAbs() * wa;
-    departure += (pair_block_of(st, s) - st.block[s]).cwiseAbs() * wa;
+  for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
+    const Vec3 wa = w[op.columns[e]].cwiseAbs();
+    magnitude += op.blocks[e].cwiseAbs() * wa;
+    departure += (pair_block_of(op, r, e) - op.blocks[e]).cwiseAbs() * wa;
   }
   return 2 * gamma * magnitude + departure;
 }
@@ -146,17 +155,18 @@ TEST(SharedStencil, InteriorStencilsArePointSymmetricAndPaired) {
   // centre, each pair block within the assembly's round-off of both of its blocks.
   for (OperatorKind kind : kOperators) {
     Model m = build_model(cube(12, kind));
-    EXPECT_FALSE(m.op.stencil.paired()) << "pairs are opt-in";
-    pair_stencil(m.op.stencil, kPairTolerance);
     const SharedStencil& st = m.op.stencil;
+    EXPECT_TRUE(st.pairing) << "pairs are the default";
     ASSERT_TRUE(st.paired()) << int(kind);
     EXPECT_EQ(2 * st.pair_offset.size() + 1, st.offset.size()) << int(kind);
     ASSERT_GE(st.centre, 0);
     EXPECT_EQ(st.offset[st.centre], 0);
-    for (std::size_t s = 0; s < st.offset.size(); ++s) {
-      const Mat3 d = pair_block_of(st, s) - st.block[s];
-      EXPECT_LE(d.cwiseAbs().maxCoeff(), 1e-15 * st.block[s].cwiseAbs().maxCoeff())
-          << "kind " << int(kind) << ", offset " << st.offset[s];
+    const Index r = static_cast<Index>(
+        std::find(st.shared.begin(), st.shared.end(), std::uint8_t{1}) - st.shared.begin());
+    for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e) {
+      const Mat3 d = pair_block_of(m.op, r, e) - m.op.blocks[e];
+      EXPECT_LE(d.cwiseAbs().maxCoeff(), 1e-15 * m.op.blocks[e].cwiseAbs().maxCoeff())
+          << "kind " << int(kind) << ", offset " << m.op.columns[e] - m.op.rows[r];
     }
   }
 }
@@ -196,7 +206,7 @@ TEST(SharedStencil, ApplyIsTheReferenceWithinTheBoundAndBitIdenticalOnOneAndTwoT
   for (OperatorKind kind : kOperators)
     for (bool paired : {false, true}) {
       Model m = build_model(cube(17, kind));
-      if (paired) pair_stencil(m.op.stencil, kPairTolerance);
+      if (!paired) clear_pairs(m.op.stencil);
       ASSERT_EQ(m.op.stencil.paired(), paired);
       const std::vector<Vec3> w = test_field(m);
       std::vector<Vec3> out[2];
@@ -226,7 +236,7 @@ TEST(SharedStencil, ACutsRecompiledRowsLeaveTheClassAndTheRestStays) {
   for (OperatorKind kind : kOperators)
     for (bool paired : {false, true}) {
       Model m = build_model(cube(13, kind));
-      if (paired) pair_stencil(m.op.stencil, kPairTolerance);
+      if (!paired) clear_pairs(m.op.stencil);
       const Index before = m.op.stencil.shared_rows;
       const SplitResult cut = split_along(m, mid_plane(), m.reference_position);
       ASSERT_GT(cut.edit.rows_recompiled, 0);
@@ -266,15 +276,23 @@ void expect_classes_consistent(const CompiledOperator& op) {
   }
   EXPECT_EQ(classed, st.classed_rows);
   EXPECT_EQ(entries, st.class_entries);
+  // With pairing, exactly the point-symmetric rows are applied paired, whatever their
+  // history (shared_stencil.hpp).
+  if (!st.pairing) return;
+  for (Index r = 0; r < op.row_count(); ++r)
+    EXPECT_EQ(applied_paired(op, r), row_is_point_symmetric(op, r)) << "row " << r;
 }
 
-// apply and apply_float give the same bits with the classes as without them, on both
-// instruction sets of the run kernel: so which rows are classed never shows in a result.
+// apply and apply_float give the same bits with the unpaired classes as without them, on
+// every instruction set of the run kernel: so which rows such a class holds never shows in
+// a result. (A paired class's rows are applied paired wherever they are: the invariant of
+// expect_classes_consistent.)
 void expect_classes_never_show(const Model& m) {
   CompiledOperator unclassed = m.op;
-  unclassed.stencil.class_of.clear();
-  count_classes(unclassed.stencil, unclassed);
-  ASSERT_EQ(unclassed.stencil.classed_rows, 0);
+  SharedStencil& us = unclassed.stencil;
+  for (std::uint16_t& c : us.class_of)
+    if (c > 0 && !us.class_paired(c - 1)) c = 0;
+  count_classes(us, unclassed);
   const std::vector<Vec3> w = test_field(m);
   const FloatRows fc = make_float_rows(m.op), fu = make_float_rows(unclassed);
   ASSERT_LT(fc.block.size(), fu.block.size()) << "classed rows stream no blocks";
@@ -305,7 +323,7 @@ TEST(SharedStencil, FacesAndEdgesFormClassesThatNeverShowInAResult) {
   for (OperatorKind kind : kOperators)
     for (bool paired : {false, true}) {
       Model m = build_model(cube(13, kind));
-      if (paired) pair_stencil(m.op.stencil, kPairTolerance);
+      if (!paired) clear_pairs(m.op.stencil);
       const SharedStencil& st = m.op.stencil;
       EXPECT_GT(st.class_count(), 0) << int(kind);
       expect_classes_consistent(m.op);
@@ -337,13 +355,47 @@ TEST(SharedStencil, FacesAndEdgesFormClassesThatNeverShowInAResult) {
       // A fresh derivation on the cut model classes other rows, with the same bits.
       Model fresh = m;
       fresh.op = compile_operator(m);
-      if (paired) pair_stencil(fresh.op.stencil, kPairTolerance);
+      if (!paired) clear_pairs(fresh.op.stencil);
       expect_classes_consistent(fresh.op);
       std::vector<Vec3> a(m.particle_count(), Vec3::Zero()), b = a;
       apply(m.op, test_field(m), a);
       apply(fresh.op, test_field(m), b);
       EXPECT_TRUE(bitwise_equal(a, b)) << int(kind) << " paired " << paired;
     }
+}
+
+// A row's result depends on its own blocks alone. On a model this small a cut changes
+// which pattern is the most common, so a fresh derivation on the cut model (a checkpoint
+// restore, a rebuild) picks another stencil than the one kept through the splice; the two
+// operators still give the same bits, in double and in float mode.
+TEST(SharedStencil, ARowsResultDoesNotDependOnWhichStencilHistoryChose) {
+  int stencil_changed = 0;
+  for (OperatorKind kind : kOperators) {
+    Model m = build_model(cube(6, kind));
+    CutSurface plane = mid_plane();
+    plane.origin.x() = 2.3;
+    split_along(m, plane, m.reference_position);
+    expect_classes_consistent(m.op);
+    Model fresh = m;
+    fresh.op = compile_operator(m);
+    expect_classes_consistent(fresh.op);
+    if (fresh.op.stencil.offset != m.op.stencil.offset ||
+        fresh.op.stencil.block != m.op.stencil.block)
+      ++stencil_changed;
+    const std::vector<Vec3> w = test_field(m);
+    for (const bool with_float : {false, true}) {
+      std::vector<Vec3> a(m.particle_count(), Vec3::Zero()), b = a;
+      if (with_float) {
+        apply_float(m.op, make_float_rows(m.op), w, a);
+        apply_float(fresh.op, make_float_rows(fresh.op), w, b);
+      } else {
+        apply(m.op, w, a);
+        apply(fresh.op, w, b);
+      }
+      EXPECT_TRUE(bitwise_equal(a, b)) << int(kind) << " float " << with_float;
+    }
+  }
+  EXPECT_GT(stencil_changed, 0) << "the case this test is about did not occur";
 }
 
 // Steps of a model on the paired stencil path against the same model with its stencil
@@ -357,7 +409,6 @@ TEST(SharedStencil, StepsMatchThePerRowReferenceThroughACut) {
     Model fast = build_model(cube(13, kind));
     Model ref = fast;
     ref.op.stencil = SharedStencil{};
-    pair_stencil(fast.op.stencil, kPairTolerance);
     ASSERT_TRUE(fast.op.stencil.paired());
     ASSERT_FALSE(ref.op.stencil.describes(ref.op.row_count()));
     State sf = make_state(fast), sr = make_state(ref);

@@ -36,12 +36,14 @@ Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count);
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
            bool with_constant = true);
 
-// A float copy of the blocks of the rows that are not the shared stencil (the only blocks
-// `apply` streams from memory): IntegratorSettings::float_blocks, docs/performance.md. Row
-// r's blocks are block[begin[r]] .. block[begin[r + 1] - 1], in the order of its columns;
-// a shared or classed row has none (it reads the stencil, or its class). Products and sums stay
-// double, so a row's result differs from the double one by at most 2^-24 sum_e |K_e| |w_e| (each
-// block entry rounded once) plus the sums' double round-off.
+// A float copy of the blocks of the rows that are neither the shared stencil's nor a
+// class's (the only blocks `apply` streams from memory): IntegratorSettings::float_blocks,
+// docs/performance.md. Row r's blocks are block[begin[r]] .. block[begin[r + 1] - 1], in
+// the order of its columns; a shared or classed row has none: it reads its stencil or class,
+// paired ones in double, unpaired ones rounded to float as its own copy would be (so that
+// which carries a row never shows). Products and sums stay double, so a row's result
+// differs from the double one by at most 2^-24 sum_e |K_e| |w_e| (each block entry rounded
+// once) plus the sums' double round-off.
 struct FloatRows {
   std::vector<Eigen::Matrix3f> block;
   std::vector<Index> begin;  // (rows + 1)

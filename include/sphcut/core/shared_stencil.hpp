@@ -18,18 +18,27 @@ struct CompiledOperator;
 struct SharedStencil {
   std::vector<Index> offset;  // (entries of the stencil) column particle - row particle
   std::vector<Mat3> block;    // (entries of the stencil)
+  // The blocks rounded to float, for float mode when the stencil is not paired (what the
+  // rows' FloatRows copies would hold; a paired stencil reads double pair blocks).
+  std::vector<Mat3> block_float;
   // (rows of the operator it was derived from) 1: the row is bitwise the stencil.
   std::vector<std::uint8_t> shared;
   Index shared_rows = 0;  // how many rows are 1 in `shared`
 
-  // The stencil's pairs (pair_stencil, opt-in): the interior stencils of the elasticity
-  // operators are point-symmetric (a lattice and an isotropic material are unchanged by
-  // x -> -x), so the entries at offsets o and -o hold the same block up to the round-off
-  // of their assembly (1.9e-16 relative, measured). The kernel then adds
-  // P (w[p + o] + w[p - o]) once per pair, P the mean of the two blocks: half the block
-  // products of a shared row. Its result is the row's own up to a stated round-off
-  // (docs/performance.md), no longer bit for bit. Empty (the default): every entry is
-  // applied, bit for bit the row's own blocks.
+  // The stencil's pairs: the interior stencils of the elasticity operators are
+  // point-symmetric (a lattice and an isotropic material are unchanged by x -> -x), so the
+  // entries at offsets o and -o hold the same block up to the round-off of their assembly
+  // (1.9e-16 relative, measured). The kernel then adds P (w[p + o] + w[p - o]) once per
+  // pair, P the mean of the two blocks: half the block products of the row. Its result is
+  // the row's own up to a stated round-off (docs/performance.md), no longer bit for bit.
+  // Empty: every entry is applied, bit for bit the row's own blocks.
+  //
+  // With `pairing` (derive_shared_stencil's default) every point-symmetric row is applied
+  // paired, whatever carries it: derive_shared_stencil and splice_rows put each such row in
+  // the stencil or in a class (a class of its own when no other row shares its pattern), so
+  // that a row's result depends on its own blocks alone, not on the history that chose the
+  // stencil (derived before a cut and kept through it, or afresh on the cut model by a
+  // checkpoint restore or a rebuild). clear_pairs turns it off.
   std::vector<Index> pair_offset;  // o > 0 of each pair
   std::vector<Mat3> pair_block;    // (B_o + B_-o) / 2
   Index centre = -1;               // the entry at offset 0 (with pairs), or -1
@@ -44,11 +53,21 @@ struct SharedStencil {
   // hold), so that float mode too gives a classed row exactly its own result: which rows
   // are classed never shows in a result, so it may depend on history (splice_rows
   // unclasses the rows it recompiles; a fresh derivation may class them again).
+  // A point-symmetric class (with `pairing`) is applied by its pairs, as the stencil:
+  // class_pair_offset/class_pair_block[class_pair_begin[c] .. class_pair_begin[c + 1]) and
+  // the centre entry class_centre[c] (an index into class_offset, or -1). Its blocks stay
+  // double in float mode too (as the stencil's), so that it does not matter which carries
+  // a row. Other classes have an empty range.
   std::vector<std::uint16_t> class_of;  // (rows, or empty) the row's class + 1; 0: none
   std::vector<Index> class_begin;       // (classes + 1)
   std::vector<Index> class_offset;      // column particle - row particle
   std::vector<Mat3> class_block;
   std::vector<Mat3> class_block_float;
+  std::vector<Index> class_pair_begin;  // (classes + 1)
+  std::vector<Index> class_pair_offset;
+  std::vector<Mat3> class_pair_block;
+  std::vector<Index> class_centre;  // (classes)
+  bool pairing = false;
   Index class_entries = 0;  // entries of all classed rows together
   Index classed_rows = 0;   // how many rows have a class
 
@@ -61,29 +80,40 @@ struct SharedStencil {
   Index class_count() const {
     return class_begin.empty() ? 0 : static_cast<Index>(class_begin.size()) - 1;
   }
+  bool class_paired(Index c) const { return class_pair_begin[c + 1] > class_pair_begin[c]; }
   std::size_t memory_bytes() const;
 };
 
-// The most common row of `op` (ties: the first), and the rows bitwise equal to it. No
-// stencil (every row its own) when no row pattern occurs twice. Then the classes: every
-// other pattern at least kMinClassRows rows share (at most kMaxClasses, the most common
-// first; ties by first row), numbered in order of their first row.
-constexpr Index kMinClassRows = 8;  // below it, the class's blocks cost more than they save
-constexpr Index kMaxClasses = 4096;
+// The most common row of `op` (ties: the first), and the rows bitwise equal to it, paired
+// when point-symmetric. No stencil (every row its own) when no row pattern occurs twice.
+// Then the classes: every other pattern at least kMinClassRows rows share (at most
+// kMaxClasses, the most common first; ties by first row) and every point-symmetric one,
+// numbered in order of their first row. `pairing` on.
+constexpr Index kMinClassRows = 8;   // below it, the class's blocks cost more than they save
+constexpr Index kMaxClasses = 4096;  // of the frequent ones; the point-symmetric ones come on top
 SharedStencil derive_shared_stencil(const CompiledOperator& op);
+
+// The class + 1 for row r of `from`, a row splice_rows brings in that is not the stencil's:
+// with `pairing` and a point-symmetric row, the class of its pattern (added when new), else
+// 0 (no class: splice_rows does not class the rest, a class never showing in a result).
+std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& from, Index r);
+
+// Whether row r's entries at o and -o exist for every o and agree within kPairTolerance
+// (as pair_stencil checks a stencil).
+bool row_is_point_symmetric(const CompiledOperator& op, Index r);
+
+// Every row applied by its own blocks again, bit for bit (the stencil's and classes' pairs
+// removed, `pairing` off): for the reference comparisons of tests and benchmarks.
+void clear_pairs(SharedStencil& stencil);
 
 // Recounts class_entries and classed_rows from class_of (after splice_rows edits it).
 void count_classes(SharedStencil& stencil, const CompiledOperator& op);
 
 // Fills the pairs of a stencil whose entries at o and -o exist for every o and agree
 // within `tolerance` relative to the larger block (entrywise); leaves them empty
-// otherwise. Opt-in, not done by derive_shared_stencil: which row pattern is the stencil
-// depends on the model's history (derived before a cut and kept through it, or derived
-// afresh on the cut model by a checkpoint restore or a rebuild), and with pairs that
-// choice changes the shared rows' rounding, so a resumed or rebuilt run would no longer
-// be bit-identical to the uninterrupted one. The pairs survive cuts (splice_rows keeps
-// the stencil) but not a recompile. kPairTolerance is far above the assembly's round-off
-// and far below any physical asymmetry (a face or a cut changes blocks by O(1)).
+// otherwise. derive_shared_stencil does this for the stencil and the classes.
+// kPairTolerance is far above the assembly's round-off and far below any physical
+// asymmetry (a face or a cut changes blocks by O(1)).
 constexpr Real kPairTolerance = 1e-13;
 void pair_stencil(SharedStencil& stencil, Real tolerance);
 
