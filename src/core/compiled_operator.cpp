@@ -72,34 +72,33 @@ inline __attribute__((always_inline)) void accumulate_run(const double* __restri
   }
 }
 
-// The same code twice: for the x86-64 baseline (SSE2, two lanes) and for AVX2 (four lanes),
-// chosen once by what the CPU has. The build stays portable, and the result does not depend
-// on which runs (lanes are particles; no FMA in either).
-void run_baseline(const double* w, Index n, const Index* offset, const double* blocks,
-                  Index entries, bool paired, RunSums& s) {
+// Either kind of run, inlined into each instruction-set variant below.
+inline __attribute__((always_inline)) void accumulate_any(const double* w, Index n,
+                                                          const Index* offset, const double* blocks,
+                                                          Index entries, bool paired, RunSums& s) {
   if (paired)
     accumulate_run<true>(w, n, offset, blocks, entries, s);
   else
     accumulate_run<false>(w, n, offset, blocks, entries, s);
 }
+
+// The same code three times: for the x86-64 baseline (SSE2, two lanes), AVX2 (four) and
+// AVX-512 (eight), chosen once by what the CPU has. The build stays portable, and the result
+// does not depend on which runs (lanes are particles; no FMA in any: -ffp-contract=off on
+// this file, CMakeLists.txt).
+#define SPHCUT_RUN_VARIANT(attributes, name)                                                \
+  attributes void name(const double* w, Index n, const Index* offset, const double* blocks, \
+                       Index entries, bool paired, RunSums& s) {                            \
+    accumulate_any(w, n, offset, blocks, entries, paired, s);                               \
+  }
+// clang-format off
+SPHCUT_RUN_VARIANT(, run_baseline)
 #if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target("avx2"))) void run_avx2(const double* w, Index n, const Index* offset,
-                                              const double* blocks, Index entries, bool paired,
-                                              RunSums& s) {
-  if (paired)
-    accumulate_run<true>(w, n, offset, blocks, entries, s);
-  else
-    accumulate_run<false>(w, n, offset, blocks, entries, s);
-}
-__attribute__((target("avx512f"))) void run_avx512(const double* w, Index n, const Index* offset,
-                                                   const double* blocks, Index entries, bool paired,
-                                                   RunSums& s) {
-  if (paired)
-    accumulate_run<true>(w, n, offset, blocks, entries, s);
-  else
-    accumulate_run<false>(w, n, offset, blocks, entries, s);
-}
+SPHCUT_RUN_VARIANT(__attribute__((target("avx2"))), run_avx2)
+SPHCUT_RUN_VARIANT(__attribute__((target("avx512f"))), run_avx512)
 #endif
+// clang-format on
+#undef SPHCUT_RUN_VARIANT
 
 bool cpu_has_avx512() {
 #if defined(__x86_64__) && defined(__GNUC__)
