@@ -57,7 +57,8 @@ inline __attribute__((always_inline)) void accumulate_run(const double* __restri
     const double b00 = b[0], b10 = b[1], b20 = b[2], b01 = b[3], b11 = b[4], b21 = b[5], b02 = b[6],
                  b12 = b[7], b22 = b[8];
     const double* __restrict qa = w + 3 * static_cast<std::ptrdiff_t>(offset[e]);
-    const double* __restrict qb = w - 3 * static_cast<std::ptrdiff_t>(offset[e]);
+    // Formed only for pairs: a one-sided entry has no partner inside the array.
+    const double* __restrict qb = Paired ? w - 3 * static_cast<std::ptrdiff_t>(offset[e]) : qa;
     for (Index j = 0; j < n; ++j) {
       double x = qa[3 * j], y = qa[3 * j + 1], z = qa[3 * j + 2];
       if constexpr (Paired) {
