@@ -15,7 +15,6 @@ namespace {
 
 using Mat93 = Eigen::Matrix<Real, 9, 3>;
 using Mat9 = Eigen::Matrix<Real, 9, 9>;
-using Mat39 = Eigen::Matrix<Real, 3, 9>;
 using Vec9 = Eigen::Matrix<Real, 9, 1>;
 
 // psi(G) = 1/2 vec(G)^T C vec(G), vec row-major (index 3 i + j).
@@ -28,14 +27,6 @@ Mat9 elasticity_matrix(const LameParameters& l) {
           c(3 * i + j, 3 * k + m) =
               l.lambda * (i == j) * (k == m) + l.mu * ((i == k) * (j == m) + (i == m) * (j == k));
   return c;
-}
-
-// G r as a 3 x 9 map of vec(G).
-Mat39 apply_to(const Vec3& r) {
-  Mat39 m = Mat39::Zero();
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) m(i, 3 * i + j) = r[j];
-  return m;
 }
 
 // Rows of the operator accumulated by lattice offset: the two-hop stencil of particle t
@@ -111,9 +102,16 @@ struct CellContext {
         one_hop(variational_reach(m)) {}
 };
 
+// The maps of one cell are Kronecker products with the identity, and are stored as their
+// vector factor: d vec(G) / d w_u = I (x) p_u^T, i.e. (3 i + j, k) -> delta_ik p_u[j]; the
+// hourglass map of pair b, R_b vec(G) = G r_b, is (i, 3 k + j) -> delta_ik r_b[j]. Forming
+// the dense 9 x 3 and 9 x 9 products instead costs ten times the arithmetic (the recompile
+// of a cut's rows was dominated by it, docs/performance.md).
 struct Involved {
   Index particle;
-  Mat93 p;  // d vec(G) / d w_particle
+  Int3 coord;  // lattice coordinates, found once per cell
+  Vec3 p;      // d vec(G) / d w_particle = I (x) p^T
+  Vec3 y;      // sum_b gamma D_b,particle r_b: Y = I (x) y^T
 };
 struct StencilPair {
   Vec3 r;      // xi_b - xi_c
@@ -128,23 +126,30 @@ struct CellWorkspace {
   std::vector<Involved> involved;
   std::vector<Vec3> pair_constant;
   std::vector<std::vector<std::pair<std::size_t, Real>>> d;
-  std::vector<Mat93> y, wp;
+  std::vector<Mat93> wp;  // W (I (x) p_u^T)
   std::vector<std::vector<Real>> z;
   std::vector<Vec3> z_constant;
 
-  std::size_t local_index(Index particle) {
+  std::size_t local_index(const Lattice& lattice, Index particle) {
     for (std::size_t i = 0; i < involved.size(); ++i)
       if (involved[i].particle == particle) return i;
-    involved.push_back({particle, Mat93::Zero()});
+    involved.push_back({particle, lattice.coord_of(particle), Vec3::Zero(), Vec3::Zero()});
     return involved.size() - 1;
   }
 };
 
+// (I (x) a^T)^T v for a 9-vector v: component k is sum_j a[j] v(3 k + j).
+Vec3 kron_transpose_times(const Vec3& a, const Vec9& v) {
+  return Vec3(a.dot(v.segment<3>(0)), a.dot(v.segment<3>(3)), a.dot(v.segment<3>(6)));
+}
+
 // Adds the Hessian of cell c's energy, E_c = V psi(G_c) + hourglass terms, to the rows it
-// involves: sink.block(row_particle, column_particle, K) and sink.constant(row_particle, c).
+// involves: sink.block(row, column, K) and sink.constant(row, c), rows and columns given as
+// Involved.
 template <class Sink>
 void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
   const Model& model = ctx.model;
+  const Lattice& lattice = model.lattice;
   const Vec3& xc = model.reference_position[c];
   // Stencil: neighbours with state and ghosts beyond fixed faces (through their odd
   // images); stress-free ghosts and pairs severed by a cut are left out, the free face
@@ -174,81 +179,85 @@ void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
     s.gamma = ctx.hourglass * ctx.volume * (s.gamma / kernel_sum) / s.r.squaredNorm();
   }
 
-  // Delta w_b = w_b|c - w_c = sum over unknowns D_bu w_u + pair constant, and
+  // Delta w_b = w_b|c - w_c = sum over unknowns D_bu w_u + pair constant e_b, and
   // vec(G_c) = sum_u P_u w_u + q. Odd images are multiples of the identity, so D_bu = s I.
   ws.involved.clear();
   Vec9 q = Vec9::Zero();
-  Mat9 w_matrix = ctx.volume * ctx.elasticity;
+  Mat3 hourglass_moment = Mat3::Zero();  // sum_b gamma r_b r_b^T
   const std::size_t stencil_size = ws.stencil.size();
   ws.pair_constant.assign(stencil_size, Vec3::Zero());
   ws.d.resize(stencil_size);
   for (std::size_t si = 0; si < stencil_size; ++si) {
     const StencilPair& s = ws.stencil[si];
     ws.d[si].clear();
-    ws.d[si].push_back({ws.local_index(c), -1.0});
+    ws.d[si].push_back({ws.local_index(lattice, c), -1.0});
     const Index b = model.pairs.neighbor[s.pair];
     if (has_state(model.kind[b])) {
-      ws.d[si].push_back({ws.local_index(b), 1.0});
+      ws.d[si].push_back({ws.local_index(lattice, b), 1.0});
     } else {
       const OddImage image = *odd_image(model, b);
-      ws.d[si].push_back({ws.local_index(image.particle), image.sign});
+      ws.d[si].push_back({ws.local_index(lattice, image.particle), image.sign});
       ws.pair_constant[si] = image.constant;
     }
-    for (const auto& [u, sign] : ws.d[si])
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) ws.involved[u].p(3 * i + j, i) += sign * s.g[j];
+    for (const auto& [u, sign] : ws.d[si]) ws.involved[u].p += sign * s.g;
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) q(3 * i + j) += s.g[j] * ws.pair_constant[si][i];
-    const Mat39 r = apply_to(s.r);
-    w_matrix += s.gamma * r.transpose() * r;
+    hourglass_moment += s.gamma * s.r * s.r.transpose();
   }
+  // W = V C + sum_b gamma R_b^T R_b, the second term being I (x) hourglass_moment.
+  Mat9 w_matrix = ctx.volume * ctx.elasticity;
+  for (int i = 0; i < 3; ++i) w_matrix.block<3, 3>(3 * i, 3 * i) += hourglass_moment;
 
   // E_c = 1/2 vec(G)^T V C vec(G) + 1/2 sum_b gamma |Delta w_b - R_b vec(G)|^2; blocks
-  // (t, u) of its Hessian: P_t^T W P_u - P_t^T Y_u - Y_t^T P_u + Z_tu.
+  // (t, u) of its Hessian: P_t^T W P_u - P_t^T Y_u - Y_t^T P_u + Z_tu, where
+  // Y_u = sum_b gamma R_b^T D_bu and Z_tu = sum_b gamma D_bt D_bu. With the Kronecker forms
+  // P_t^T Y_u = (p_t . y_u) I.
   const std::size_t m = ws.involved.size();
-  ws.y.assign(m, Mat93::Zero());  // sum_b gamma R_b^T D_bu
-  ws.z.resize(m);                 // sum_b gamma D_bt D_bu
+  ws.z.resize(m);
   for (auto& row : ws.z) row.assign(m, 0.0);
   ws.z_constant.assign(m, Vec3::Zero());  // sum_b gamma D_bt^T e_b
   Vec9 y_constant = Vec9::Zero();         // sum_b gamma R_b^T e_b
   for (std::size_t si = 0; si < stencil_size; ++si) {
     const StencilPair& s = ws.stencil[si];
-    const Mat39 r = apply_to(s.r);
     for (const auto& [u, su] : ws.d[si]) {
-      ws.y[u] += s.gamma * su * r.transpose();
+      ws.involved[u].y += s.gamma * su * s.r;
       ws.z_constant[u] += s.gamma * su * ws.pair_constant[si];
       for (const auto& [t, st] : ws.d[si]) ws.z[t][u] += s.gamma * st * su;
     }
-    y_constant += s.gamma * r.transpose() * ws.pair_constant[si];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        y_constant(3 * i + j) += s.gamma * s.r[j] * ws.pair_constant[si][i];
   }
   // Constant part of dE/dw_t: P_t^T (W q - y_c) - Y_t^T q + z_t.
   const Vec9 wq = w_matrix * q - y_constant;
   ws.wp.resize(m);
-  for (std::size_t u = 0; u < m; ++u) ws.wp[u] = w_matrix * ws.involved[u].p;
+  for (std::size_t u = 0; u < m; ++u)
+    for (int l = 0; l < 3; ++l) ws.wp[u].col(l) = w_matrix.middleCols<3>(3 * l) * ws.involved[u].p;
   for (std::size_t t = 0; t < m; ++t) {
-    const Index row_particle = ws.involved[t].particle;
-    if (!sink.wants(row_particle)) continue;
-    const Mat93& pt = ws.involved[t].p;
+    const Involved& row = ws.involved[t];
+    if (!sink.wants(row.particle)) continue;
     for (std::size_t u = 0; u < m; ++u) {
-      const Mat3 block = pt.transpose() * ws.wp[u] - pt.transpose() * ws.y[u] -
-                         ws.y[t].transpose() * ws.involved[u].p + ws.z[t][u] * Mat3::Identity();
-      sink.block(row_particle, ws.involved[u].particle, ctx.scale * block);
+      const Involved& column = ws.involved[u];
+      const Mat93& wp = ws.wp[u];
+      Mat3 block;
+      for (int k = 0; k < 3; ++k) block.row(k) = row.p.transpose() * wp.middleRows<3>(3 * k);
+      block.diagonal().array() += ws.z[t][u] - row.p.dot(column.y) - row.y.dot(column.p);
+      sink.block(row, column, ctx.scale * block);
     }
-    sink.constant(row_particle,
-                  ctx.scale * (pt.transpose() * wq - ws.y[t].transpose() * q + ws.z_constant[t]));
+    sink.constant(row.particle, ctx.scale * (kron_transpose_times(row.p, wq) -
+                                             kron_transpose_times(row.y, q) + ws.z_constant[t]));
   }
 }
 
 // Accumulates the rows of the particles with slot_of >= 0.
 struct RowSink {
-  const Lattice& lattice;
   const std::vector<Index>& slot_of;
   OffsetAccumulator& acc;
   std::vector<Vec3>& constants;
 
   bool wants(Index particle) const { return slot_of[particle] >= 0; }
-  void block(Index row, Index column, const Mat3& k) {
-    acc.add(slot_of[row], lattice.coord_of(row), lattice.coord_of(column), k);
+  void block(const Involved& row, const Involved& column, const Mat3& k) {
+    acc.add(slot_of[row.particle], row.coord, column.coord, k);
   }
   void constant(Index row, const Vec3& c) { constants[slot_of[row]] += c; }
 };
@@ -266,7 +275,7 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
   OffsetAccumulator acc(lat, 2 * ctx.one_hop);
   acc.start(static_cast<Index>(rows.size()));
   std::vector<Vec3> constant(rows.size(), Vec3::Zero());
-  RowSink sink{lat, slot_of, acc, constant};
+  RowSink sink{slot_of, acc, constant};
   CellWorkspace ws;
   for (const Index c : cells) add_cell(ctx, c, ws, sink);
 
