@@ -142,6 +142,28 @@ std::optional<std::vector<Index>> in_place_plan(const CompiledOperator& op,
   return plan;
 }
 
+// The op row each patch row replaces, when splicing within the old rows' slots is possible:
+// every patch row replaces a row of op whose columns include all of its own, and no row of
+// op loses its state (a cut only removes couplings).
+std::optional<std::vector<Index>> within_rows_plan(const CompiledOperator& op,
+                                                   const CompiledOperator& patch,
+                                                   const std::vector<ParticleKind>& kind) {
+  for (const Index particle : op.rows)
+    if (!has_state(kind[particle])) return std::nullopt;
+  std::vector<Index> target(patch.rows.size());
+  for (Index p = 0; p < patch.row_count(); ++p) {
+    const auto it = std::lower_bound(op.rows.begin(), op.rows.end(), patch.rows[p]);
+    if (it == op.rows.end() || *it != patch.rows[p]) return std::nullopt;
+    const Index r = static_cast<Index>(it - op.rows.begin());
+    if (!std::includes(op.columns.begin() + op.offsets[r], op.columns.begin() + op.offsets[r + 1],
+                       patch.columns.begin() + patch.offsets[p],
+                       patch.columns.begin() + patch.offsets[p + 1]))
+      return std::nullopt;
+    target[p] = r;
+  }
+  return target;
+}
+
 }  // namespace
 
 void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
@@ -157,6 +179,37 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   // never shows in a result).
   const bool classes = stencil.classes_describe(op.row_count());
   if (!classes) stencil.class_of.clear();
+  if (const std::optional<std::vector<Index>> target = within_rows_plan(op, patch, kind)) {
+    // No entry moves: a patch row's blocks go to its columns' slots, and the slots of the
+    // couplings it lost keep an explicit zero block. The cost is the patch's, not the
+    // operator's (compacting moves every entry after the first changed row: at organ scale
+    // that was most of a cut's time, docs/performance.md).
+    for (Index p = 0; p < patch.row_count(); ++p) {
+      const Index r = (*target)[p];
+      Index from = patch.offsets[p];
+      const Index patch_end = patch.offsets[p + 1];
+      for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+        if (from < patch_end && patch.columns[from] == op.columns[e]) {
+          op.blocks[e] = patch.blocks[from++];
+        } else {
+          op.blocks[e] = Mat3::Zero();
+        }
+      op.constant[r] = patch.constant[p];
+      // The stencil or class is chosen by the patch row, as a fresh compile would (a
+      // point-symmetric row must be applied paired whatever its history). A row holding
+      // explicit zeros is not the stencil, whose rows have its length (FloatRows counts on
+      // it): a class carries it instead, with the same bits.
+      const bool same_shape = patch_end - patch.offsets[p] == op.offsets[r + 1] - op.offsets[r];
+      if (track) stencil.shared[r] = same_shape && row_matches(stencil, patch, p) ? 1 : 0;
+      if (classes)
+        stencil.class_of[r] = track && stencil.shared[r] ? 0 : class_for_new_row(stencil, patch, p);
+    }
+    if (track)
+      stencil.shared_rows =
+          static_cast<Index>(std::count(stencil.shared.begin(), stencil.shared.end(), 1));
+    count_classes(stencil, op);
+    return;
+  }
   if (const std::optional<std::vector<Index>> plan = in_place_plan(op, patch, kind)) {
     Index first = 0;
     while (first < op.row_count() && (*plan)[first] < 0 && has_state(kind[op.rows[first]])) ++first;

@@ -51,6 +51,9 @@ std::shared_ptr<const SparseFactor> factorise(const CompiledOperator& op, Index 
       const Index col = op.columns[e];
       const Index b = col < particle_count ? f->slot[static_cast<std::size_t>(col)] : -1;
       if (b < 0 || b > a) continue;  // a fixed column (its value is in the right-hand side)
+      // A cut's explicit zeros (compile.hpp) are no couplings: left out, the factor's
+      // pattern and so its bits are a fresh compile's (a resumed run's).
+      if (b != a && is_explicit_zero(op.blocks[e])) continue;
       Mat3 block = -beta * op.blocks[e];
       if (b == a) block += Mat3::Identity();
       for (int i = 0; i < 3; ++i)
@@ -75,8 +78,10 @@ std::shared_ptr<const SparseFactor> factorise(const CompiledOperator& op, Index 
     const Real c = static_cast<Real>(l->outerIndexPtr()[j + 1] - l->outerIndexPtr()[j]);
     factor_flops += c * c;
   }
+  const auto couplings = std::count_if(op.blocks.begin(), op.blocks.end(),
+                                       [](const Mat3& b) { return !is_explicit_zero(b); });
   const Real iteration_flops =
-      18 * static_cast<Real>(op.columns.size()) + 4 * static_cast<Real>(l->nonZeros());
+      18 * static_cast<Real>(couplings) + 4 * static_cast<Real>(l->nonZeros());
   f->worth_iterations = factor_flops / iteration_flops;
   return f;
 }

@@ -71,6 +71,10 @@ CompiledOperator compile_rows_in_chunks(const Model& model, const std::vector<In
   for (std::size_t k = 0; k < chunks; ++k)
     parts[k] = compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)));
   CompiledOperator out = std::move(parts[0]);
+  std::size_t entries = 0;
+  for (const CompiledOperator& part : parts) entries += part.columns.size();
+  out.columns.reserve(entries);
+  out.blocks.reserve(entries);
   for (std::size_t k = 1; k < chunks; ++k) {
     const CompiledOperator& part = parts[k];
     const Index shift = static_cast<Index>(out.columns.size());

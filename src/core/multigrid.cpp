@@ -452,13 +452,18 @@ std::shared_ptr<const MultigridHierarchy> build_multigrid(const CompiledOperator
   BlockMatrix& a = finest.a;
   a.columns_count = n;
   a.offsets.assign(static_cast<std::size_t>(n) + 1, 0);
-  const auto slot_of = [&](Index col) {
-    return col >= 0 && col < particle_count ? h->slot[static_cast<std::size_t>(col)] : -1;
+  // A cut's explicit zeros (compile.hpp) are no couplings: left out, the hierarchy is a
+  // fresh compile's (a resumed run's), to the bit.
+  const auto slot_of = [&](Index r, Index e) -> Index {
+    const Index col = op.columns[e];
+    if (col < 0 || col >= particle_count) return -1;
+    if (col != op.rows[r] && is_explicit_zero(op.blocks[e])) return -1;
+    return h->slot[static_cast<std::size_t>(col)];
   };
   for (Index i = 0; i < n; ++i) {
     const Index r = row_of[static_cast<std::size_t>(i)];
     Index k = 0;
-    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) k += slot_of(op.columns[e]) >= 0;
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) k += slot_of(r, e) >= 0;
     a.offsets[i + 1] = a.offsets[i] + k;
   }
   a.columns.resize(static_cast<std::size_t>(a.offsets[n]));
@@ -469,7 +474,7 @@ std::shared_ptr<const MultigridHierarchy> build_multigrid(const CompiledOperator
     std::vector<std::pair<Index, Mat3>> row;
     bool diagonal = false;
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
-      const Index j = slot_of(op.columns[e]);
+      const Index j = slot_of(r, e);
       if (j < 0) continue;
       Mat3 block = -beta * op.blocks[e];
       if (j == i) {

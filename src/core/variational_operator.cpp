@@ -1,6 +1,7 @@
 #include "sphcut/core/variational_operator.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -31,13 +32,25 @@ Mat9 elasticity_matrix(const LameParameters& l) {
 
 // Rows of the operator accumulated by lattice offset: the two-hop stencil of particle t
 // lies within `reach` lattice steps along each axis.
+struct AccumulatorStorage {
+  std::vector<Mat3> blocks;
+  std::vector<std::uint8_t> used;
+};
+
 class OffsetAccumulator {
  public:
-  OffsetAccumulator(const Lattice& lattice, Index reach)
-      : lattice_(lattice), reach_(reach), width_(2 * reach + 1) {}
+  OffsetAccumulator(const Lattice& lattice, Index reach, AccumulatorStorage& storage)
+      : lattice_(lattice),
+        reach_(reach),
+        width_(2 * reach + 1),
+        blocks_(storage.blocks),
+        used_(storage.used) {}
   void start(Index rows) {
     blocks_.assign(static_cast<std::size_t>(rows) * width_ * width_ * width_, Mat3::Zero());
     used_.assign(blocks_.size(), 0);
+  }
+  std::size_t entries() const {
+    return static_cast<std::size_t>(std::count(used_.begin(), used_.end(), 1));
   }
   void add(Index row_slot, const Int3& from, const Int3& to, const Mat3& block) {
     const std::size_t k = slot(row_slot, from, to);
@@ -69,8 +82,8 @@ class OffsetAccumulator {
   }
   const Lattice& lattice_;
   Index reach_, width_;
-  std::vector<Mat3> blocks_;
-  std::vector<std::uint8_t> used_;
+  std::vector<Mat3>& blocks_;
+  std::vector<std::uint8_t>& used_;
 };
 
 }  // namespace
@@ -270,9 +283,15 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
                               const std::vector<Index>& cells) {
   const Model& model = ctx.model;
   const Lattice& lat = model.lattice;
-  std::vector<Index> slot_of(model.particle_count(), -1);
+  // Scratch each thread keeps between recompiles: a cut recompiles a few hundred rows every
+  // few frames, and faulting in fresh pages for it cost as much as the arithmetic on the
+  // virtual machines we measure on (docs/performance.md). A whole body's is released.
+  constexpr std::size_t kept_scratch_bytes = std::size_t{64} << 20;
+  thread_local AccumulatorStorage storage;
+  thread_local std::vector<Index> slot_of;
+  slot_of.assign(static_cast<std::size_t>(model.particle_count()), -1);
   for (std::size_t r = 0; r < rows.size(); ++r) slot_of[rows[r]] = static_cast<Index>(r);
-  OffsetAccumulator acc(lat, 2 * ctx.one_hop);
+  OffsetAccumulator acc(lat, 2 * ctx.one_hop, storage);
   acc.start(static_cast<Index>(rows.size()));
   std::vector<Vec3> constant(rows.size(), Vec3::Zero());
   RowSink sink{slot_of, acc, constant};
@@ -280,6 +299,12 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
   for (const Index c : cells) add_cell(ctx, c, ws, sink);
 
   CompiledOperator op;
+  op.offsets.reserve(rows.size() + 1);
+  op.rows.reserve(rows.size());
+  op.constant.reserve(rows.size());
+  const std::size_t entries = acc.entries();
+  op.columns.reserve(entries);
+  op.blocks.reserve(entries);
   op.offsets.push_back(0);
   for (const Index p : rows) {
     op.rows.push_back(p);
@@ -290,6 +315,7 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
     op.offsets.push_back(static_cast<Index>(op.columns.size()));
     op.constant.push_back(constant[slot_of[p]] + model.spec.gravity);
   }
+  if (storage.blocks.capacity() * sizeof(Mat3) > kept_scratch_bytes) storage = {};
   return op;
 }
 

@@ -614,6 +614,27 @@ class WordHash {
     add_bytes(&size, sizeof size);
     add_bytes(v.data(), v.size() * sizeof(T));
   }
+  // The same as add(v) for the vector of `count` elements that each(feed) passes to feed one
+  // by one, without forming it.
+  template <class T, class Each>
+  void add_streamed(std::uint64_t count, Each&& each) {
+    add_bytes(&count, sizeof count);
+    unsigned char buffer[sizeof(std::uint64_t[4])];
+    std::size_t used = 0;
+    each([&](const T& x) {
+      const auto* p = reinterpret_cast<const unsigned char*>(&x);
+      for (std::size_t left = sizeof(T); left > 0;) {
+        const std::size_t n = std::min(left, sizeof buffer - used);
+        std::memcpy(buffer + used, p, n);
+        used += n, p += n, left -= n;
+        if (used == sizeof buffer) {
+          add_bytes(buffer, used);
+          used = 0;
+        }
+      }
+    });
+    add_bytes(buffer, used);  // what add_bytes does with a whole vector's last bytes
+  }
   std::uint64_t value() const {
     std::uint64_t h = offset_basis;
     for (const std::uint64_t lane : lanes_) h = std::rotl((h ^ lane) * prime, 29);
@@ -657,9 +678,33 @@ std::uint64_t operator_checksum(const CompiledOperator& op) {
   static_assert(sizeof(Mat3) == 9 * sizeof(double), "Mat3 blocks are hashed as their bytes");
   WordHash h;
   h.add(op.rows);
-  h.add(op.offsets);
-  h.add(op.columns);
-  h.add(op.blocks);
+  const auto kept = static_cast<std::uint64_t>(std::count_if(
+      op.blocks.begin(), op.blocks.end(), [](const Mat3& b) { return !is_explicit_zero(b); }));
+  if (kept == op.blocks.size()) {
+    h.add(op.offsets);
+    h.add(op.columns);
+    h.add(op.blocks);
+  } else {
+    // The explicit zeros a cut's splice leaves are not hashed: the operator is a fresh
+    // compile's (compile.hpp), and a restore compiles it fresh.
+    h.add_streamed<Index>(op.offsets.size(), [&](auto&& feed) {
+      Index entries = 0;
+      feed(entries);
+      for (Index r = 0; r < op.row_count(); ++r) {
+        for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+          entries += is_explicit_zero(op.blocks[e]) ? 0 : 1;
+        feed(entries);
+      }
+    });
+    h.add_streamed<Index>(kept, [&](auto&& feed) {
+      for (std::size_t e = 0; e < op.blocks.size(); ++e)
+        if (!is_explicit_zero(op.blocks[e])) feed(op.columns[e]);
+    });
+    h.add_streamed<Mat3>(kept, [&](auto&& feed) {
+      for (const Mat3& b : op.blocks)
+        if (!is_explicit_zero(b)) feed(b);
+    });
+  }
   h.add(op.constant);
   return h.value();
 }

@@ -5,8 +5,10 @@
 #include <omp.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 
+#include "core/operator_test_support.hpp"
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/diagnostics.hpp"
 #include "sphcut/core/integrator.hpp"
@@ -17,6 +19,8 @@
 
 namespace sphcut {
 namespace {
+
+using test_support::without_explicit_zeros;
 
 // The thesis chapter 5 cube (scenes/thesis_prestretch.json) without gravity: 9^3
 // particles at spacing 0.25, clamped x faces prescribing d(x) = 0.1 x.
@@ -63,7 +67,8 @@ TEST(Split, FullPlanarCutDecouplesTheCompiledOperator) {
     Index coupling = 0;
     for (Index row = 0; row < m.op.row_count(); ++row)
       for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-        coupling += upper_side(m, m.op.rows[row], x0) != upper_side(m, m.op.columns[e], x0);
+        coupling += !is_explicit_zero(m.op.blocks[e]) &&
+                    upper_side(m, m.op.rows[row], x0) != upper_side(m, m.op.columns[e], x0);
     EXPECT_EQ(coupling, 0) << "operator entries coupling the two halves, operator " << int(op);
 
     // Pushing one piece moves nothing on the other: the acceleration of the lower half
@@ -106,7 +111,8 @@ TEST(Split, ObliqueCutMeetingAClampedFaceDecouplesThroughTheFixedGhosts) {
     Index coupling = 0;
     for (Index row = 0; row < m.op.row_count(); ++row)
       for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-        coupling += side(m, m.op.rows[row]) != side(m, m.op.columns[e]);
+        coupling += !is_explicit_zero(m.op.blocks[e]) &&
+                    side(m, m.op.rows[row]) != side(m, m.op.columns[e]);
     EXPECT_EQ(coupling, 0) << "operator entries coupling the two pieces, operator " << int(op);
   }
 }
@@ -114,6 +120,42 @@ TEST(Split, ObliqueCutMeetingAClampedFaceDecouplesThroughTheFixedGhosts) {
 TEST(Split, StrongFormWithTractionFreeGhostsIsRefused) {
   Model m = build_model(prestretched_cube(OperatorKind::Corrected));
   EXPECT_THROW(split_along(m, plane_x(1.0), m.reference_position), std::invalid_argument);
+}
+
+// A cut only removes couplings, so its splice keeps every row in its slot (compile.hpp):
+// the entries do not move, the lost couplings are explicit zeros, and the operator applies
+// to the bits of a fresh compile (a zero block adds +-0 to a row's sum, which changes no
+// sum but an exact -0; the field below has none).
+TEST(Split, ACutKeepsEveryRowInItsSlotWithExplicitZeros) {
+  Model m = build_model(prestretched_cube());
+  const std::vector<Index> offsets = m.op.offsets, columns = m.op.columns;
+  const Mat3* storage = m.op.blocks.data();
+  const SplitResult r = split_along(m, plane_x(1.125), m.reference_position);
+  ASSERT_GT(r.edit.pairs_severed, 0);
+  EXPECT_EQ(m.op.offsets, offsets);
+  EXPECT_EQ(m.op.columns, columns);
+  EXPECT_EQ(m.op.blocks.data(), storage) << "the blocks were not reallocated";
+  const CompiledOperator fresh = compile_operator(m);
+  const auto zeros = std::count_if(m.op.blocks.begin(), m.op.blocks.end(), is_explicit_zero);
+  EXPECT_GT(zeros, 0);
+  EXPECT_EQ(static_cast<std::size_t>(zeros), m.op.blocks.size() - fresh.blocks.size());
+  std::vector<Vec3> w(m.particle_count());
+  for (Index p = 0; p < m.particle_count(); ++p) {
+    const Vec3& x = m.reference_position[p];
+    w[p] = Vec3(std::sin(0.7 * x.x() + 0.3 * x.y()), std::cos(0.5 * x.z() - 0.2 * x.x()),
+                0.01 * x.squaredNorm() + 0.1);
+  }
+  // Both paths: the kernel's (stencil, classes, pairs) and the reference's (each row's own
+  // blocks in order, the zeros included).
+  std::vector<Vec3> a(m.particle_count(), Vec3::Zero()), b = a, c = a, d = a;
+  apply(m.op, w, a);
+  apply(fresh, w, b);
+  apply_reference(m.op, w, c);
+  apply_reference(fresh, w, d);
+  for (Index p : m.op.rows) {
+    ASSERT_EQ(a[p], b[p]) << "particle " << p;
+    ASSERT_EQ(c[p], d[p]) << "particle " << p;
+  }
 }
 
 TEST(Split, RecompiledRowsEqualAFullCompileToTheBit) {
@@ -129,13 +171,15 @@ TEST(Split, RecompiledRowsEqualAFullCompileToTheBit) {
     diagonal.sweep_length = 5;
     split_along(m, diagonal, m.reference_position);
     split_along(m, plane_x(0.9, -5, 6.2), m.reference_position);
-    const CompiledOperator full = compile_operator(m);
-    ASSERT_EQ(m.op.rows, full.rows);
-    ASSERT_EQ(m.op.offsets, full.offsets);
-    ASSERT_EQ(m.op.columns, full.columns);
-    for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(m.op.blocks[e], full.blocks[e]);
+    // The explicit zeros the splice keeps aside (compiled_operator.hpp), the same arrays.
+    const CompiledOperator full = without_explicit_zeros(compile_operator(m));
+    const CompiledOperator cut = without_explicit_zeros(m.op);
+    ASSERT_EQ(cut.rows, full.rows);
+    ASSERT_EQ(cut.offsets, full.offsets);
+    ASSERT_EQ(cut.columns, full.columns);
+    for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(cut.blocks[e], full.blocks[e]);
     for (std::size_t r = 0; r < full.constant.size(); ++r)
-      ASSERT_EQ(m.op.constant[r], full.constant[r]);
+      ASSERT_EQ(cut.constant[r], full.constant[r]);
   }
 }
 
@@ -359,7 +403,9 @@ TEST(Split, CurrentPositionsDecideTheSidesWhenAsked) {
   split_along(m, plane_x(1.0), current);
   for (Index row = 0; row < m.op.row_count(); ++row)
     for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-      ASSERT_EQ(current[m.op.rows[row]].x() > 1.0, current[m.op.columns[e]].x() > 1.0);
+      if (!is_explicit_zero(m.op.blocks[e])) {
+        ASSERT_EQ(current[m.op.rows[row]].x() > 1.0, current[m.op.columns[e]].x() > 1.0);
+      }
 }
 
 // The model after `edit` on 1 and on 2 threads: split_along's parallel passes (the sides,
@@ -388,16 +434,23 @@ void expect_same_model_on_one_and_two_threads(const ModelSpec& spec, Edit edit) 
       ASSERT_EQ(one.rules.term(t).coefficient, two.rules.term(u).coefficient);
     }
   }
-  const CompiledOperator full = compile_operator(two);
-  for (const CompiledOperator* op : {&one.op, &two.op}) {
-    ASSERT_EQ(op->rows, full.rows);
-    ASSERT_EQ(op->offsets, full.offsets);
-    ASSERT_EQ(op->columns, full.columns);
-    for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(op->blocks[e], full.blocks[e]);
-    for (std::size_t r = 0; r < full.constant.size(); ++r)
-      ASSERT_EQ(op->constant[r], full.constant[r]);
-    EXPECT_EQ(op->stencil.shared, full.stencil.shared);
-  }
+  // The same arrays on 1 and 2 threads, explicit zeros included; without them, a fresh
+  // compile's.
+  EXPECT_EQ(one.op.rows, two.op.rows);
+  EXPECT_EQ(one.op.offsets, two.op.offsets);
+  EXPECT_EQ(one.op.columns, two.op.columns);
+  EXPECT_TRUE(one.op.blocks == two.op.blocks);
+  EXPECT_TRUE(one.op.constant == two.op.constant);
+  EXPECT_EQ(one.op.stencil.shared, two.op.stencil.shared);
+  EXPECT_EQ(one.op.stencil.class_of, two.op.stencil.class_of);
+  const CompiledOperator full = without_explicit_zeros(compile_operator(two));
+  const CompiledOperator cut = without_explicit_zeros(two.op);
+  ASSERT_EQ(cut.rows, full.rows);
+  ASSERT_EQ(cut.offsets, full.offsets);
+  ASSERT_EQ(cut.columns, full.columns);
+  for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(cut.blocks[e], full.blocks[e]);
+  for (std::size_t r = 0; r < full.constant.size(); ++r)
+    ASSERT_EQ(cut.constant[r], full.constant[r]);
 }
 
 // 17^3 material (21^3 = 9261 particles with ghosts) puts every parallel loop above

@@ -9,6 +9,7 @@
 #include <limits>
 #include <sstream>
 
+#include "core/operator_test_support.hpp"
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/cutting/convert.hpp"
@@ -16,6 +17,8 @@
 
 namespace sphcut {
 namespace {
+
+using test_support::without_explicit_zeros;
 
 namespace fs = std::filesystem;
 
@@ -411,13 +414,14 @@ TEST(Checkpoint, ModelEditsRebuildTheCutModelToTheBit) {
       EXPECT_EQ(rebuilt.display_rule, cut.display_rule);
       EXPECT_EQ(rebuilt.pairs.rule, cut.pairs.rule);
       EXPECT_EQ(rebuilt.rules.size(), cut.rules.size());
-      ASSERT_EQ(rebuilt.op.rows, cut.op.rows);
-      ASSERT_EQ(rebuilt.op.offsets, cut.op.offsets);
-      ASSERT_EQ(rebuilt.op.columns, cut.op.columns);
-      for (std::size_t e = 0; e < cut.op.blocks.size(); ++e)
-        ASSERT_EQ(rebuilt.op.blocks[e], cut.op.blocks[e]);
-      for (std::size_t r = 0; r < cut.op.constant.size(); ++r)
-        ASSERT_EQ(rebuilt.op.constant[r], cut.op.constant[r]);
+      // The cut's splice keeps explicit zeros (compiled_operator.hpp); the rest is the same.
+      const CompiledOperator a = without_explicit_zeros(rebuilt.op);
+      const CompiledOperator b = without_explicit_zeros(cut.op);
+      ASSERT_EQ(a.rows, b.rows);
+      ASSERT_EQ(a.offsets, b.offsets);
+      ASSERT_EQ(a.columns, b.columns);
+      for (std::size_t e = 0; e < b.blocks.size(); ++e) ASSERT_EQ(a.blocks[e], b.blocks[e]);
+      for (std::size_t r = 0; r < b.constant.size(); ++r) ASSERT_EQ(a.constant[r], b.constant[r]);
 
       // The same edits on the model of another material: the operator differs.
       ModelSpec other = spec;

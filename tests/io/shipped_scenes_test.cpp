@@ -138,14 +138,15 @@ DryCut cut_without_motion(const Scene& scene) {
   return r;
 }
 
-// Operator entries that couple a particle with `side` true to one with `side` false.
+// Operator entries that couple a particle with `side` true to one with `side` false (an
+// explicit zero a cut leaves is no coupling: compiled_operator.hpp).
 template <typename Side>
 Index coupling(const Model& m, const Side& side) {
   Index n = 0;
   for (Index row = 0; row < m.op.row_count(); ++row)
     for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-      n +=
-          side(m.reference_position[m.op.rows[row]]) != side(m.reference_position[m.op.columns[e]]);
+      n += !is_explicit_zero(m.op.blocks[e]) && side(m.reference_position[m.op.rows[row]]) !=
+                                                    side(m.reference_position[m.op.columns[e]]);
   return n;
 }
 
@@ -307,7 +308,8 @@ TEST(ShippedCutScenes, DiagonalCutIsASurfaceCutAlongTheDiagonal) {
     for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e) {
       const Vec3& xa = m.reference_position[m.op.rows[row]];
       const Vec3& xb = m.reference_position[m.op.columns[e]];
-      top_coupling += away(xa) && above_line(xa) != above_line(xb);
+      top_coupling +=
+          !is_explicit_zero(m.op.blocks[e]) && away(xa) && above_line(xa) != above_line(xb);
     }
   EXPECT_EQ(top_coupling, 0) << "entries across the cut within the cut layers";
 }

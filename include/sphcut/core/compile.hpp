@@ -17,7 +17,10 @@ CompiledOperator compile_operator(const Model& model);
 CompiledOperator compile_operator_rows(const Model& model, const std::vector<Index>& rows);
 
 // Replaces op's rows by the patch's (adding the patch rows op lacks) and drops the rows
-// of particles that no longer have state.
+// of particles that no longer have state. When every patch row's columns are among its old
+// row's and no row is dropped (a cut), the rows keep their slots: a coupling the patch row
+// lost stays as an explicit zero block, so a row's entries are a superset of a fresh
+// compile's, with the same products otherwise (a zero block adds a zero to the row's sum).
 void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
                  const std::vector<ParticleKind>& kind);
 

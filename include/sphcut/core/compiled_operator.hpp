@@ -15,7 +15,7 @@ struct CompiledOperator {
   std::vector<Index> rows;     // (rows) particle index of each row (the material particles)
   std::vector<Index> offsets;  // (rows + 1)
   std::vector<Index> columns;  // (entries) particle index k
-  std::vector<Mat3> blocks;    // (entries) K_ak
+  std::vector<Mat3> blocks;    // (entries) K_ak; an exactly zero block is no coupling (below)
   std::vector<Vec3> constant;  // (rows) c_a
   // Derived from the arrays above by compile_operator and kept up to date by splice_rows:
   // the rows that are bitwise the lattice's common stencil (shared_stencil.hpp). Ignored
@@ -25,6 +25,12 @@ struct CompiledOperator {
   Index row_count() const { return static_cast<Index>(rows.size()); }
   std::size_t memory_bytes() const;
 };
+
+// Whether an entry's block is exactly zero. A cut's splice keeps the slots of the couplings
+// it removes as such explicit zeros (splice_rows, compile.hpp), so the entries of a cut
+// operator are a superset of a fresh compile's; what builds a pattern from the entries (the
+// sparse factor, the multigrid hierarchy, the checksum) leaves them out.
+inline bool is_explicit_zero(const Mat3& block) { return (block.array() == 0).all(); }
 
 // The operator as a dense (3 rows) x (3 rows) matrix, rows and columns in the order of
 // `rows`: for spectra of small models (tests, the growing-mode probe).

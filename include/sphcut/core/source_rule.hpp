@@ -21,7 +21,9 @@ class RuleTable {
   Index size() const { return static_cast<Index>(constants_.size()); }
   Index begin(Index rule) const { return offsets_[rule]; }
   Index end(Index rule) const { return offsets_[rule + 1]; }
-  const SourceTerm& term(Index t) const { return terms_[t]; }
+  const SourceTerm& term(Index t) const {
+    return term_pages_[static_cast<std::size_t>(t) >> kPageBits][t & (kPageTerms - 1)];
+  }
   const Vec3& constant(Index rule) const { return constants_[rule]; }
 
   // sum_k C_k w_k + e for the rule.
@@ -30,9 +32,14 @@ class RuleTable {
   std::size_t memory_bytes() const;
 
  private:
-  std::vector<Index> offsets_{0};  // (rules + 1)
-  std::vector<SourceTerm> terms_;  // (total terms)
-  std::vector<Vec3> constants_;    // (rules)
+  // The terms in pages of a fixed size: a cut's rules are appended to a table that may hold
+  // tens of MB (an organ's stress-free ghosts), and one vector would copy all of it whenever
+  // it grows (a model copy holds no spare capacity), a spike of a frame's budget.
+  static constexpr int kPageBits = 14;
+  static constexpr Index kPageTerms = Index{1} << kPageBits;
+  std::vector<Index> offsets_{0};                    // (rules + 1)
+  std::vector<std::vector<SourceTerm>> term_pages_;  // (total terms), kPageTerms a page
+  std::vector<Vec3> constants_;                      // (rules)
 };
 
 }  // namespace sphcut

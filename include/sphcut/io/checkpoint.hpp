@@ -47,7 +47,8 @@ struct CheckpointFrame {
 // What the edits of model_edit.hpp (cuts) changed in a Model built from its scene: the
 // arrays they rewrite, as they are now, and the source rules they appended. A resumed run
 // rebuilds the model from the scene, overwrites these arrays, appends the rules and
-// compiles the whole operator (equal to the edits' row recompiles to the bit), whose
+// compiles the whole operator (equal to the edits' row recompiles to the bit, but for the
+// explicit zeros a cut's splice leaves: compile.hpp), whose
 // checksum must then be `operator_checksum`: a checkpoint that does not fit its scene,
 // or this sphcut, is refused instead of continuing another model.
 struct ModelEdits {
@@ -125,7 +126,8 @@ Checkpoint read_checkpoint(const std::filesystem::path& file);
 // (the model built from the checkpoint's own scene).
 void check_against_model(const Checkpoint& checkpoint, const Model& model, const std::string& name);
 
-// A checksum of every array of the compiled operator, bit for bit.
+// A checksum of every array of the compiled operator, bit for bit, its explicit zero blocks
+// left out (so that a cut operator and its fresh compile have the same).
 std::uint64_t operator_checksum(const CompiledOperator& op);
 
 // The edits of `model` since it was built with `built_rules` source rules.
