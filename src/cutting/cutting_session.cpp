@@ -48,8 +48,11 @@ void clear_ghost_accelerations(const Model& model, State& state) {
 // particle lies within `radius` of the edge segment, inclusive), and so are the errors;
 // each particle is tested independently, so the parallel scan is deterministic (whether
 // any particle is hit, and the least index of a non-finite position).
-bool blade_touches_body(const Model& model, const std::vector<Vec3>& current, const BladePose& pose,
-                        const Blade& blade, Real radius) {
+// The current positions are formed here, of the particles with state only: the ghosts'
+// (a rule of tens of terms each) are not tested, and forming them every frame cost a third
+// of a frame's cut update at organ scale (docs/performance.md).
+bool blade_touches_body(const Model& model, const std::vector<Vec3>& displacement,
+                        const BladePose& pose, const Blade& blade, Real radius) {
   const Index n = model.particle_count();
   const Real r2 = radius * radius;
   const Vec3 tip = pose.tip, edge = pose.edge;
@@ -63,7 +66,7 @@ bool blade_touches_body(const Model& model, const std::vector<Vec3>& current, co
   // clang-format on
   for (Index p = 0; p < n; ++p) {
     if (!has_state(model.kind[p])) continue;
-    const Vec3& x = current[p];
+    const Vec3 x = model.reference_position[p] + displayed_value(model, p, displacement);
     if (!x.allFinite()) {
       first_bad = std::min(first_bad, p);
       continue;
@@ -124,15 +127,15 @@ bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose, 
   Stopwatch watch(statistics_.seconds);
   // The collision test runs on the current geometry (thesis 3.3.1), whatever decides
   // the sides.
-  const std::vector<Vec3> current = current_positions(model, state);
-  const bool inside = blade_touches_body(model, current, pose, settings_.blade,
+  const bool inside = blade_touches_body(model, state.displacement, pose, settings_.blade,
                                          default_contact_radius(model.lattice.body.spacing));
 
   if (settings_.method == CutMethod::Convert) {
     if (!inside) return false;
-    const std::vector<Vec3> positions =
-        settings_.positions == CutPositions::Current ? current : model.reference_position;
-    const ConvertResult r = convert_under_blade(model, pose, settings_.blade, positions);
+    const ConvertResult r =
+        settings_.positions == CutPositions::Current
+            ? convert_under_blade(model, pose, settings_.blade, current_positions(model, state))
+            : convert_under_blade(model, pose, settings_.blade, model.reference_position);
     statistics_.converted += r.converted;
     statistics_.volume_lost += r.volume_lost;
     statistics_.rows_recompiled += r.edit.rows_recompiled;
