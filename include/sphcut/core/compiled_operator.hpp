@@ -37,8 +37,10 @@ inline bool is_explicit_zero(const Mat3& block) { return (block.array() == 0).al
 Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count);
 
 // out[rows[r]] = sum K w + (with_constant ? c : 0) for every row; other entries untouched.
-// Shared rows read the stencil's blocks; the result is bit for bit apply_reference's (the
-// same products summed in the same order), for any number of threads.
+// Shared and classed rows read the stencil's or class's blocks. A row applied without
+// pairs is bit for bit apply_reference's (the same products summed in the same order); a
+// paired one (shared_stencil.hpp) differs from it by the pairs' round-off. Either way the
+// result is the same for any number of threads.
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
            bool with_constant = true);
 
