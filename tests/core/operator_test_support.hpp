@@ -1,5 +1,7 @@
 #pragma once
 // Comparing operators that cuts spliced with fresh compiles.
+#include <gtest/gtest.h>
+
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/compiled_operator.hpp"
 
@@ -21,6 +23,17 @@ inline CompiledOperator without_explicit_zeros(const CompiledOperator& op) {
     out.offsets.push_back(static_cast<Index>(out.columns.size()));
   }
   return out;
+}
+
+// a and b, their explicit zeros left out, have the same arrays bit for bit.
+inline void expect_equal_without_explicit_zeros(const CompiledOperator& a,
+                                                const CompiledOperator& b) {
+  const CompiledOperator x = without_explicit_zeros(a), y = without_explicit_zeros(b);
+  ASSERT_EQ(x.rows, y.rows);
+  ASSERT_EQ(x.offsets, y.offsets);
+  ASSERT_EQ(x.columns, y.columns);
+  for (std::size_t e = 0; e < y.blocks.size(); ++e) ASSERT_EQ(x.blocks[e], y.blocks[e]) << e;
+  for (std::size_t r = 0; r < y.constant.size(); ++r) ASSERT_EQ(x.constant[r], y.constant[r]) << r;
 }
 
 }  // namespace sphcut::test_support

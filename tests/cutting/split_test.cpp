@@ -20,7 +20,7 @@
 namespace sphcut {
 namespace {
 
-using test_support::without_explicit_zeros;
+using test_support::expect_equal_without_explicit_zeros;
 
 // The thesis chapter 5 cube (scenes/thesis_prestretch.json) without gravity: 9^3
 // particles at spacing 0.25, clamped x faces prescribing d(x) = 0.1 x.
@@ -172,14 +172,7 @@ TEST(Split, RecompiledRowsEqualAFullCompileToTheBit) {
     split_along(m, diagonal, m.reference_position);
     split_along(m, plane_x(0.9, -5, 6.2), m.reference_position);
     // The explicit zeros the splice keeps aside (compiled_operator.hpp), the same arrays.
-    const CompiledOperator full = without_explicit_zeros(compile_operator(m));
-    const CompiledOperator cut = without_explicit_zeros(m.op);
-    ASSERT_EQ(cut.rows, full.rows);
-    ASSERT_EQ(cut.offsets, full.offsets);
-    ASSERT_EQ(cut.columns, full.columns);
-    for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(cut.blocks[e], full.blocks[e]);
-    for (std::size_t r = 0; r < full.constant.size(); ++r)
-      ASSERT_EQ(cut.constant[r], full.constant[r]);
+    expect_equal_without_explicit_zeros(m.op, compile_operator(m));
   }
 }
 
@@ -443,14 +436,7 @@ void expect_same_model_on_one_and_two_threads(const ModelSpec& spec, Edit edit) 
   EXPECT_TRUE(one.op.constant == two.op.constant);
   EXPECT_EQ(one.op.stencil.shared, two.op.stencil.shared);
   EXPECT_EQ(one.op.stencil.class_of, two.op.stencil.class_of);
-  const CompiledOperator full = without_explicit_zeros(compile_operator(two));
-  const CompiledOperator cut = without_explicit_zeros(two.op);
-  ASSERT_EQ(cut.rows, full.rows);
-  ASSERT_EQ(cut.offsets, full.offsets);
-  ASSERT_EQ(cut.columns, full.columns);
-  for (std::size_t e = 0; e < full.blocks.size(); ++e) ASSERT_EQ(cut.blocks[e], full.blocks[e]);
-  for (std::size_t r = 0; r < full.constant.size(); ++r)
-    ASSERT_EQ(cut.constant[r], full.constant[r]);
+  expect_equal_without_explicit_zeros(two.op, compile_operator(two));
 }
 
 // 17^3 material (21^3 = 9261 particles with ghosts) puts every parallel loop above

@@ -18,7 +18,7 @@
 namespace sphcut {
 namespace {
 
-using test_support::without_explicit_zeros;
+using test_support::expect_equal_without_explicit_zeros;
 
 namespace fs = std::filesystem;
 
@@ -415,13 +415,7 @@ TEST(Checkpoint, ModelEditsRebuildTheCutModelToTheBit) {
       EXPECT_EQ(rebuilt.pairs.rule, cut.pairs.rule);
       EXPECT_EQ(rebuilt.rules.size(), cut.rules.size());
       // The cut's splice keeps explicit zeros (compiled_operator.hpp); the rest is the same.
-      const CompiledOperator a = without_explicit_zeros(rebuilt.op);
-      const CompiledOperator b = without_explicit_zeros(cut.op);
-      ASSERT_EQ(a.rows, b.rows);
-      ASSERT_EQ(a.offsets, b.offsets);
-      ASSERT_EQ(a.columns, b.columns);
-      for (std::size_t e = 0; e < b.blocks.size(); ++e) ASSERT_EQ(a.blocks[e], b.blocks[e]);
-      for (std::size_t r = 0; r < b.constant.size(); ++r) ASSERT_EQ(a.constant[r], b.constant[r]);
+      expect_equal_without_explicit_zeros(rebuilt.op, cut.op);
 
       // The same edits on the model of another material: the operator differs.
       ModelSpec other = spec;
