@@ -30,13 +30,14 @@ Mat9 elasticity_matrix(const LameParameters& l) {
   return c;
 }
 
-// Rows of the operator accumulated by lattice offset: the two-hop stencil of particle t
-// lies within `reach` lattice steps along each axis.
+// The arrays of an OffsetAccumulator, owned by its caller (which may keep them).
 struct AccumulatorStorage {
   std::vector<Mat3> blocks;
   std::vector<std::uint8_t> used;
 };
 
+// Rows of the operator accumulated by lattice offset: the two-hop stencil of particle t
+// lies within `reach` lattice steps along each axis.
 class OffsetAccumulator {
  public:
   OffsetAccumulator(const Lattice& lattice, Index reach, AccumulatorStorage& storage)
