@@ -80,9 +80,8 @@ void extrapolate_history(const AccelerationFunction& acceleration, const std::ve
 // inside the operator's kernel on each row's fresh a(t+dt) (apply_beeman). Every value is
 // computed by the same expression as in beeman + evaluate_acceleration, so d, u and a are
 // bit for bit theirs.
-void fused_linear_beeman(const Model& model, State& s, Real dt, const FloatRows* rows_f) {
-  const CompiledOperator& op = model.op;
-  const Real t = model.spec.material.relaxation_time;
+void fused_linear_beeman(const CompiledOperator& op, Real t, State& s, Real dt,
+                         const FloatRows* rows_f) {
   const Index n = op.row_count();
   const Real dt2 = dt * dt;
 #pragma omp parallel for schedule(static) if (n > parallel_threshold)
@@ -137,15 +136,48 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
     evaluate_nonlinear_acceleration(model, displacement, velocity, work, acceleration);
     return;
   }
-  const CompiledOperator& op = model.op;
-  const Real t = model.spec.material.relaxation_time;
+  evaluate_linear_acceleration(model.op, model.spec.material.relaxation_time, displacement,
+                               velocity, work, acceleration);
+}
+
+void evaluate_linear_acceleration(const CompiledOperator& op, Real relaxation_time,
+                                  const std::vector<Vec3>& displacement,
+                                  const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
+                                  std::vector<Vec3>& acceleration) {
   const Index rows = op.row_count();
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
     const Index i = op.rows[r];
-    work[i] = displacement[i] + t * velocity[i];
+    work[i] = displacement[i] + relaxation_time * velocity[i];
   }
   apply(op, work, acceleration);
+}
+
+void step_linear(const CompiledOperator& op, Real relaxation_time, State& state, Real dt,
+                 const IntegratorSettings& settings) {
+  if (is_implicit(settings.kind))
+    throw std::invalid_argument(
+        "step_linear: an implicit integrator needs the model (use step on the model)");
+  if (settings.kind == IntegratorKind::Beeman && state.acceleration_valid && state.history >= 1) {
+    if (settings.float_blocks && (!state.float_rows_valid || !state.float_rows.describes(op))) {
+      state.float_rows = make_float_rows(op);
+      state.float_rows_valid = true;
+    }
+    fused_linear_beeman(op, relaxation_time, state, dt,
+                        settings.float_blocks ? &state.float_rows : nullptr);
+    state.history = std::min(state.history + 1, 2);
+    state.time += dt;
+    ++state.step;
+    return;
+  }
+  // References, not captures by value: the step allocates nothing.
+  std::vector<Vec3>& work = state.work;
+  const AccelerationFunction acceleration = [&op, relaxation_time, &work](
+                                                const std::vector<Vec3>& d,
+                                                const std::vector<Vec3>& u, std::vector<Vec3>& a) {
+    evaluate_linear_acceleration(op, relaxation_time, d, u, work, a);
+  };
+  integrate_step(acceleration, op.rows, state, dt, settings);
 }
 
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
@@ -153,17 +185,8 @@ void step(const Model& model, State& state, Real dt, const IntegratorSettings& s
     implicit_step(model, state, dt, settings);
     return;
   }
-  if (model.spec.material.model == MaterialModel::Linear &&
-      settings.kind == IntegratorKind::Beeman && state.acceleration_valid && state.history >= 1) {
-    if (settings.float_blocks &&
-        (!state.float_rows_valid || !state.float_rows.describes(model.op))) {
-      state.float_rows = make_float_rows(model.op);
-      state.float_rows_valid = true;
-    }
-    fused_linear_beeman(model, state, dt, settings.float_blocks ? &state.float_rows : nullptr);
-    state.history = std::min(state.history + 1, 2);
-    state.time += dt;
-    ++state.step;
+  if (model.spec.material.model == MaterialModel::Linear) {
+    step_linear(model.op, model.spec.material.relaxation_time, state, dt, settings);
     return;
   }
   // A reference to the model, not a capture by value: the step allocates nothing.

@@ -63,6 +63,20 @@ void evaluate_acceleration(const Model& model, const std::vector<Vec3>& displace
                            const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
                            std::vector<Vec3>& acceleration);
 
+// a = K (d + T u) + c for the linear system `op` with relaxation time T (T = relaxation_time):
+// evaluate_acceleration's linear path, for any compiled operator.
+void evaluate_linear_acceleration(const CompiledOperator& op, Real relaxation_time,
+                                  const std::vector<Vec3>& displacement,
+                                  const std::vector<Vec3>& velocity, std::vector<Vec3>& work,
+                                  std::vector<Vec3>& acceleration);
+
+// One explicit step of the linear system a = K (d + T u) + c given by `op`: what step does
+// for a linear model (the fused Beeman step once the history is valid), on any compiled
+// operator, such as a reordered one (particle_order.hpp). Throws std::invalid_argument for
+// an implicit integrator.
+void step_linear(const CompiledOperator& op, Real relaxation_time, State& state, Real dt,
+                 const IntegratorSettings& settings);
+
 // Advances the model by one step. Allocates nothing, except that an implicit step sizes
 // its solver workspace on its first step and measures the operator's symmetry (one
 // index array) on the first step after a topology change.
