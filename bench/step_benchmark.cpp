@@ -4,7 +4,9 @@
 // with float blocks, and the unfused passes back to back.
 // Default ModelSpec (E = 0.7, nu = 0.3, T = 0.2, h = 0.75 dx, corrected operator, every
 // face stress-free), spacing 1, dt = 0.01, Beeman; and the same with the variational
-// operator (two-hop stencil). Results and method: docs/performance.md.
+// operator (two-hop stencil). BM_StepReordered: the same step on the system renumbered
+// in lattice or Morton order, every row streaming its own blocks. Results and method:
+// docs/performance.md.
 //
 // Counters:
 //   steps            steps per second (wall clock)
@@ -28,6 +30,7 @@
 
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/particle_order.hpp"
 #include "sphcut/core/shared_stencil.hpp"
 #include "sphcut/core/state.hpp"
 
@@ -151,6 +154,69 @@ BENCHMARK(BM_Step)
     ->Name("BM_StepLarge")
     ->ArgNames({"n", "threads", "operator", "fused"})
     ->ArgsProduct({{100}, {1, 2}, {0}, {0, 1, 2, 3}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// The linear system renumbered (particle_order.hpp), per (size, operator, order): 0 the
+// lattice order, 1 Morton order. Neither carries the shared stencil: every row streams its
+// own blocks, so the two differ in the order of memory accesses alone.
+const sphcut::ReorderedSystem& system_for(int n, sphcut::OperatorKind op, int order) {
+  static std::map<std::tuple<int, int, int>, std::unique_ptr<sphcut::ReorderedSystem>> cache;
+  std::unique_ptr<sphcut::ReorderedSystem>& slot = cache[{n, static_cast<int>(op), order}];
+  if (!slot) {
+    const sphcut::Model& model = model_for(n, op, false);
+    slot = std::make_unique<sphcut::ReorderedSystem>(
+        sphcut::reorder_system(model, order == 1 ? sphcut::morton_order(model.lattice)
+                                                 : sphcut::lattice_order(model.particle_count())));
+  }
+  return *slot;
+}
+
+// range(0): material particles per edge; range(1): OpenMP threads; range(2): operator
+// (0 corrected, 2 variational); range(3): order (0 lattice, 1 Morton); range(4): 1 float
+// blocks. The same start as BM_Step, moved into the order.
+void BM_StepReordered(benchmark::State& bench) {
+  const int n = static_cast<int>(bench.range(0));
+  omp_set_num_threads(static_cast<int>(bench.range(1)));
+  const auto kind = static_cast<sphcut::OperatorKind>(bench.range(2));
+  const sphcut::Model& model = model_for(n, kind, false);
+  const sphcut::ReorderedSystem& system = system_for(n, kind, static_cast<int>(bench.range(3)));
+  sphcut::State start = sphcut::make_state(model);
+  const sphcut::Vec3 centre = 0.5 * model.lattice.body.extent();
+  for (const sphcut::Index i : model.op.rows)
+    start.displacement[i] = 0.01 * (model.reference_position[i] - centre);
+  sphcut::State state = sphcut::to_new_order(start, system.order);
+  sphcut::IntegratorSettings settings;
+  settings.float_blocks = bench.range(4) == 1;
+  for (int k = 0; k < kWarmupSteps; ++k) sphcut::step(system, state, kDt, settings);
+  for (auto _ : bench) {
+    sphcut::step(system, state, kDt, settings);
+    benchmark::ClobberMemory();
+  }
+  if (!all_finite(state)) {
+    bench.SkipWithError("non-finite state");
+    return;
+  }
+  const double material = static_cast<double>(model.count(sphcut::ParticleKind::Material));
+  const double steps = static_cast<double>(bench.iterations());
+  bench.counters["steps"] = benchmark::Counter(steps, benchmark::Counter::kIsRate);
+  bench.counters["particle_steps"] =
+      benchmark::Counter(steps * material, benchmark::Counter::kIsRate);
+  bench.counters["blocks_per_row"] = benchmark::Counter(
+      static_cast<double>(system.op.columns.size()) / static_cast<double>(system.op.row_count()));
+}
+
+BENCHMARK(BM_StepReordered)
+    ->ArgNames({"n", "threads", "operator", "order", "float"})
+    ->ArgsProduct({{46}, {1, 2}, {0, 2}, {0, 1}, {0, 1}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// 100^3, corrected only (as BM_StepLarge).
+BENCHMARK(BM_StepReordered)
+    ->Name("BM_StepReorderedLarge")
+    ->ArgNames({"n", "threads", "operator", "order", "float"})
+    ->ArgsProduct({{100}, {1, 2}, {0}, {0, 1}, {0, 1}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
