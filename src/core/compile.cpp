@@ -174,9 +174,10 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   SharedStencil& stencil = op.stencil;
   const bool track = stencil.describes(op.row_count());
   if (!track) stencil.shared.clear();
-  // Classes: kept rows keep theirs; a patch row gets one only when point-symmetric (its
-  // pairs must not depend on history, shared_stencil.hpp), else none (an unpaired class
-  // never shows in a result).
+  // Classes: kept rows keep theirs; a point-symmetric patch row always gets one (its pairs
+  // must not depend on history, shared_stencil.hpp). In the in-place splice the other patch
+  // rows get one where their pattern repeats (classes_for_new_rows); the compacting paths
+  // leave them in none. An unpaired class never shows in a result.
   const bool classes = stencil.classes_describe(op.row_count());
   if (!classes) stencil.class_of.clear();
   if (const std::optional<std::vector<Index>> target = within_rows_plan(op, patch, kind)) {
@@ -184,6 +185,7 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
     // couplings it lost keep an explicit zero block. The cost is the patch's, not the
     // operator's (compacting moves every entry after the first changed row: at organ scale
     // that was most of a cut's time, docs/performance.md).
+    std::vector<Index> unclassed;  // patch rows left in no class
     for (Index p = 0; p < patch.row_count(); ++p) {
       const Index r = (*target)[p];
       Index from = patch.offsets[p];
@@ -201,8 +203,17 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       // it): a class carries it instead, with the same bits.
       const bool same_shape = patch_end - patch.offsets[p] == op.offsets[r + 1] - op.offsets[r];
       if (track) stencil.shared[r] = same_shape && row_matches(stencil, patch, p) ? 1 : 0;
-      if (classes)
+      if (classes) {
         stencil.class_of[r] = track && stencil.shared[r] ? 0 : class_for_new_row(stencil, patch, p);
+        if (stencil.class_of[r] == 0 && !(track && stencil.shared[r])) unclassed.push_back(p);
+      }
+    }
+    // The rest share classes where their patterns repeat (a planar cut's rows do), so that
+    // they read cached blocks instead of streaming their own and their explicit zeros.
+    if (classes) {
+      const std::vector<std::uint16_t> found = classes_for_new_rows(stencil, patch, unclassed);
+      for (std::size_t i = 0; i < unclassed.size(); ++i)
+        stencil.class_of[(*target)[unclassed[i]]] = found[i];
     }
     if (track)
       stencil.shared_rows =

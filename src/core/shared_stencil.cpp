@@ -173,6 +173,93 @@ std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& 
   return static_cast<std::uint16_t>(add_class(stencil, from, r, pairs) + 1);
 }
 
+namespace {
+
+// A cheap key of a row pattern (its length and its first few entries' offsets and block
+// bits), word by word: rows with different keys differ, rows with equal keys are compared
+// in full before they share a class.
+std::uint64_t pattern_key(Index length, const Index* offset, const Mat3* block) {
+  std::uint64_t h = 0x9e3779b97f4a7c15ull ^ static_cast<std::uint64_t>(length);
+  const auto mix = [&h](std::uint64_t word) {
+    h ^= word + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+  };
+  constexpr Index kKeyEntries = 8;
+  for (Index e = 0; e < std::min(length, kKeyEntries); ++e) {
+    mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(offset[e])));
+    std::uint64_t bits[9];
+    std::memcpy(bits, block[e].data(), sizeof bits);
+    for (const std::uint64_t word : bits) mix(word);
+  }
+  return h;
+}
+
+std::uint64_t row_key(const CompiledOperator& op, Index r, std::vector<Index>& offset) {
+  const Index begin = op.offsets[r], length = op.offsets[r + 1] - begin;
+  offset.resize(static_cast<std::size_t>(length));
+  for (Index e = 0; e < length; ++e) offset[e] = op.columns[begin + e] - op.rows[r];
+  return pattern_key(length, offset.data(), op.blocks.data() + begin);
+}
+
+bool same_row_pattern(const CompiledOperator& op, Index a, Index b) {
+  const Index length = op.offsets[a + 1] - op.offsets[a];
+  if (length != op.offsets[b + 1] - op.offsets[b]) return false;
+  for (Index e = 0; e < length; ++e)
+    if (op.columns[op.offsets[a] + e] - op.rows[a] != op.columns[op.offsets[b] + e] - op.rows[b])
+      return false;
+  return std::memcmp(op.blocks.data() + op.offsets[a], op.blocks.data() + op.offsets[b],
+                     static_cast<std::size_t>(length) * sizeof(Mat3)) == 0;
+}
+
+}  // namespace
+
+std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
+                                                const CompiledOperator& from,
+                                                const std::vector<Index>& candidates) {
+  std::vector<std::uint16_t> result(candidates.size(), 0);
+  if (candidates.empty()) return result;
+  // The existing classes by key.
+  std::unordered_multimap<std::uint64_t, Index> class_by_key;
+  for (Index c = 0; c < stencil.class_count(); ++c) {
+    const Index b = stencil.class_begin[c];
+    class_by_key.emplace(
+        pattern_key(stencil.class_begin[c + 1] - b, stencil.class_offset.data() + b,
+                    stencil.class_block.data() + b),
+        c);
+  }
+  // Rows matching no class, grouped by exact pattern in order of their first row.
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> groups_by_key;
+  std::vector<std::vector<std::size_t>> groups;  // indices into candidates
+  std::vector<Index> offset;
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    const Index r = candidates[i];
+    const std::uint64_t key = row_key(from, r, offset);
+    const auto [first, last] = class_by_key.equal_range(key);
+    for (auto it = first; it != last && result[i] == 0; ++it)
+      if (row_matches_class(stencil, it->second, from, r))
+        result[i] = static_cast<std::uint16_t>(it->second + 1);
+    if (result[i] != 0) continue;
+    std::vector<std::size_t>& same_key = groups_by_key[key];
+    bool placed = false;
+    for (const std::size_t g : same_key)
+      if (same_row_pattern(from, candidates[groups[g].front()], r)) {
+        groups[g].push_back(i);
+        placed = true;
+        break;
+      }
+    if (!placed) {
+      same_key.push_back(groups.size());
+      groups.push_back({i});
+    }
+  }
+  for (const std::vector<std::size_t>& group : groups) {
+    if (group.size() < static_cast<std::size_t>(kMinClassRows) || stencil.class_count() >= 65535)
+      continue;
+    const Index c = add_class(stencil, from, candidates[group.front()], std::nullopt);
+    for (const std::size_t i : group) result[i] = static_cast<std::uint16_t>(c + 1);
+  }
+  return result;
+}
+
 void clear_pairs(SharedStencil& stencil) {
   stencil.pairing = false;
   stencil.pair_offset.clear();

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <vector>
 
+#include "core/operator_test_support.hpp"
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
@@ -262,15 +263,40 @@ TEST(SharedStencil, ACutsRecompiledRowsLeaveTheClassAndTheRestStays) {
     }
 }
 
-// Every classed row is bitwise its class, and the counts hold.
+// Class c of the stencil as a one-row operator for row particle `row`.
+CompiledOperator class_as_row(const SharedStencil& st, Index c, Index row) {
+  CompiledOperator out;
+  out.rows = {row};
+  out.offsets = {0};
+  for (Index e = st.class_begin[c]; e < st.class_begin[c + 1]; ++e) {
+    out.columns.push_back(row + st.class_offset[e]);
+    out.blocks.push_back(st.class_block[e]);
+  }
+  out.offsets.push_back(static_cast<Index>(out.columns.size()));
+  out.constant = {Vec3::Zero()};
+  return out;
+}
+
+// Every classed row is bitwise its class once the explicit zeros of both are left out (a
+// cut's in-place splice keeps the slots of lost couplings as zeros, which add nothing), and
+// the counts hold.
 void expect_classes_consistent(const CompiledOperator& op) {
   const SharedStencil& st = op.stencil;
   ASSERT_TRUE(st.classes_describe(op.row_count()));
+  const CompiledOperator bare = test_support::without_explicit_zeros(op);
   Index classed = 0, entries = 0;
   for (Index r = 0; r < op.row_count(); ++r) {
     if (st.class_of[r] == 0) continue;
     EXPECT_FALSE(st.shared[r]) << r;
-    EXPECT_TRUE(row_matches_class(st, st.class_of[r] - 1, op, r)) << r;
+    const CompiledOperator bare_class =
+        test_support::without_explicit_zeros(class_as_row(st, st.class_of[r] - 1, op.rows[r]));
+    const Index begin = bare.offsets[r], length = bare.offsets[r + 1] - begin;
+    EXPECT_TRUE(length == bare_class.offsets[1] &&
+                std::equal(bare.columns.begin() + begin, bare.columns.begin() + begin + length,
+                           bare_class.columns.begin()) &&
+                std::memcmp(bare.blocks.data() + begin, bare_class.blocks.data(),
+                            static_cast<std::size_t>(length) * sizeof(Mat3)) == 0)
+        << r;
     ++classed;
     entries += op.offsets[r + 1] - op.offsets[r];
   }
@@ -368,6 +394,46 @@ TEST(SharedStencil, FacesAndEdgesFormClassesThatNeverShowInAResult) {
 // which pattern is the most common, so a fresh derivation on the cut model (a checkpoint
 // restore, a rebuild) picks another stencil than the one kept through the splice; the two
 // operators still give the same bits, in double and in float mode.
+// Rows streaming their own blocks: neither the stencil's nor a class's.
+Index streaming_rows(const CompiledOperator& op) {
+  const SharedStencil& st = op.stencil;
+  Index n = 0;
+  for (Index r = 0; r < op.row_count(); ++r) n += !st.shared[r] && st.class_of[r] == 0 ? 1 : 0;
+  return n;
+}
+
+// A planar cut's recompiled rows repeat a few patterns (rows at the same distance from the
+// cut and from the faces): the in-place splice gives those classes, so that after the cut
+// about as few rows stream their own blocks as a fresh derivation on the cut operator
+// leaves, while the results stay bit for bit those of the rows' own blocks.
+TEST(SharedStencil, ACutsRecompiledRowsShareClassesWhereTheirPatternsRepeat) {
+  for (OperatorKind kind : kOperators) {
+    Model m = build_model(cube(13, kind));
+    CutSurface plane = mid_plane();
+    plane.origin.x() = 6.0;  // between lattice columns 5 and 6 (positions 5.5 and 6.5)
+    const SplitResult cut = split_along(m, plane, m.reference_position);
+    ASSERT_GT(cut.edit.rows_recompiled, 100);
+    expect_classes_consistent(m.op);
+    expect_classes_never_show(m);
+    const CompiledOperator fresh = compile_operator(m);
+    std::printf(
+        "operator %d: %d rows recompiled, %d rows stream after the splice, %d after a "
+        "fresh derivation\n",
+        int(kind), cut.edit.rows_recompiled, streaming_rows(m.op), streaming_rows(fresh));
+    // The bound: the fresh derivation may also group a recompiled row with kept rows of
+    // its pattern that the splice does not look at; it cannot do much better on a cut
+    // whose rows all come from one surface.
+    EXPECT_LE(streaming_rows(m.op), streaming_rows(fresh) + cut.edit.rows_recompiled / 10)
+        << int(kind);
+    std::vector<Vec3> a(m.particle_count(), Vec3::Zero()), b = a;
+    apply_reference(m.op, test_field(m), b);
+    CompiledOperator unpaired = m.op;
+    clear_pairs(unpaired.stencil);
+    apply(unpaired, test_field(m), a);
+    EXPECT_TRUE(bitwise_equal(a, b)) << int(kind);
+  }
+}
+
 TEST(SharedStencil, ARowsResultDoesNotDependOnWhichStencilHistoryChose) {
   int stencil_changed = 0;
   for (OperatorKind kind : kOperators) {

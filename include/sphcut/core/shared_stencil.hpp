@@ -52,7 +52,8 @@ struct SharedStencil {
   // class_block_float holds them rounded to float (what a row's FloatRows copy would
   // hold), so that float mode too gives a classed row exactly its own result: which rows
   // are classed never shows in a result, so it may depend on history (splice_rows
-  // unclasses the rows it recompiles; a fresh derivation may class them again).
+  // classes the rows it recompiles by their own patterns; a fresh derivation may class them
+  // differently).
   // A point-symmetric class (with `pairing`) is applied by its pairs, as the stencil:
   // class_pair_offset/class_pair_block[class_pair_begin[c] .. class_pair_begin[c + 1]) and
   // the centre entry class_centre[c] (an index into class_offset, or -1). Its blocks stay
@@ -95,8 +96,18 @@ SharedStencil derive_shared_stencil(const CompiledOperator& op);
 
 // The class + 1 for row r of `from`, a row splice_rows brings in that is not the stencil's:
 // with `pairing` and a point-symmetric row, the class of its pattern (added when new), else
-// 0 (no class: splice_rows does not class the rest, a class never showing in a result).
+// 0 (an unpaired class never showing in a result, the rest are left to classes_for_new_rows).
 std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& from, Index r);
+
+// Classes for rows of `from` that a splice brings in without one (not the stencil's, not
+// point-symmetric): each row bitwise equal to an existing class joins it, and every other
+// pattern that at least kMinClassRows of `rows` share becomes a new class (unpaired, in
+// order of its first row). The class + 1 of each row of `rows`, 0 for none. A classed
+// unpaired row gives its own blocks' bits, so this changes no result, only which rows
+// stream their blocks: after a cut, the rows along it share a few patterns (docs/performance.md).
+std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
+                                                const CompiledOperator& from,
+                                                const std::vector<Index>& rows);
 
 // Whether row r's entries at o and -o exist for every o and agree within kPairTolerance
 // (as pair_stencil checks a stencil).
