@@ -9,7 +9,9 @@
 //   touched rows recompiled, on 1 and 2 threads. The model is copied fresh (untimed) for
 //   every iteration.
 // BM_StepCut: steps of the body cut through along its mid-plane (range(2) = 1) or uncut
-//   (0), so that the two rates compare on the same machine in the same run.
+//   (0), so that the two rates compare on the same machine in the same run; counter
+//   streaming_rows: the rows that stream their own blocks (in neither the stencil nor a
+//   class).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -19,6 +21,7 @@
 
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/shared_stencil.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/cutting/split.hpp"
 
@@ -106,6 +109,10 @@ void BM_StepCut(benchmark::State& bench) {
       benchmark::Counter(static_cast<double>(bench.iterations()), benchmark::Counter::kIsRate);
   bench.counters["hybrids"] = model->count(sphcut::ParticleKind::Hybrid);
   bench.counters["blocks_per_row"] = static_cast<double>(model->op.columns.size()) / rows;
+  // Rows neither the stencil's nor a class's: those that stream their own blocks.
+  const sphcut::SharedStencil& st = model->op.stencil;
+  bench.counters["streaming_rows"] =
+      static_cast<double>(model->op.row_count() - st.shared_rows - st.classed_rows);
 }
 
 BENCHMARK(BM_StepCut)
