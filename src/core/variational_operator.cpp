@@ -184,8 +184,9 @@ void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
     const Vec3 r = model.reference_position[b] - xc;
     const Vec3 k = ctx.volume * ctx.kernel.gradient(-r);
     moment += r * k.transpose();
-    kernel_sum += ctx.volume * ctx.kernel.value(r.norm());
-    ws.stencil.push_back({r, k, ctx.volume * ctx.kernel.value(r.norm()), e});
+    const Real weight = ctx.volume * ctx.kernel.value(r.norm());
+    kernel_sum += weight;
+    ws.stencil.push_back({r, k, weight, e});
   }
   const Mat3 correction = gradient_correction(moment);
   for (StencilPair& s : ws.stencil) {
