@@ -65,6 +65,16 @@ std::size_t state_bytes(const sphcut::State& s) {
   return bytes + s.float_rows.memory_bytes();
 }
 
+// A small uniform dilation about the centre: the free body oscillates, so every step
+// works on non-trivial values.
+sphcut::State dilated_state(const sphcut::Model& model) {
+  sphcut::State state = sphcut::make_state(model);
+  const sphcut::Vec3 centre = 0.5 * model.lattice.body.extent();
+  for (const sphcut::Index i : model.op.rows)
+    state.displacement[i] = 0.01 * (model.reference_position[i] - centre);
+  return state;
+}
+
 bool all_finite(const sphcut::State& s) {
   for (std::size_t i = 0; i < s.displacement.size(); ++i)
     if (!s.displacement[i].allFinite() || !s.velocity[i].allFinite()) return false;
@@ -82,12 +92,7 @@ void BM_Step(benchmark::State& bench) {
 
   const sphcut::Model& model =
       model_for(n, static_cast<sphcut::OperatorKind>(bench.range(2)), bench.range(3) != 3);
-  sphcut::State state = sphcut::make_state(model);
-  // A small uniform dilation about the centre: the free body oscillates, so every step
-  // works on non-trivial values.
-  const sphcut::Vec3 centre = 0.5 * model.lattice.body.extent();
-  for (const sphcut::Index i : model.op.rows)
-    state.displacement[i] = 0.01 * (model.reference_position[i] - centre);
+  sphcut::State state = dilated_state(model);
 
   // Warm-up: the start-up Euler-Cromer step, caches and (float_blocks) the float copy; the
   // timed steps are all Beeman.
@@ -181,11 +186,7 @@ void BM_StepReordered(benchmark::State& bench) {
   const auto kind = static_cast<sphcut::OperatorKind>(bench.range(2));
   const sphcut::Model& model = model_for(n, kind, false);
   const sphcut::ReorderedSystem& system = system_for(n, kind, static_cast<int>(bench.range(3)));
-  sphcut::State start = sphcut::make_state(model);
-  const sphcut::Vec3 centre = 0.5 * model.lattice.body.extent();
-  for (const sphcut::Index i : model.op.rows)
-    start.displacement[i] = 0.01 * (model.reference_position[i] - centre);
-  sphcut::State state = sphcut::to_new_order(start, system.order);
+  sphcut::State state = sphcut::to_new_order(dilated_state(model), system.order);
   sphcut::IntegratorSettings settings;
   settings.float_blocks = bench.range(4) == 1;
   for (int k = 0; k < kWarmupSteps; ++k) sphcut::step(system, state, kDt, settings);

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <vector>
 
+#include "core/operator_test_support.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/model_edit.hpp"
 #include "sphcut/cutting/split.hpp"
@@ -21,18 +22,7 @@
 namespace sphcut {
 namespace {
 
-ModelSpec cube(int n, OperatorKind op) {
-  ModelSpec spec;
-  spec.body.counts = {n, n, n};
-  spec.body.spacing = 1.0;
-  spec.operator_kind = op;
-  spec.gravity = Vec3(0, 0, -0.01);
-  spec.boundaries.stress_free_rule = StressFreeRule::Copy;  // cuttable strong-form operators
-  FaceCondition& c = spec.boundaries.faces[static_cast<int>(Face::MinusX)];
-  c.type = FaceType::Fixed;
-  c.displacement.gradient = Mat3::Zero();
-  return spec;
-}
+ModelSpec cube(int n, OperatorKind op) { return test_support::cuttable_cube(n, op); }
 
 std::vector<Vec3> test_field(const Model& m) {
   std::vector<Vec3> w(m.particle_count());

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "core/operator_test_support.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/model_edit.hpp"
 #include "sphcut/core/state.hpp"
@@ -108,18 +109,7 @@ TEST(Integrator, TopologyChangeFallsBackToEulerCromerForOneStep) {
 // inside the operator's kernel) against the unfused passes of integrate_step with
 // evaluate_acceleration. Bound 0: every value is computed by the same expression in the
 // same order, and the build contracts nothing into FMAs (no -march, no -ffast-math).
-ModelSpec fused_cube(int n, OperatorKind op) {
-  ModelSpec spec;
-  spec.body.counts = {n, n, n};
-  spec.body.spacing = 1.0;
-  spec.operator_kind = op;
-  spec.gravity = Vec3(0, 0, -0.01);
-  spec.boundaries.stress_free_rule = StressFreeRule::Copy;  // cuttable strong-form operators
-  FaceCondition& c = spec.boundaries.faces[static_cast<int>(Face::MinusX)];
-  c.type = FaceType::Fixed;
-  c.displacement.gradient = Mat3::Zero();
-  return spec;
-}
+ModelSpec fused_cube(int n, OperatorKind op) { return test_support::cuttable_cube(n, op); }
 
 void unfused_step(const Model& model, State& state, Real dt) {
   std::vector<Vec3>& work = state.work;

@@ -4,8 +4,26 @@
 
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/compiled_operator.hpp"
+#include "sphcut/core/model.hpp"
 
 namespace sphcut::test_support {
+
+// An n^3 cube (spacing 1, slight gravity) that every operator can cut: the thesis's copy
+// rule for the stress-free ghosts (the strong-form operators cannot be cut with the
+// traction-free rule), and the -x face clamped, so that rows differ by boundary kind as
+// well as by distance to a face.
+inline ModelSpec cuttable_cube(int n, OperatorKind op) {
+  ModelSpec spec;
+  spec.body.counts = {n, n, n};
+  spec.body.spacing = 1.0;
+  spec.operator_kind = op;
+  spec.gravity = Vec3(0, 0, -0.01);
+  spec.boundaries.stress_free_rule = StressFreeRule::Copy;
+  FaceCondition& c = spec.boundaries.faces[static_cast<int>(Face::MinusX)];
+  c.type = FaceType::Fixed;
+  c.displacement.gradient = Mat3::Zero();
+  return spec;
+}
 
 // op without its explicit zero blocks (compile.hpp): the entries a fresh compile of the
 // same model holds. The stencil is not carried over.

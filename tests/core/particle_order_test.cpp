@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/operator_test_support.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/model_edit.hpp"
 #include "sphcut/core/shared_stencil.hpp"
@@ -16,18 +17,7 @@
 namespace sphcut {
 namespace {
 
-ModelSpec cube(int n, OperatorKind op) {
-  ModelSpec spec;
-  spec.body.counts = {n, n, n};
-  spec.body.spacing = 1.0;
-  spec.operator_kind = op;
-  spec.gravity = Vec3(0, 0, -0.01);
-  spec.boundaries.stress_free_rule = StressFreeRule::Copy;  // cuttable strong-form operators
-  FaceCondition& c = spec.boundaries.faces[static_cast<int>(Face::MinusX)];
-  c.type = FaceType::Fixed;
-  c.displacement.gradient = Mat3::Zero();
-  return spec;
-}
+ModelSpec cube(int n, OperatorKind op) { return test_support::cuttable_cube(n, op); }
 
 bool bitwise_equal(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;

@@ -26,20 +26,7 @@
 namespace sphcut {
 namespace {
 
-ModelSpec cube(int n, OperatorKind op) {
-  ModelSpec spec;
-  spec.body.counts = {n, n, n};
-  spec.body.spacing = 1.0;
-  spec.operator_kind = op;
-  spec.gravity = Vec3(0, 0, -0.01);
-  // The thesis's copy rule: the strong-form operators can then be cut.
-  spec.boundaries.stress_free_rule = StressFreeRule::Copy;
-  // One clamped face, so that rows differ by boundary as well as by distance to a face.
-  FaceCondition& c = spec.boundaries.faces[static_cast<int>(Face::MinusX)];
-  c.type = FaceType::Fixed;
-  c.displacement.gradient = Mat3::Zero();
-  return spec;
-}
+ModelSpec cube(int n, OperatorKind op) { return test_support::cuttable_cube(n, op); }
 
 // A deterministic, non-affine field over every particle (ghost entries too: the operator
 // must not read them, and a non-zero value shows when it does).
