@@ -39,6 +39,11 @@ void require_permutation(const ParticleOrder& order, Index particles) {
 template <bool kToNew>
 std::vector<Vec3> permuted(const std::vector<Vec3>& values, const ParticleOrder& order) {
   const std::vector<Index>& target = kToNew ? order.new_of_old : order.old_of_new;
+  if (values.size() != target.size())
+    throw std::invalid_argument(std::string(kToNew ? "to_new_order" : "to_old_order") +
+                                ": values has " + std::to_string(values.size()) +
+                                " entries for an order of " + std::to_string(target.size()) +
+                                " particles");
   std::vector<Vec3> out(values.size(), Vec3::Zero());
   for (std::size_t p = 0; p < values.size(); ++p) out[target[p]] = values[p];
   return out;

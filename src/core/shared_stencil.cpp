@@ -251,8 +251,13 @@ std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
       groups.push_back({i});
     }
   }
+  // Classes are never removed (a later cut may leave one without rows), so splices add
+  // unpaired ones only up to twice what a derivation keeps: at most a few hundred MB of
+  // class blocks at organ scale, whatever the number of cuts.
+  constexpr Index kMaxClassesWithSplices = 2 * kMaxClasses;
   for (const std::vector<std::size_t>& group : groups) {
-    if (group.size() < static_cast<std::size_t>(kMinClassRows) || stencil.class_count() >= 65535)
+    if (group.size() < static_cast<std::size_t>(kMinClassRows) ||
+        stencil.class_count() >= kMaxClassesWithSplices)
       continue;
     const Index c = add_class(stencil, from, candidates[group.front()], std::nullopt);
     for (const std::size_t i : group) result[i] = static_cast<std::uint16_t>(c + 1);

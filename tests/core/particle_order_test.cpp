@@ -160,6 +160,12 @@ TEST(ParticleOrder, RejectsANonlinearModelAndAnOrderThatIsNotAPermutation) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("material.model"), std::string::npos) << e.what();
   }
+  try {
+    to_new_order(std::vector<Vec3>(3, Vec3::Zero()), lattice_order(linear.particle_count()));
+    FAIL() << "accepted values of the wrong size";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("values has 3 entries"), std::string::npos) << e.what();
+  }
   IntegratorSettings implicit;
   implicit.kind = IntegratorKind::BackwardEuler;
   const ReorderedSystem system = reorder_system(linear, morton_order(linear.lattice));

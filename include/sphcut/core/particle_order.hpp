@@ -46,7 +46,8 @@ struct ReorderedSystem {
 // compiled operator) or an order that is not a permutation of the model's particles.
 ReorderedSystem reorder_system(const Model& model, ParticleOrder order);
 
-// values[old] moved to index new (to_new_order) and back (to_old_order).
+// values[old] moved to index new (to_new_order) and back (to_old_order). Throws
+// std::invalid_argument when values does not have one entry per particle of the order.
 std::vector<Vec3> to_new_order(const std::vector<Vec3>& values, const ParticleOrder& order);
 std::vector<Vec3> to_old_order(const std::vector<Vec3>& values, const ParticleOrder& order);
 

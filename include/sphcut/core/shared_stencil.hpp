@@ -102,9 +102,10 @@ std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& 
 // Classes for rows of `from` that a splice brings in without one (not the stencil's, not
 // point-symmetric): each row bitwise equal to an existing class joins it, and every other
 // pattern that at least kMinClassRows of `rows` share becomes a new class (unpaired, in
-// order of its first row). The class + 1 of each row of `rows`, 0 for none. A classed
-// unpaired row gives its own blocks' bits, so this changes no result, only which rows
-// stream their blocks: after a cut, the rows along it share a few patterns (docs/performance.md).
+// order of its first row; none once the stencil has 2 kMaxClasses classes). The class + 1 of each
+// row of `rows`, 0 for none. A classed unpaired row gives its own blocks' bits, so this changes no
+// result, only which rows stream their blocks: after a cut, the rows along it share a few patterns
+// (docs/performance.md).
 std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
                                                 const CompiledOperator& from,
                                                 const std::vector<Index>& rows);
