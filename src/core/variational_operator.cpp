@@ -54,9 +54,22 @@ class OffsetAccumulator {
     return static_cast<std::size_t>(std::count(used_.begin(), used_.end(), 1));
   }
   void add(Index row_slot, const Int3& from, const Int3& to, const Mat3& block) {
-    const std::size_t k = slot(row_slot, from, to);
-    blocks_[k] += block;
-    used_[k] = 1;
+    add_at(static_cast<std::size_t>(row_slot) * width_ * width_ * width_ + local_slot(from, to),
+           block);
+  }
+  // add() with the slot of (from, to) in a row given as local_slot(from, to).
+  void add_local(Index row_slot, std::size_t local, const Mat3& block) {
+    add_at(static_cast<std::size_t>(row_slot) * width_ * width_ * width_ + local, block);
+  }
+  std::size_t local_slot(const Int3& from, const Int3& to) const {
+    Index local = 0;
+    for (int a = 2; a >= 0; --a) {
+      const Index d = to[a] - from[a];
+      if (d < -reach_ || d > reach_)
+        throw std::logic_error("variational operator: offset out of reach");
+      local = local * width_ + (d + reach_);
+    }
+    return static_cast<std::size_t>(local);
   }
   // Entries of one row, in increasing column order (lattice order is column order).
   template <class F>
@@ -65,21 +78,16 @@ class OffsetAccumulator {
       for (Index dy = -reach_; dy <= reach_; ++dy)
         for (Index dx = -reach_; dx <= reach_; ++dx) {
           const Int3 to{from[0] + dx, from[1] + dy, from[2] + dz};
-          const std::size_t k = slot(row_slot, from, to);
+          const std::size_t k =
+              static_cast<std::size_t>(row_slot) * width_ * width_ * width_ + local_slot(from, to);
           if (used_[k]) f(lattice_.index_of(to), blocks_[k]);
         }
   }
 
  private:
-  std::size_t slot(Index row_slot, const Int3& from, const Int3& to) const {
-    Index local = 0;
-    for (int a = 2; a >= 0; --a) {
-      const Index d = to[a] - from[a];
-      if (d < -reach_ || d > reach_)
-        throw std::logic_error("variational operator: offset out of reach");
-      local = local * width_ + (d + reach_);
-    }
-    return static_cast<std::size_t>(row_slot) * width_ * width_ * width_ + local;
+  void add_at(std::size_t k, const Mat3& block) {
+    blocks_[k] += block;
+    used_[k] = 1;
   }
   const Lattice& lattice_;
   Index reach_, width_;
@@ -128,7 +136,8 @@ struct Involved {
   Vec3 y;      // sum_b gamma D_b,particle r_b: Y = I (x) y^T
 };
 struct StencilPair {
-  Vec3 r;      // xi_b - xi_c
+  Vec3 r;      // xi_b - xi_c, the lattice offset times the spacing (translation-invariant)
+  Int3 coord;  // lattice coordinates of b
   Vec3 g;      // gradient weight
   Real gamma;  // hourglass stiffness
   Index pair;  // in model.pairs
@@ -144,10 +153,10 @@ struct CellWorkspace {
   std::vector<std::vector<Real>> z;
   std::vector<Vec3> z_constant;
 
-  std::size_t local_index(const Lattice& lattice, Index particle) {
+  std::size_t local_index(Index particle, const Int3& coord) {
     for (std::size_t i = 0; i < involved.size(); ++i)
       if (involved[i].particle == particle) return i;
-    involved.push_back({particle, lattice.coord_of(particle), Vec3::Zero(), Vec3::Zero()});
+    involved.push_back({particle, coord, Vec3::Zero(), Vec3::Zero()});
     return involved.size() - 1;
   }
 };
@@ -164,7 +173,8 @@ template <class Sink>
 void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
   const Model& model = ctx.model;
   const Lattice& lattice = model.lattice;
-  const Vec3& xc = model.reference_position[c];
+  const Int3 cell_coord = lattice.coord_of(c);
+  const Real spacing = lattice.body.spacing;
   // Stencil: neighbours with state and ghosts beyond fixed faces (through their odd
   // images); stress-free ghosts and pairs severed by a cut are left out, the free face
   // being the energy's natural boundary.
@@ -181,12 +191,17 @@ void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
       const std::optional<OddImage> image = odd_image(model, b);
       if (!image || severed_from(model, c, image->particle)) continue;
     }
-    const Vec3 r = model.reference_position[b] - xc;
+    // From the lattice offset rather than the reference positions, so that cells with the
+    // same offsets are the same to the bit (CellTemplate).
+    const Int3 coord = lattice.coord_of(b);
+    const Vec3 r = spacing * Vec3(static_cast<Real>(coord[0] - cell_coord[0]),
+                                  static_cast<Real>(coord[1] - cell_coord[1]),
+                                  static_cast<Real>(coord[2] - cell_coord[2]));
     const Vec3 k = ctx.volume * ctx.kernel.gradient(-r);
     moment += r * k.transpose();
     const Real weight = ctx.volume * ctx.kernel.value(r.norm());
     kernel_sum += weight;
-    ws.stencil.push_back({r, k, weight, e});
+    ws.stencil.push_back({r, coord, k, weight, e});
   }
   const Mat3 correction = gradient_correction(moment);
   for (StencilPair& s : ws.stencil) {
@@ -205,13 +220,14 @@ void add_cell(const CellContext& ctx, Index c, CellWorkspace& ws, Sink& sink) {
   for (std::size_t si = 0; si < stencil_size; ++si) {
     const StencilPair& s = ws.stencil[si];
     ws.d[si].clear();
-    ws.d[si].push_back({ws.local_index(lattice, c), -1.0});
+    ws.d[si].push_back({ws.local_index(c, cell_coord), -1.0});
     const Index b = model.pairs.neighbor[s.pair];
     if (has_state(model.kind[b])) {
-      ws.d[si].push_back({ws.local_index(lattice, b), 1.0});
+      ws.d[si].push_back({ws.local_index(b, s.coord), 1.0});
     } else {
       const OddImage image = *odd_image(model, b);
-      ws.d[si].push_back({ws.local_index(lattice, image.particle), image.sign});
+      ws.d[si].push_back(
+          {ws.local_index(image.particle, lattice.coord_of(image.particle)), image.sign});
       ws.pair_constant[si] = image.constant;
     }
     for (const auto& [u, sign] : ws.d[si]) ws.involved[u].p += sign * s.g;
@@ -277,12 +293,77 @@ struct RowSink {
   void constant(Index row, const Vec3& c) { constants[slot_of[row]] += c; }
 };
 
+// What a cell of the uniform interior adds to the rows it involves, as add_cell's sink
+// receives it. A cell is of the uniform interior when none of its pairs is severed and every
+// neighbour has state; add_cell then reads nothing but the lattice offsets of its stencil
+// (r is the offset times the spacing), so every such cell with the same offsets adds the
+// same bits. One is evaluated and the others replay it: a cut's recompile evaluated some
+// 2,500 cells for 900 rows, two thirds of them interior (docs/performance.md).
+struct CellTemplate {
+  std::vector<Index> pair_delta;      // neighbour - cell, in pair order
+  std::vector<Index> involved_delta;  // involved particle - cell, in add_cell's order
+  std::vector<std::size_t> local;     // m x m, row-major: OffsetAccumulator::local_slot(t, u)
+  std::vector<Mat3> blocks;           // m x m, row-major
+  std::vector<Vec3> constants;        // m
+
+  bool matches(const Model& model, Index c) const {
+    const Index begin = model.pairs.offsets[c];
+    if (model.pairs.offsets[c + 1] - begin != static_cast<Index>(pair_delta.size())) return false;
+    for (std::size_t k = 0; k < pair_delta.size(); ++k)
+      if (model.pairs.neighbor[begin + static_cast<Index>(k)] - c != pair_delta[k]) return false;
+    return true;
+  }
+};
+
+bool in_uniform_interior(const Model& model, Index c) {
+  for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e)
+    if (model.pairs.severed[e] || !has_state(model.kind[model.pairs.neighbor[e]])) return false;
+  return true;
+}
+
+// Records every row's blocks and constant of one cell.
+struct RecordingSink {
+  CellTemplate& record;
+  bool wants(Index) const { return true; }
+  void block(const Involved&, const Involved&, const Mat3& k) { record.blocks.push_back(k); }
+  void constant(Index, const Vec3& c) { record.constants.push_back(c); }
+};
+
+// Evaluates interior cell c into a template (and nothing else).
+CellTemplate record_cell(const CellContext& ctx, Index c, CellWorkspace& ws,
+                         const OffsetAccumulator& acc) {
+  const Model& model = ctx.model;
+  CellTemplate t;
+  for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e)
+    t.pair_delta.push_back(model.pairs.neighbor[e] - c);
+  RecordingSink sink{t};
+  add_cell(ctx, c, ws, sink);
+  for (const Involved& row : ws.involved) {
+    t.involved_delta.push_back(row.particle - c);
+    for (const Involved& column : ws.involved)
+      t.local.push_back(acc.local_slot(row.coord, column.coord));
+  }
+  return t;
+}
+
+// Exactly what add_cell(ctx, c, ws, sink) does for a cell t matches.
+void replay_cell(const CellTemplate& t, Index c, const std::vector<Index>& slot_of,
+                 OffsetAccumulator& acc, std::vector<Vec3>& constants) {
+  const std::size_t m = t.involved_delta.size();
+  for (std::size_t i = 0; i < m; ++i) {
+    const Index row = slot_of[c + t.involved_delta[i]];
+    if (row < 0) continue;
+    for (std::size_t j = i * m; j < (i + 1) * m; ++j) acc.add_local(row, t.local[j], t.blocks[j]);
+    constants[row] += t.constants[i];
+  }
+}
+
 // The rows `rows` (increasing particle indices with state), from the cells `cells`
 // (increasing), which must include every cell that involves one of the rows. Summing the
 // cells in increasing order makes a row the same to the last bit however many rows are
 // compiled with it.
 CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
-                              const std::vector<Index>& cells) {
+                              const std::vector<Index>& cells, InteriorCells interior) {
   const Model& model = ctx.model;
   const Lattice& lat = model.lattice;
   // Scratch each thread keeps between recompiles: a cut recompiles a few hundred rows every
@@ -298,7 +379,17 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
   std::vector<Vec3> constant(rows.size(), Vec3::Zero());
   RowSink sink{slot_of, acc, constant};
   CellWorkspace ws;
-  for (const Index c : cells) add_cell(ctx, c, ws, sink);
+  std::optional<CellTemplate> uniform;
+  for (const Index c : cells) {
+    if (interior == InteriorCells::Replayed && in_uniform_interior(model, c)) {
+      if (!uniform) uniform = record_cell(ctx, c, ws, acc);
+      if (uniform->matches(model, c)) {
+        replay_cell(*uniform, c, slot_of, acc, constant);
+        continue;
+      }
+    }
+    add_cell(ctx, c, ws, sink);
+  }
 
   CompiledOperator op;
   op.offsets.reserve(rows.size() + 1);
@@ -323,14 +414,15 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
 
 }  // namespace
 
-CompiledOperator compile_variational_operator(const Model& model) {
+CompiledOperator compile_variational_operator(const Model& model, InteriorCells interior) {
   std::vector<Index> rows;
   for (Index p = 0; p < model.particle_count(); ++p)
     if (has_state(model.kind[p])) rows.push_back(p);
-  return compile_rows(CellContext(model), rows, rows);
+  return compile_rows(CellContext(model), rows, rows, interior);
 }
 
-CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows) {
+CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows,
+                                          InteriorCells interior) {
   const CellContext ctx(model);
   const Lattice& lat = model.lattice;
   // Every cell involving particle t lies within one hop of it (lattice steps along each
@@ -354,7 +446,7 @@ CompiledOperator compile_variational_rows(const Model& model, const std::vector<
   std::vector<Index> cells;
   for (Index p = 0; p < model.particle_count(); ++p)
     if (is_cell[p]) cells.push_back(p);
-  return compile_rows(ctx, rows, cells);
+  return compile_rows(ctx, rows, cells, interior);
 }
 
 }  // namespace sphcut

@@ -27,11 +27,20 @@ struct Model;
 // Hourglass stiffness alpha, relative to mu.
 constexpr double variational_hourglass_stiffness = 1.0;
 
-CompiledOperator compile_variational_operator(const Model& model);
+// How the energy cells of the uniform interior (no pair severed, every neighbour with
+// state) are summed: Replayed evaluates one and adds its bits for every other with the same
+// stencil offsets, Evaluated evaluates each. The two give the same operator to the bit
+// (a cell reads only its stencil's lattice offsets); Evaluated is the reference the tests
+// hold Replayed to.
+enum class InteriorCells { Replayed, Evaluated };
+
+CompiledOperator compile_variational_operator(const Model& model,
+                                              InteriorCells interior = InteriorCells::Replayed);
 
 // Only the rows of `rows` (particles with state, increasing): after an edit of the model
 // (a cut) these rows are identical to the bit with those of a full compile.
-CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows);
+CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows,
+                                          InteriorCells interior = InteriorCells::Replayed);
 
 // Lattice steps along each axis within which a particle's energy cell reaches (one hop).
 Index variational_reach(const Model& model);
