@@ -113,6 +113,14 @@ CompiledOperator compile_operator_rows(const Model& model, const std::vector<Ind
   return compile_strong_rows(model, rows);
 }
 
+void compile_operator_rows(const Model& model, const std::vector<Index>& rows,
+                           CompiledOperator& out) {
+  if (model.spec.operator_kind == OperatorKind::Variational)
+    compile_variational_rows(model, rows, out);
+  else
+    out = compile_strong_rows(model, rows);
+}
+
 namespace {
 
 // The patch row of each op row (-1: kept), or nothing when splicing in place is not

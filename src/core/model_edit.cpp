@@ -48,44 +48,61 @@ std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centr
   return rows;
 }
 
+// Appends `part`'s rows to `out`.
+void append_rows(CompiledOperator& out, const CompiledOperator& part) {
+  const Index shift = static_cast<Index>(out.columns.size());
+  out.rows.insert(out.rows.end(), part.rows.begin(), part.rows.end());
+  if (out.offsets.empty()) out.offsets.push_back(0);
+  for (std::size_t r = 1; r < part.offsets.size(); ++r)
+    out.offsets.push_back(part.offsets[r] + shift);
+  out.columns.insert(out.columns.end(), part.columns.begin(), part.columns.end());
+  out.blocks.insert(out.blocks.end(), part.blocks.begin(), part.blocks.end());
+  out.constant.insert(out.constant.end(), part.constant.begin(), part.constant.end());
+}
+
 // compile_operator_rows(model, rows), compiled in contiguous chunks of `rows` on the
 // OpenMP threads and concatenated. A compiled row is the same to the last bit however
 // many rows are compiled with it (its cells are summed in increasing order whatever the
 // chunk: variational_operator.cpp's compile_rows; a strong-form row reads only its own
 // pairs), so the patch is bitwise the serial one for any number of threads. The cost:
 // the cells next to a chunk boundary are evaluated by both chunks.
-CompiledOperator compile_rows_in_chunks(const Model& model, const std::vector<Index>& rows) {
+// The patch and the chunks are kept by the calling thread from cut to cut and their
+// capacity reused (a cut's patch is megabytes, and fresh pages cost a fifth of a cut's
+// update, docs/performance.md), up to kept_patch_bytes.
+const CompiledOperator& compile_rows_in_chunks(const Model& model, const std::vector<Index>& rows) {
+  constexpr std::size_t kept_patch_bytes = std::size_t{64} << 20;
+  thread_local CompiledOperator patch;
+  thread_local std::vector<CompiledOperator> kept_parts;
+  std::vector<CompiledOperator>& parts = kept_parts;  // this thread's, in the workers too
+  if (patch.blocks.capacity() * sizeof(Mat3) > kept_patch_bytes) patch = {};
+  for (CompiledOperator& part : parts)
+    if (part.blocks.capacity() * sizeof(Mat3) > kept_patch_bytes) part = {};
   // Below this many rows a cut's recompile takes well under a millisecond, less than
   // waking a second thread.
   constexpr std::size_t min_rows_per_chunk = 32;
   const auto chunks = static_cast<std::size_t>(
       std::clamp<std::size_t>(rows.size() / min_rows_per_chunk, 1,
                               static_cast<std::size_t>(std::max(1, omp_get_max_threads()))));
-  if (chunks == 1) return compile_operator_rows(model, rows);
+  if (chunks == 1) {
+    compile_operator_rows(model, rows, patch);
+    return patch;
+  }
   const int threads = static_cast<int>(chunks);
-  std::vector<CompiledOperator> parts(chunks);
+  if (parts.size() < chunks) parts.resize(chunks);
   const auto bound = [&](std::size_t k) {
     return rows.begin() + static_cast<std::ptrdiff_t>(k * rows.size() / chunks);
   };
 #pragma omp parallel for schedule(static, 1) num_threads(threads)
   for (std::size_t k = 0; k < chunks; ++k)
-    parts[k] = compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)));
-  CompiledOperator out = std::move(parts[0]);
-  std::size_t entries = 0;
-  for (const CompiledOperator& part : parts) entries += part.columns.size();
-  out.columns.reserve(entries);
-  out.blocks.reserve(entries);
-  for (std::size_t k = 1; k < chunks; ++k) {
-    const CompiledOperator& part = parts[k];
-    const Index shift = static_cast<Index>(out.columns.size());
-    out.rows.insert(out.rows.end(), part.rows.begin(), part.rows.end());
-    for (std::size_t r = 1; r < part.offsets.size(); ++r)
-      out.offsets.push_back(part.offsets[r] + shift);
-    out.columns.insert(out.columns.end(), part.columns.begin(), part.columns.end());
-    out.blocks.insert(out.blocks.end(), part.blocks.begin(), part.blocks.end());
-    out.constant.insert(out.constant.end(), part.constant.begin(), part.constant.end());
-  }
-  return out;
+    compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)), parts[k]);
+  patch.rows.clear();
+  patch.offsets.clear();
+  patch.columns.clear();
+  patch.blocks.clear();
+  patch.constant.clear();
+  patch.stencil = {};
+  for (std::size_t k = 0; k < chunks; ++k) append_rows(patch, parts[k]);
+  return patch;
 }
 
 void recompile(Model& model, const std::vector<Index>& rows, EditResult& result) {

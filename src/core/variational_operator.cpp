@@ -362,8 +362,11 @@ void replay_cell(const CellTemplate& t, Index c, const std::vector<Index>& slot_
 // (increasing), which must include every cell that involves one of the rows. Summing the
 // cells in increasing order makes a row the same to the last bit however many rows are
 // compiled with it.
-CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
-                              const std::vector<Index>& cells, InteriorCells interior) {
+// Into `op`, whose arrays' capacity is reused: a cut's recompile fills fresh pages of
+// megabytes otherwise, and the first touch of a page cost as much as the arithmetic on
+// the virtual machines we measure on (docs/performance.md).
+void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
+                  const std::vector<Index>& cells, InteriorCells interior, CompiledOperator& op) {
   const Model& model = ctx.model;
   const Lattice& lat = model.lattice;
   // Scratch each thread keeps between recompiles: a cut recompiles a few hundred rows every
@@ -391,7 +394,12 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
     add_cell(ctx, c, ws, sink);
   }
 
-  CompiledOperator op;
+  op.rows.clear();
+  op.offsets.clear();
+  op.columns.clear();
+  op.blocks.clear();
+  op.constant.clear();
+  op.stencil = {};
   op.offsets.reserve(rows.size() + 1);
   op.rows.reserve(rows.size());
   op.constant.reserve(rows.size());
@@ -409,7 +417,6 @@ CompiledOperator compile_rows(const CellContext& ctx, const std::vector<Index>& 
     op.constant.push_back(constant[slot_of[p]] + model.spec.gravity);
   }
   if (storage.blocks.capacity() * sizeof(Mat3) > kept_scratch_bytes) storage = {};
-  return op;
 }
 
 }  // namespace
@@ -418,11 +425,20 @@ CompiledOperator compile_variational_operator(const Model& model, InteriorCells 
   std::vector<Index> rows;
   for (Index p = 0; p < model.particle_count(); ++p)
     if (has_state(model.kind[p])) rows.push_back(p);
-  return compile_rows(CellContext(model), rows, rows, interior);
+  CompiledOperator op;
+  compile_rows(CellContext(model), rows, rows, interior, op);
+  return op;
 }
 
 CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows,
                                           InteriorCells interior) {
+  CompiledOperator op;
+  compile_variational_rows(model, rows, op, interior);
+  return op;
+}
+
+void compile_variational_rows(const Model& model, const std::vector<Index>& rows,
+                              CompiledOperator& out, InteriorCells interior) {
   const CellContext ctx(model);
   const Lattice& lat = model.lattice;
   // Every cell involving particle t lies within one hop of it (lattice steps along each
@@ -446,7 +462,7 @@ CompiledOperator compile_variational_rows(const Model& model, const std::vector<
   std::vector<Index> cells;
   for (Index p = 0; p < model.particle_count(); ++p)
     if (is_cell[p]) cells.push_back(p);
-  return compile_rows(ctx, rows, cells, interior);
+  compile_rows(ctx, rows, cells, interior, out);
 }
 
 }  // namespace sphcut

@@ -70,6 +70,34 @@ std::vector<Index> references_of(const Model& model, Index pair) {
   return refs;
 }
 
+// The particles whose lattice position lies in the axis-aligned box around the surface's
+// corners grown by `margin`, in increasing order (z, y, x loops are index order). Every
+// reference position within `margin` of the surface is among them.
+std::vector<Index> lattice_box_around(const Lattice& lat, const CutSurface& surface, Real margin) {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<Real>::infinity()), hi = -lo;
+  for (const Vec3& x : corners(surface)) {
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  const Int3 dims = lat.dims();
+  Int3 first, last;
+  for (int a = 0; a < 3; ++a) {
+    // position_of(c) = origin + dx (c + 1/2); one step more each way absorbs round-off.
+    const auto coord = [&](Real x) { return (x - lat.body.origin[a]) / lat.body.spacing - 0.5; };
+    const Real from = std::floor(coord(lo[a] - margin)) - 1,
+               to = std::ceil(coord(hi[a] + margin)) + 1;
+    const Real lowest = static_cast<Real>(-lat.layers);
+    const Real highest = static_cast<Real>(dims[a] - lat.layers - 1);
+    first[a] = static_cast<Index>(std::clamp(from, lowest, highest + 1));
+    last[a] = static_cast<Index>(std::clamp(to, lowest - 1, highest));
+  }
+  std::vector<Index> box;
+  for (Index z = first[2]; z <= last[2]; ++z)
+    for (Index y = first[1]; y <= last[1]; ++y)
+      for (Index x = first[0]; x <= last[0]; ++x) box.push_back(lat.index_of({x, y, z}));
+  return box;
+}
+
 }  // namespace
 
 SplitResult split_along(Model& model, const CutSurface& surface,
@@ -96,11 +124,28 @@ SplitResult split_along(Model& model, const CutSurface& surface,
   // stress-free ghost across the cut must not pass the other side's motion on.
   // Each particle's side depends on its position alone: a parallel pass, and the counts
   // are integer sums. The later steps visit only the particles found here.
+  // On the reference positions (the lattice's) only the lattice box around the surface can
+  // hold such particles, so a cut's cost follows the surface, not the body; the current
+  // positions may have moved anywhere, so every particle is tested.
+  std::vector<Index> candidates;
+  const bool on_lattice = positions.data() == model.reference_position.data() &&
+                          surface.origin.allFinite() && surface.edge.allFinite() &&
+                          surface.sweep.allFinite() && std::isfinite(surface.edge_length) &&
+                          std::isfinite(surface.sweep_length);
+  if (on_lattice) candidates = lattice_box_around(lat, surface, support);
+  const auto candidate_count =
+      static_cast<std::int64_t>(on_lattice ? candidates.size() : static_cast<std::size_t>(n));
+  const auto candidate = [&](std::int64_t i) {
+    return on_lattice ? candidates[static_cast<std::size_t>(i)] : static_cast<Index>(i);
+  };
+  const Vec3 surface_normal = normal(surface);
   std::vector<Side> side(n, Side::Away);
   Index count_a = 0, count_b = 0;
-#pragma omp parallel for if (n >= parallel_threshold) schedule(static) reduction(+ : count_a, count_b)
-  for (Index p = 0; p < n; ++p) {
-    const Real distance = signed_distance(surface, positions[p]);
+#pragma omp parallel for if (candidate_count >= parallel_threshold) schedule(static) \
+    reduction(+ : count_a, count_b)
+  for (std::int64_t i = 0; i < candidate_count; ++i) {
+    const Index p = candidate(i);
+    const Real distance = (positions[p] - surface.origin).dot(surface_normal);  // signed_distance
     if (std::abs(distance) >= support || !projects_inside(surface, positions[p], 1e-9 * dx))
       continue;
     side[p] = distance < 0 ? Side::A : Side::B;
@@ -111,8 +156,10 @@ SplitResult split_along(Model& model, const CutSurface& surface,
   result.near_particles = count_a + count_b;
   std::vector<Index> near;  // the particles with state among them, in increasing order
   near.reserve(static_cast<std::size_t>(result.near_particles));
-  for (Index p = 0; p < n; ++p)
+  for (std::int64_t i = 0; i < candidate_count; ++i) {
+    const Index p = candidate(i);
     if (side[p] != Side::Away && has_state(model.kind[p])) near.push_back(p);
+  }
 
   // Step 3: A_min and B_min, the particles with state of each side that face the other
   // across one lattice step: the layers between which the cut runs.

@@ -387,6 +387,37 @@ TEST(Split, SamePathGivesBitIdenticalResults) {
   EXPECT_EQ(a.velocity, b.velocity);
 }
 
+// On the reference positions split_along tests only the lattice box around the surface
+// (its cost follows the cut, not the body); any other array of positions, here an equal
+// copy, is tested whole. Both must find the same particles and make the same model, for a
+// plane, an oblique surface ending inside the body and one reaching past the ghosts.
+TEST(Split, TheLatticeBoxAroundTheSurfaceFindsWhatTheWholeBodyScanFinds) {
+  const CutSurface oblique = [] {
+    CutSurface s;
+    s.origin = Vec3(0.6, -1, -1);
+    s.edge = Vec3(0, 0.28, 0.96);
+    s.sweep = Vec3(1, 1, 0).normalized();
+    s.edge_length = 2.3;  // ends inside the body
+    s.sweep_length = 2.9;
+    return s;
+  }();
+  for (const CutSurface& surface : {plane_x(1.0), diagonal_cut(), oblique}) {
+    Model boxed = build_model(prestretched_cube());
+    Model scanned = boxed;
+    const std::vector<Vec3> copy = scanned.reference_position;
+    const SplitResult a = split_along(boxed, surface, boxed.reference_position);
+    const SplitResult b = split_along(scanned, surface, copy);
+    ASSERT_GT(a.edit.pairs_severed, 0);
+    EXPECT_EQ(a.near_particles, b.near_particles);
+    EXPECT_EQ(a.side_a, b.side_a);
+    EXPECT_EQ(a.edge_links, b.edge_links);
+    EXPECT_EQ(a.edit.pairs_severed, b.edit.pairs_severed);
+    EXPECT_EQ(boxed.pairs.severed, scanned.pairs.severed);
+    EXPECT_EQ(boxed.pairs.rule, scanned.pairs.rule);
+    expect_equal_without_explicit_zeros(boxed.op, scanned.op);
+  }
+}
+
 TEST(Split, CurrentPositionsDecideTheSidesWhenAsked) {
   Model m = build_model(prestretched_cube());
   // Shift every particle by a full spacing along x: the plane x = 1.0 then separates

@@ -15,6 +15,9 @@ CompiledOperator compile_operator(const Model& model);
 // Only the rows of `rows` (particles with state, in increasing order), as they are in a
 // full compile of the model now: the recompile of a model edit (DESIGN.md section 3).
 CompiledOperator compile_operator_rows(const Model& model, const std::vector<Index>& rows);
+// The same into `out`; the variational operator reuses the capacity of out's arrays.
+void compile_operator_rows(const Model& model, const std::vector<Index>& rows,
+                           CompiledOperator& out);
 
 // Replaces op's rows by the patch's (adding the patch rows op lacks) and drops the rows
 // of particles that no longer have state. When every patch row's columns are among its old

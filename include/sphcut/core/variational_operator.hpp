@@ -41,6 +41,10 @@ CompiledOperator compile_variational_operator(const Model& model,
 // (a cut) these rows are identical to the bit with those of a full compile.
 CompiledOperator compile_variational_rows(const Model& model, const std::vector<Index>& rows,
                                           InteriorCells interior = InteriorCells::Replayed);
+// The same into `out`, reusing the capacity of its arrays.
+void compile_variational_rows(const Model& model, const std::vector<Index>& rows,
+                              CompiledOperator& out,
+                              InteriorCells interior = InteriorCells::Replayed);
 
 // Lattice steps along each axis within which a particle's energy cell reaches (one hop).
 Index variational_reach(const Model& model);
