@@ -194,7 +194,11 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
     // operator's (compacting moves every entry after the first changed row: at organ scale
     // that was most of a cut's time, docs/performance.md).
     std::vector<Index> unclassed;  // patch rows left in no class
-    for (Index p = 0; p < patch.row_count(); ++p) {
+    // Every patch row writes only its own row's slots: the copies run on the threads (a
+    // cut's patch is megabytes), the class choices, which may add classes, after them.
+    const Index patch_rows = patch.row_count();
+#pragma omp parallel for if (patch_rows >= 256) schedule(static)
+    for (Index p = 0; p < patch_rows; ++p) {
       const Index r = (*target)[p];
       Index from = patch.offsets[p];
       const Index patch_end = patch.offsets[p + 1];
@@ -211,22 +215,37 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       // it): a class carries it instead, with the same bits.
       const bool same_shape = patch_end - patch.offsets[p] == op.offsets[r + 1] - op.offsets[r];
       if (track) stencil.shared[r] = same_shape && row_matches(stencil, patch, p) ? 1 : 0;
-      if (classes) {
-        stencil.class_of[r] = track && stencil.shared[r] ? 0 : class_for_new_row(stencil, patch, p);
-        if (stencil.class_of[r] == 0 && !(track && stencil.shared[r])) unclassed.push_back(p);
-      }
-    }
-    // The rest share classes where their patterns repeat (a planar cut's rows do), so that
-    // they read cached blocks instead of streaming their own and their explicit zeros.
-    if (classes) {
-      const std::vector<std::uint16_t> found = classes_for_new_rows(stencil, patch, unclassed);
-      for (std::size_t i = 0; i < unclassed.size(); ++i)
-        stencil.class_of[(*target)[unclassed[i]]] = found[i];
     }
     if (track)
       stencil.shared_rows =
           static_cast<Index>(std::count(stencil.shared.begin(), stencil.shared.end(), 1));
-    count_classes(stencil, op);
+    if (!classes) {
+      count_classes(stencil, op);
+      return;
+    }
+    // The class counts follow the patch rows' changes (the rows keep their lengths).
+    const auto set_class = [&](Index r, std::uint16_t c) {
+      const Index length = op.offsets[r + 1] - op.offsets[r];
+      if (stencil.class_of[r] > 0) {
+        stencil.class_entries -= length;
+        --stencil.classed_rows;
+      }
+      stencil.class_of[r] = c;
+      if (c > 0) {
+        stencil.class_entries += length;
+        ++stencil.classed_rows;
+      }
+    };
+    for (Index p = 0; p < patch_rows; ++p) {
+      const Index r = (*target)[p];
+      const bool shared = track && stencil.shared[r];
+      set_class(r, shared ? 0 : class_for_new_row(stencil, patch, p));
+      if (stencil.class_of[r] == 0 && !shared) unclassed.push_back(p);
+    }
+    // The rest share classes where their patterns repeat (a planar cut's rows do), so that
+    // they read cached blocks instead of streaming their own and their explicit zeros.
+    const std::vector<std::uint16_t> found = classes_for_new_rows(stencil, patch, unclassed);
+    for (std::size_t i = 0; i < unclassed.size(); ++i) set_class((*target)[unclassed[i]], found[i]);
     return;
   }
   if (const std::optional<std::vector<Index>> plan = in_place_plan(op, patch, kind)) {

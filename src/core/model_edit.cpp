@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "index_set.hpp"
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/variational_operator.hpp"
@@ -36,15 +37,13 @@ void for_each_on_ring(const Lattice& lat, const Int3& centre, Index ring, F&& f)
 // Particles with state within `reach` lattice steps (along each axis) of any centre, in
 // increasing order.
 std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centres, Index reach) {
-  std::vector<std::uint8_t> wanted(model.particle_count(), 0);
+  std::vector<Index> rows;
   for (const Index c : centres)
     for (Index ring = 0; ring <= reach; ++ring)
       for_each_on_ring(model.lattice, model.lattice.coord_of(c), ring, [&](Index p) {
-        if (has_state(model.kind[p])) wanted[p] = 1;
+        if (has_state(model.kind[p])) rows.push_back(p);
       });
-  std::vector<Index> rows;
-  for (Index p = 0; p < model.particle_count(); ++p)
-    if (wanted[p]) rows.push_back(p);
+  sort_unique(rows, model.particle_count());
   return rows;
 }
 

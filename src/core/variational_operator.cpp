@@ -3,10 +3,12 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <stdexcept>
 
 #include "energy_cell_rules.hpp"
+#include "index_set.hpp"
 #include "sphcut/core/ghost_rules.hpp"
 #include "sphcut/core/kernel.hpp"
 #include "sphcut/core/model.hpp"
@@ -46,9 +48,12 @@ class OffsetAccumulator {
         width_(2 * reach + 1),
         blocks_(storage.blocks),
         used_(storage.used) {}
+  // The blocks are not cleared: a slot's first add writes it (add_at), which spares
+  // clearing megabytes of slots of which a cut's recompile uses a part.
   void start(Index rows) {
-    blocks_.assign(static_cast<std::size_t>(rows) * width_ * width_ * width_, Mat3::Zero());
-    used_.assign(blocks_.size(), 0);
+    const std::size_t slots = static_cast<std::size_t>(rows) * width_ * width_ * width_;
+    if (blocks_.size() < slots) blocks_.resize(slots);
+    used_.assign(slots, 0);
   }
   std::size_t entries() const {
     return static_cast<std::size_t>(std::count(used_.begin(), used_.end(), 1));
@@ -86,8 +91,13 @@ class OffsetAccumulator {
 
  private:
   void add_at(std::size_t k, const Mat3& block) {
-    blocks_[k] += block;
-    used_[k] = 1;
+    if (used_[k]) {
+      blocks_[k] += block;
+    } else {
+      // 0 + block, as a cleared slot would give (-0 becomes +0).
+      blocks_[k] = (block.array() + Real{0}).matrix();
+      used_[k] = 1;
+    }
   }
   const Lattice& lattice_;
   Index reach_, width_;
@@ -293,33 +303,37 @@ struct RowSink {
   void constant(Index row, const Vec3& c) { constants[slot_of[row]] += c; }
 };
 
-// What a cell of the uniform interior adds to the rows it involves, as add_cell's sink
-// receives it. A cell is of the uniform interior when none of its pairs is severed and every
-// neighbour has state; add_cell then reads nothing but the lattice offsets of its stencil
-// (r is the offset times the spacing), so every such cell with the same offsets adds the
-// same bits. One is evaluated and the others replay it: a cut's recompile evaluated some
-// 2,500 cells for 900 rows, two thirds of them interior (docs/performance.md).
+// What a cell adds to the rows it involves, as add_cell's sink receives it, for replay by
+// cells that add the same bits. A cell whose neighbours all have state reads nothing but
+// the lattice offsets of its stencil (r is the offset times the spacing) and which of its
+// pairs are severed, so every such cell with the same pair offsets and the same severed
+// pairs adds the same bits: the uniform interior is one template, and a planar cut's cells
+// on either side of it a few more. One cell of each is evaluated, the others replay it (a
+// cut's recompile evaluated some 2,500 cells for 900 rows, docs/performance.md).
 struct CellTemplate {
-  std::vector<Index> pair_delta;      // neighbour - cell, in pair order
   std::vector<Index> involved_delta;  // involved particle - cell, in add_cell's order
   std::vector<std::size_t> local;     // m x m, row-major: OffsetAccumulator::local_slot(t, u)
   std::vector<Mat3> blocks;           // m x m, row-major
   std::vector<Vec3> constants;        // m
-
-  bool matches(const Model& model, Index c) const {
-    const Index begin = model.pairs.offsets[c];
-    if (model.pairs.offsets[c + 1] - begin != static_cast<Index>(pair_delta.size())) return false;
-    for (std::size_t k = 0; k < pair_delta.size(); ++k)
-      if (model.pairs.neighbor[begin + static_cast<Index>(k)] - c != pair_delta[k]) return false;
-    return true;
-  }
 };
 
-bool in_uniform_interior(const Model& model, Index c) {
-  for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e)
-    if (model.pairs.severed[e] || !has_state(model.kind[model.pairs.neighbor[e]])) return false;
-  return true;
-}
+// The templates of one compile, by severed-pair mask, for the cells whose neighbours all
+// have state and whose pairs have the offsets (neighbour - cell, in pair order) of the first
+// such cell. Up to kMaxTemplates (a template is some 60 kB); other cells are evaluated.
+class CellTemplates {
+ public:
+  static constexpr std::size_t kMaxTemplates = 64;
+
+  // The template for cell c, recorded now if it is c's first and there is room, or null
+  // when c has none (it must be evaluated).
+  const CellTemplate* find(const CellContext& ctx, Index c, CellWorkspace& ws,
+                           const OffsetAccumulator& acc);
+
+ private:
+  std::vector<Index> layout_;
+  std::vector<std::uint64_t> mask_;  // scratch
+  std::map<std::vector<std::uint64_t>, CellTemplate> by_mask_;
+};
 
 // Records every row's blocks and constant of one cell.
 struct RecordingSink {
@@ -329,13 +343,10 @@ struct RecordingSink {
   void constant(Index, const Vec3& c) { record.constants.push_back(c); }
 };
 
-// Evaluates interior cell c into a template (and nothing else).
+// Evaluates cell c into a template (and nothing else).
 CellTemplate record_cell(const CellContext& ctx, Index c, CellWorkspace& ws,
                          const OffsetAccumulator& acc) {
-  const Model& model = ctx.model;
   CellTemplate t;
-  for (Index e = model.pairs.offsets[c]; e < model.pairs.offsets[c + 1]; ++e)
-    t.pair_delta.push_back(model.pairs.neighbor[e] - c);
   RecordingSink sink{t};
   add_cell(ctx, c, ws, sink);
   for (const Involved& row : ws.involved) {
@@ -346,7 +357,29 @@ CellTemplate record_cell(const CellContext& ctx, Index c, CellWorkspace& ws,
   return t;
 }
 
-// Exactly what add_cell(ctx, c, ws, sink) does for a cell t matches.
+const CellTemplate* CellTemplates::find(const CellContext& ctx, Index c, CellWorkspace& ws,
+                                        const OffsetAccumulator& acc) {
+  const Model& model = ctx.model;
+  const Index begin = model.pairs.offsets[c], end = model.pairs.offsets[c + 1];
+  for (Index e = begin; e < end; ++e)
+    if (!has_state(model.kind[model.pairs.neighbor[e]])) return nullptr;
+  const auto pairs = static_cast<std::size_t>(end - begin);
+  if (layout_.empty())
+    for (Index e = begin; e < end; ++e) layout_.push_back(model.pairs.neighbor[e] - c);
+  if (pairs != layout_.size()) return nullptr;
+  mask_.assign((pairs + 63) / 64, 0);
+  for (std::size_t k = 0; k < pairs; ++k) {
+    const Index e = begin + static_cast<Index>(k);
+    if (model.pairs.neighbor[e] - c != layout_[k]) return nullptr;
+    if (model.pairs.severed[e]) mask_[k / 64] |= std::uint64_t{1} << (k % 64);
+  }
+  const auto it = by_mask_.find(mask_);
+  if (it != by_mask_.end()) return &it->second;
+  if (by_mask_.size() >= kMaxTemplates) return nullptr;
+  return &by_mask_.emplace(mask_, record_cell(ctx, c, ws, acc)).first->second;
+}
+
+// Exactly what add_cell(ctx, c, ws, sink) does for a cell whose template t is.
 void replay_cell(const CellTemplate& t, Index c, const std::vector<Index>& slot_of,
                  OffsetAccumulator& acc, std::vector<Vec3>& constants) {
   const std::size_t m = t.involved_delta.size();
@@ -382,16 +415,14 @@ void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
   std::vector<Vec3> constant(rows.size(), Vec3::Zero());
   RowSink sink{slot_of, acc, constant};
   CellWorkspace ws;
-  std::optional<CellTemplate> uniform;
+  CellTemplates templates;
   for (const Index c : cells) {
-    if (interior == InteriorCells::Replayed && in_uniform_interior(model, c)) {
-      if (!uniform) uniform = record_cell(ctx, c, ws, acc);
-      if (uniform->matches(model, c)) {
-        replay_cell(*uniform, c, slot_of, acc, constant);
-        continue;
-      }
-    }
-    add_cell(ctx, c, ws, sink);
+    const CellTemplate* t =
+        interior == InteriorCells::Replayed ? templates.find(ctx, c, ws, acc) : nullptr;
+    if (t)
+      replay_cell(*t, c, slot_of, acc, constant);
+    else
+      add_cell(ctx, c, ws, sink);
   }
 
   op.rows.clear();
@@ -443,7 +474,7 @@ void compile_variational_rows(const Model& model, const std::vector<Index>& rows
   const Lattice& lat = model.lattice;
   // Every cell involving particle t lies within one hop of it (lattice steps along each
   // axis): its neighbours do, and so do the odd images of its fixed-face ghosts.
-  std::vector<std::uint8_t> is_cell(model.particle_count(), 0);
+  std::vector<Index> cells;  // sorted below: a cut's cost follows the rows, not the body
   const Int3 dims = lat.dims();
   for (const Index t : rows) {
     const Int3 ct = lat.coord_of(t);
@@ -456,12 +487,10 @@ void compile_variational_rows(const Model& model, const std::vector<Index>& rows
             inside = inside && c[a] >= -lat.layers && c[a] < dims[a] - lat.layers;
           if (!inside) continue;
           const Index p = lat.index_of(c);
-          if (has_state(model.kind[p])) is_cell[p] = 1;
+          if (has_state(model.kind[p])) cells.push_back(p);
         }
   }
-  std::vector<Index> cells;
-  for (Index p = 0; p < model.particle_count(); ++p)
-    if (is_cell[p]) cells.push_back(p);
+  sort_unique(cells, model.particle_count());
   compile_rows(ctx, rows, cells, interior, out);
 }
 

@@ -27,11 +27,11 @@ struct Model;
 // Hourglass stiffness alpha, relative to mu.
 constexpr double variational_hourglass_stiffness = 1.0;
 
-// How the energy cells of the uniform interior (no pair severed, every neighbour with
-// state) are summed: Replayed evaluates one and adds its bits for every other with the same
-// stencil offsets, Evaluated evaluates each. The two give the same operator to the bit
-// (a cell reads only its stencil's lattice offsets); Evaluated is the reference the tests
-// hold Replayed to.
+// How the energy cells whose neighbours all have state are summed. Such a cell reads only
+// its stencil's lattice offsets and which of its pairs are severed; Replayed evaluates one
+// cell of each such pattern (the uniform interior, a planar cut's sides) and adds its bits
+// for every other, Evaluated evaluates each. The two give the same operator to the bit;
+// Evaluated is the reference the tests hold Replayed to.
 enum class InteriorCells { Replayed, Evaluated };
 
 CompiledOperator compile_variational_operator(const Model& model,
