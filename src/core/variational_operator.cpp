@@ -324,15 +324,19 @@ class CellTemplates {
  public:
   static constexpr std::size_t kMaxTemplates = 64;
 
-  // The template for cell c, recorded now if it is c's first and there is room, or null
-  // when c has none (it must be evaluated).
-  const CellTemplate* find(const CellContext& ctx, Index c, CellWorkspace& ws,
-                           const OffsetAccumulator& acc);
+  // The id of the template for cell c, recorded now if it is c's first and there is room,
+  // or -1 when c has none (it must be evaluated).
+  std::int32_t find(const CellContext& ctx, Index c, CellWorkspace& ws,
+                    const OffsetAccumulator& acc);
+  const CellTemplate& operator[](std::int32_t id) const {
+    return templates_[static_cast<std::size_t>(id)];
+  }
 
  private:
   std::vector<Index> layout_;
   std::vector<std::uint64_t> mask_;  // scratch
-  std::map<std::vector<std::uint64_t>, CellTemplate> by_mask_;
+  std::map<std::vector<std::uint64_t>, std::int32_t> by_mask_;
+  std::vector<CellTemplate> templates_;
 };
 
 // Records every row's blocks and constant of one cell.
@@ -357,26 +361,29 @@ CellTemplate record_cell(const CellContext& ctx, Index c, CellWorkspace& ws,
   return t;
 }
 
-const CellTemplate* CellTemplates::find(const CellContext& ctx, Index c, CellWorkspace& ws,
-                                        const OffsetAccumulator& acc) {
+std::int32_t CellTemplates::find(const CellContext& ctx, Index c, CellWorkspace& ws,
+                                 const OffsetAccumulator& acc) {
   const Model& model = ctx.model;
   const Index begin = model.pairs.offsets[c], end = model.pairs.offsets[c + 1];
   for (Index e = begin; e < end; ++e)
-    if (!has_state(model.kind[model.pairs.neighbor[e]])) return nullptr;
+    if (!has_state(model.kind[model.pairs.neighbor[e]])) return -1;
   const auto pairs = static_cast<std::size_t>(end - begin);
   if (layout_.empty())
     for (Index e = begin; e < end; ++e) layout_.push_back(model.pairs.neighbor[e] - c);
-  if (pairs != layout_.size()) return nullptr;
+  if (pairs != layout_.size()) return -1;
   mask_.assign((pairs + 63) / 64, 0);
   for (std::size_t k = 0; k < pairs; ++k) {
     const Index e = begin + static_cast<Index>(k);
-    if (model.pairs.neighbor[e] - c != layout_[k]) return nullptr;
+    if (model.pairs.neighbor[e] - c != layout_[k]) return -1;
     if (model.pairs.severed[e]) mask_[k / 64] |= std::uint64_t{1} << (k % 64);
   }
   const auto it = by_mask_.find(mask_);
-  if (it != by_mask_.end()) return &it->second;
-  if (by_mask_.size() >= kMaxTemplates) return nullptr;
-  return &by_mask_.emplace(mask_, record_cell(ctx, c, ws, acc)).first->second;
+  if (it != by_mask_.end()) return it->second;
+  if (templates_.size() >= kMaxTemplates) return -1;
+  const auto id = static_cast<std::int32_t>(templates_.size());
+  templates_.push_back(record_cell(ctx, c, ws, acc));
+  by_mask_.emplace(mask_, id);
+  return id;
 }
 
 // Exactly what add_cell(ctx, c, ws, sink) does for a cell whose template t is.
@@ -391,39 +398,118 @@ void replay_cell(const CellTemplate& t, Index c, const std::vector<Index>& slot_
   }
 }
 
+// One row as a template row: its entries' column offsets (column - row) and blocks, and its
+// constant without gravity.
+struct RowTemplate {
+  std::vector<Index> column_delta;
+  std::vector<Mat3> blocks;
+  Vec3 constant;
+};
+
+// Row t of the sum of its candidate cells (`key`: the template id of the cell at each offset
+// of `cell_delta`, increasing, or a negative id for none), added in increasing cell order:
+// each slot receives the same additions in the same order as in the cell-by-cell sum.
+RowTemplate row_from_templates(const CellTemplates& templates, const std::vector<std::int32_t>& key,
+                               const std::vector<Index>& cell_delta, Index t,
+                               OffsetAccumulator& one_row, const Lattice& lattice) {
+  one_row.start(1);
+  Vec3 constant = Vec3::Zero();
+  for (std::size_t k = 0; k < key.size(); ++k) {
+    if (key[k] < 0) continue;
+    const CellTemplate& cell = templates[key[k]];
+    const std::size_t m = cell.involved_delta.size();
+    const Index delta = -cell_delta[k];  // t - c
+    const auto i = static_cast<std::size_t>(
+        std::find(cell.involved_delta.begin(), cell.involved_delta.end(), delta) -
+        cell.involved_delta.begin());
+    if (i == m) continue;  // the cell does not involve t
+    for (std::size_t j = i * m; j < (i + 1) * m; ++j)
+      one_row.add_local(0, cell.local[j], cell.blocks[j]);
+    constant += cell.constants[i];
+  }
+  RowTemplate row;
+  one_row.for_each(0, lattice.coord_of(t), [&](Index column, const Mat3& block) {
+    row.column_delta.push_back(column - t);
+    row.blocks.push_back(block);
+  });
+  row.constant = constant;
+  return row;
+}
+
 // The rows `rows` (increasing particle indices with state), from the cells `cells`
-// (increasing), which must include every cell that involves one of the rows. Summing the
-// cells in increasing order makes a row the same to the last bit however many rows are
-// compiled with it.
-// Into `op`, whose arrays' capacity is reused: a cut's recompile fills fresh pages of
-// megabytes otherwise, and the first touch of a page cost as much as the arithmetic on
-// the virtual machines we measure on (docs/performance.md).
+// (increasing), which must include every cell that involves one of the rows, into `op`.
+// Summing the cells in increasing order makes a row the same to the last bit however many
+// rows are compiled with it. Rows whose cells all replay templates (CellTemplate) are
+// summed once per pattern of templates around them and copied: a planar cut's 900 rows
+// have a few dozen, and the sums were most of a cut's recompile (docs/performance.md).
+// The other rows are summed cell by cell. op's arrays keep their capacity: a cut's
+// recompile fills fresh pages of megabytes otherwise, and the first touch of a page cost as
+// much as the arithmetic on the virtual machines we measure on.
 void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
                   const std::vector<Index>& cells, InteriorCells interior, CompiledOperator& op) {
   const Model& model = ctx.model;
   const Lattice& lat = model.lattice;
-  // Scratch each thread keeps between recompiles: a cut recompiles a few hundred rows every
-  // few frames, and faulting in fresh pages for it cost as much as the arithmetic on the
-  // virtual machines we measure on (docs/performance.md). A whole body's is released.
+  const auto particles = static_cast<std::size_t>(model.particle_count());
+  // Scratch each thread keeps between recompiles (fresh pages, above); a whole body's
+  // accumulator is released.
   constexpr std::size_t kept_scratch_bytes = std::size_t{64} << 20;
-  thread_local AccumulatorStorage storage;
+  thread_local AccumulatorStorage storage, one_row_storage;
   thread_local std::vector<Index> slot_of;
-  slot_of.assign(static_cast<std::size_t>(model.particle_count()), -1);
-  for (std::size_t r = 0; r < rows.size(); ++r) slot_of[rows[r]] = static_cast<Index>(r);
-  OffsetAccumulator acc(lat, 2 * ctx.one_hop, storage);
-  acc.start(static_cast<Index>(rows.size()));
-  std::vector<Vec3> constant(rows.size(), Vec3::Zero());
-  RowSink sink{slot_of, acc, constant};
+  thread_local std::vector<std::int32_t> template_of;
+  constexpr std::int32_t kNoCell = -2, kEvaluated = -1;
+
   CellWorkspace ws;
   CellTemplates templates;
-  for (const Index c : cells) {
-    const CellTemplate* t =
-        interior == InteriorCells::Replayed ? templates.find(ctx, c, ws, acc) : nullptr;
-    if (t)
-      replay_cell(*t, c, slot_of, acc, constant);
-    else
-      add_cell(ctx, c, ws, sink);
+  OffsetAccumulator acc(lat, 2 * ctx.one_hop, storage);
+  OffsetAccumulator one_row(lat, 2 * ctx.one_hop, one_row_storage);
+  template_of.assign(particles, kNoCell);
+  for (const Index c : cells)
+    template_of[c] =
+        interior == InteriorCells::Replayed ? templates.find(ctx, c, ws, acc) : kEvaluated;
+
+  // The candidate cells of a row: the particles within one hop, in increasing order.
+  std::vector<Index> cell_delta;
+  const Int3 dims = lat.dims();
+  for (Index dz = -ctx.one_hop; dz <= ctx.one_hop; ++dz)
+    for (Index dy = -ctx.one_hop; dy <= ctx.one_hop; ++dy)
+      for (Index dx = -ctx.one_hop; dx <= ctx.one_hop; ++dx)
+        cell_delta.push_back(dx + dims[0] * (dy + dims[1] * dz));
+
+  // Each row: summed cell by cell (slot_of >= 0) or a template row (row_template).
+  slot_of.assign(particles, -1);
+  std::vector<std::int32_t> row_template(rows.size(), -1);
+  std::vector<RowTemplate> row_templates;
+  std::map<std::vector<std::int32_t>, std::int32_t> row_template_of_key;
+  std::vector<std::int32_t> key(cell_delta.size());
+  Index summed = 0;
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const Index t = rows[r];
+    bool replayed = interior == InteriorCells::Replayed;
+    for (std::size_t k = 0; k < cell_delta.size() && replayed; ++k) {
+      key[k] = template_of[t + cell_delta[k]];
+      replayed = key[k] != kEvaluated;
+    }
+    if (!replayed) {
+      slot_of[t] = summed++;
+      continue;
+    }
+    const auto [it, added] =
+        row_template_of_key.emplace(key, static_cast<std::int32_t>(row_templates.size()));
+    if (added)
+      row_templates.push_back(row_from_templates(templates, key, cell_delta, t, one_row, lat));
+    row_template[r] = it->second;
   }
+
+  acc.start(summed);
+  std::vector<Vec3> constant(static_cast<std::size_t>(summed), Vec3::Zero());
+  RowSink sink{slot_of, acc, constant};
+  if (summed > 0)
+    for (const Index c : cells) {
+      if (template_of[c] >= 0)
+        replay_cell(templates[template_of[c]], c, slot_of, acc, constant);
+      else
+        add_cell(ctx, c, ws, sink);
+    }
 
   op.rows.clear();
   op.offsets.clear();
@@ -434,18 +520,28 @@ void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
   op.offsets.reserve(rows.size() + 1);
   op.rows.reserve(rows.size());
   op.constant.reserve(rows.size());
-  const std::size_t entries = acc.entries();
+  std::size_t entries = acc.entries();
+  for (const std::int32_t id : row_template)
+    if (id >= 0) entries += row_templates[static_cast<std::size_t>(id)].blocks.size();
   op.columns.reserve(entries);
   op.blocks.reserve(entries);
   op.offsets.push_back(0);
-  for (const Index p : rows) {
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const Index p = rows[r];
     op.rows.push_back(p);
-    acc.for_each(slot_of[p], lat.coord_of(p), [&](Index column, const Mat3& block) {
-      op.columns.push_back(column);
-      op.blocks.push_back(block);
-    });
+    if (row_template[r] >= 0) {
+      const RowTemplate& row = row_templates[static_cast<std::size_t>(row_template[r])];
+      for (const Index delta : row.column_delta) op.columns.push_back(p + delta);
+      op.blocks.insert(op.blocks.end(), row.blocks.begin(), row.blocks.end());
+      op.constant.push_back(row.constant + model.spec.gravity);
+    } else {
+      acc.for_each(slot_of[p], lat.coord_of(p), [&](Index column, const Mat3& block) {
+        op.columns.push_back(column);
+        op.blocks.push_back(block);
+      });
+      op.constant.push_back(constant[static_cast<std::size_t>(slot_of[p])] + model.spec.gravity);
+    }
     op.offsets.push_back(static_cast<Index>(op.columns.size()));
-    op.constant.push_back(constant[slot_of[p]] + model.spec.gravity);
   }
   if (storage.blocks.capacity() * sizeof(Mat3) > kept_scratch_bytes) storage = {};
 }
