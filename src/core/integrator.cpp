@@ -180,6 +180,34 @@ void step_linear(const CompiledOperator& op, Real relaxation_time, State& state,
   integrate_step(acceleration, op.rows, state, dt, settings);
 }
 
+void mark_rows_changed(const Model& model, State& state, const std::vector<Index>& particles) {
+  const bool linear = model.spec.material.model == MaterialModel::Linear;
+  const bool had_acceleration = state.acceleration_valid;
+  mark_topology_change(state);
+  if (!linear || !had_acceleration) return;
+  const CompiledOperator& op = model.op;
+  const Real t = model.spec.material.relaxation_time;
+  const auto count = static_cast<std::int64_t>(particles.size());
+  bool all_rows = true;  // every particle still a row of the operator
+#pragma omp parallel for if (count >= 256) schedule(static) reduction(&& : all_rows)
+  for (std::int64_t k = 0; k < count; ++k) {
+    const Index i = particles[static_cast<std::size_t>(k)];
+    const auto it = std::lower_bound(op.rows.begin(), op.rows.end(), i);
+    if (it == op.rows.end() || *it != i) {
+      all_rows = false;
+      continue;
+    }
+    const auto r = static_cast<Index>(it - op.rows.begin());
+    Vec3 a = op.constant[r];
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
+      const Index j = op.columns[e];
+      a += op.blocks[e] * (state.displacement[j] + t * state.velocity[j]);
+    }
+    state.acceleration[i] = a;
+  }
+  state.acceleration_valid = all_rows;
+}
+
 void step(const Model& model, State& state, Real dt, const IntegratorSettings& settings) {
   if (is_implicit(settings.kind)) {
     implicit_step(model, state, dt, settings);

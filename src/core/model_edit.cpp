@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 
 #include "index_set.hpp"
@@ -110,6 +111,10 @@ void recompile(Model& model, const std::vector<Index>& rows, EditResult& result)
   if (model.spec.material.model != MaterialModel::Linear)
     model.deformation = recompile_deformation_cells(model, model.deformation, rows);
   result.rows_recompiled += static_cast<Index>(rows.size());
+  std::vector<Index> merged;
+  std::set_union(result.recompiled.begin(), result.recompiled.end(), rows.begin(), rows.end(),
+                 std::back_inserter(merged));
+  result.recompiled = std::move(merged);
 }
 
 Index copy_rule(Model& model, const std::vector<Index>& references) {
@@ -229,6 +234,7 @@ EditResult sever_pairs(Model& model, const std::vector<PairCut>& cuts) {
     invokers.push_back(a);
   }
   if (result.pairs_severed == 0) return result;
+  sort_unique(invokers, model.particle_count());  // a particle has several severed pairs
   recompile(model, rows_near(model, invokers, is_variational(model) ? variational_reach(model) : 0),
             result);
   return result;

@@ -517,14 +517,19 @@ void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
   op.blocks.clear();
   op.constant.clear();
   op.stencil = {};
-  op.offsets.reserve(rows.size() + 1);
-  op.rows.reserve(rows.size());
-  op.constant.reserve(rows.size());
+  // With headroom: the next cut's patch is a little larger as often as not, and growing
+  // by exactly that would fault in fresh pages again.
+  const auto reserve = [](auto& v, std::size_t n) {
+    if (v.capacity() < n) v.reserve(n + n / 4);
+  };
+  reserve(op.offsets, rows.size() + 1);
+  reserve(op.rows, rows.size());
+  reserve(op.constant, rows.size());
   std::size_t entries = acc.entries();
   for (const std::int32_t id : row_template)
     if (id >= 0) entries += row_templates[static_cast<std::size_t>(id)].blocks.size();
-  op.columns.reserve(entries);
-  op.blocks.reserve(entries);
+  reserve(op.columns, entries);
+  reserve(op.blocks, entries);
   op.offsets.push_back(0);
   for (std::size_t r = 0; r < rows.size(); ++r) {
     const Index p = rows[r];

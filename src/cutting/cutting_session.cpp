@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/parallel.hpp"
 #include "sphcut/core/state.hpp"
@@ -119,7 +120,7 @@ bool CuttingSession::apply(Model& model, State& state, const CutSurface& surface
   statistics_.edge_links += r.edge_links;
   statistics_.rows_recompiled += r.edit.rows_recompiled;
   if (r.edit.pairs_severed == 0) return false;
-  mark_topology_change(state);
+  mark_rows_changed(model, state, r.edit.recompiled);
   return true;
 }
 

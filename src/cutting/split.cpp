@@ -31,24 +31,35 @@ std::vector<Index> nearest_in(const Model& model, const std::vector<std::uint8_t
   const Real dx = lat.body.spacing;
   const Vec3& x = positions[around];
   const Int3 c = lat.coord_of(around);
+  const Int3 dims = lat.dims();
+  const auto inside = [&](Index v, int axis) {
+    return v >= -lat.layers && v < dims[axis] - lat.layers;
+  };
   Real best = std::numeric_limits<Real>::infinity();
   std::vector<Index> found;
+  const auto visit = [&](Index qx, Index qy, Index qz) {
+    const Index p = (qx + lat.layers) + dims[0] * ((qy + lat.layers) + dims[1] * (qz + lat.layers));
+    if (!set[p]) return;
+    const Real d = (positions[p] - x).norm();
+    if (d < best * (1 - 1e-9)) {
+      best = d;
+      found.clear();
+    }
+    if (d <= best * (1 + 1e-9)) found.push_back(p);
+  };
+  // Ring by ring, each ring's points (Chebyshev distance `ring`) in lattice order: the rows
+  // of the ring's top and bottom layers and of its front and back whole, the others at
+  // their two ends only.
   for (Index ring = 0; ring <= max_ring && (ring - 1) * dx <= best; ++ring)
-    for (Index dz = -ring; dz <= ring; ++dz)
-      for (Index dy = -ring; dy <= ring; ++dy)
-        for (Index dxs = -ring; dxs <= ring; ++dxs) {
-          if (std::max({std::abs(dxs), std::abs(dy), std::abs(dz)}) != ring) continue;
-          const Int3 n{c[0] + dxs, c[1] + dy, c[2] + dz};
-          if (!in_lattice(lat, n)) continue;
-          const Index p = lat.index_of(n);
-          if (!set[p]) continue;
-          const Real d = (positions[p] - x).norm();
-          if (d < best * (1 - 1e-9)) {
-            best = d;
-            found.clear();
-          }
-          if (d <= best * (1 + 1e-9)) found.push_back(p);
-        }
+    for (Index dz = -ring; dz <= ring; ++dz) {
+      if (!inside(c[2] + dz, 2)) continue;
+      for (Index dy = -ring; dy <= ring; ++dy) {
+        if (!inside(c[1] + dy, 1)) continue;
+        const bool whole_row = std::abs(dz) == ring || std::abs(dy) == ring;
+        for (Index dxs = -ring; dxs <= ring; dxs += (whole_row || ring == 0) ? 1 : 2 * ring)
+          if (inside(c[0] + dxs, 0)) visit(c[0] + dxs, c[1] + dy, c[2] + dz);
+      }
+    }
   std::sort(found.begin(), found.end());
   return found;
 }

@@ -258,5 +258,68 @@ TEST(Integrator, FloatBlocksStayWithinTheirRoundOffBoundThroughACut) {
               10 * estimate);
 }
 
+// mark_rows_changed after a split: a(t) of the recompiled rows is the new operator's, the
+// others' is kept, and the restart is mark_topology_change's Euler-Cromer step. From an
+// a(t) that is K (d + T u) + c of every row, both restarts start from the same a(t) up to
+// the order of the sums (the per-row sum here, the stencil's paired kernel in apply): each
+// of some 125 products is rounded once, so 1e-13 of the sum of their magnitudes bounds it.
+TEST(Integrator, ARestartAfterASplitRecomputesOnlyTheRecompiledRows) {
+  CutSurface plane;
+  plane.origin = Vec3(6.3, -5, -5);
+  plane.edge = Vec3::UnitZ();
+  plane.sweep = Vec3::UnitY();
+  plane.edge_length = 30;
+  plane.sweep_length = 9;  // a partial cut: rows on both sides of its end change
+  Model m = build_model(fused_cube(13, OperatorKind::Variational));
+  State s = make_state(m);
+  start_dilated(m, s);
+  for (int k = 0; k < 5; ++k) step(m, s, 0.01, {});
+  evaluate_acceleration(m, s.displacement, s.velocity, s.work, s.acceleration);
+  const SplitResult cut = split_along(m, plane, m.reference_position);
+  ASSERT_GT(cut.edit.pairs_severed, 0);
+  ASSERT_EQ(static_cast<Index>(cut.edit.recompiled.size()), cut.edit.rows_recompiled);
+  ASSERT_LT(cut.edit.rows_recompiled, m.op.row_count() / 2);
+
+  State confined = s, full = s;
+  mark_rows_changed(m, confined, cut.edit.recompiled);
+  EXPECT_TRUE(confined.acceleration_valid);
+  EXPECT_EQ(confined.history, 0);
+  mark_topology_change(full);
+  std::vector<Vec3> fresh(s.acceleration.size(), Vec3::Zero());
+  evaluate_acceleration(m, s.displacement, s.velocity, full.work, fresh);
+  const Real t = m.spec.material.relaxation_time;
+  for (Index r = 0; r < m.op.row_count(); ++r) {
+    const Index i = m.op.rows[r];
+    const bool recompiled =
+        std::binary_search(cut.edit.recompiled.begin(), cut.edit.recompiled.end(), i);
+    if (!recompiled) {
+      ASSERT_EQ(confined.acceleration[i], s.acceleration[i]) << "kept row " << i;
+    }
+    Real magnitude = m.op.constant[r].norm();
+    for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e) {
+      const Index j = m.op.columns[e];
+      magnitude += m.op.blocks[e].norm() * (s.displacement[j] + t * s.velocity[j]).norm();
+    }
+    ASSERT_LE((confined.acceleration[i] - fresh[i]).norm(), 1e-13 * magnitude) << "row " << i;
+  }
+  // The restarts go on alike.
+  for (int k = 0; k < 20; ++k) {
+    step(m, confined, 0.01, {});
+    step(m, full, 0.01, {});
+  }
+  Real largest = 0, difference = 0;
+  for (const Index i : m.op.rows) {
+    largest = std::max(largest, full.displacement[i].norm());
+    difference = std::max(difference, (confined.displacement[i] - full.displacement[i]).norm());
+  }
+  EXPECT_LE(difference, 1e-12 * largest);
+
+  // Without a valid a(t) (here: after a conversion) nothing is computed.
+  State invalid = s;
+  invalid.acceleration_valid = false;
+  mark_rows_changed(m, invalid, cut.edit.recompiled);
+  EXPECT_FALSE(invalid.acceleration_valid);
+}
+
 }  // namespace
 }  // namespace sphcut

@@ -77,6 +77,15 @@ void evaluate_linear_acceleration(const CompiledOperator& op, Real relaxation_ti
 void step_linear(const CompiledOperator& op, Real relaxation_time, State& state, Real dt,
                  const IntegratorSettings& settings);
 
+// Call after an edit that changed only the operator rows of `particles` (increasing) and
+// kept every particle with state (a split): what mark_topology_change does, the next step
+// restarting with Euler-Cromer, except that a(t) is computed now for those rows alone, as
+// K (d + T u) + c of the new operator, and kept for the others, whose rows are the same.
+// The restart step then costs one operator application instead of two (the full a(t) was
+// a whole step's work after every cut surface, docs/performance.md). A nonlinear model, or
+// a state whose a(t) is not valid, gets mark_topology_change.
+void mark_rows_changed(const Model& model, State& state, const std::vector<Index>& particles);
+
 // Advances the model by one step. Allocates nothing, except that an implicit step sizes
 // its solver workspace on its first step and measures the operator's symmetry (one
 // index array) on the first step after a topology change.

@@ -28,6 +28,7 @@ struct EditResult {
   Index particles_converted = 0;  // particles that became ghosts
   Index ghosts_relinked = 0;      // ghosts whose rules were relinked to other particles
   Index rows_recompiled = 0;      // operator rows recompiled
+  std::vector<Index> recompiled;  // their particles, increasing
 };
 
 // Severs the pairs (already severed ones are left as they are) and recompiles.
