@@ -328,6 +328,15 @@ Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count) {
   return k;
 }
 
+void clear_keeping_capacity(CompiledOperator& op) {
+  op.rows.clear();
+  op.offsets.clear();
+  op.columns.clear();
+  op.blocks.clear();
+  op.constant.clear();
+  op.stencil = {};
+}
+
 std::size_t CompiledOperator::memory_bytes() const {
   return rows.capacity() * sizeof(Index) + offsets.capacity() * sizeof(Index) +
          columns.capacity() * sizeof(Index) + blocks.capacity() * sizeof(Mat3) +

@@ -95,12 +95,7 @@ const CompiledOperator& compile_rows_in_chunks(const Model& model, const std::ve
 #pragma omp parallel for schedule(static, 1) num_threads(threads)
   for (std::size_t k = 0; k < chunks; ++k)
     compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)), parts[k]);
-  patch.rows.clear();
-  patch.offsets.clear();
-  patch.columns.clear();
-  patch.blocks.clear();
-  patch.constant.clear();
-  patch.stencil = {};
+  clear_keeping_capacity(patch);
   for (std::size_t k = 0; k < chunks; ++k) append_rows(patch, parts[k]);
   return patch;
 }

@@ -511,12 +511,7 @@ void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
         add_cell(ctx, c, ws, sink);
     }
 
-  op.rows.clear();
-  op.offsets.clear();
-  op.columns.clear();
-  op.blocks.clear();
-  op.constant.clear();
-  op.stencil = {};
+  clear_keeping_capacity(op);
   // With headroom: the next cut's patch is a little larger as often as not, and growing
   // by exactly that would fault in fresh pages again.
   const auto reserve = [](auto& v, std::size_t n) {

@@ -140,12 +140,7 @@ void expect_same_state(const State& a, const State& b, const char* what) {
 // Through a split (in-place splice of the operator) at step 8 and a conversion of cut
 // particles to ghosts (rows removed) at step 16, with and without the shared stencil.
 TEST(Integrator, FusedBeemanIsBitwiseTheUnfusedPassesThroughCuts) {
-  CutSurface plane;
-  plane.origin = Vec3(6.3, -5, -5);
-  plane.edge = Vec3::UnitZ();
-  plane.sweep = Vec3::UnitY();
-  plane.edge_length = 30;
-  plane.sweep_length = 30;
+  const CutSurface plane = test_support::plane_x_at(6.3);
   for (OperatorKind kind : {OperatorKind::Corrected, OperatorKind::Variational})
     for (bool with_stencil : {true, false}) {
       Model fused = build_model(fused_cube(13, kind));
@@ -207,12 +202,7 @@ TEST(Integrator, FusedBeemanIsBitIdenticalOnOneAndTwoThreadsAndUnfused) {
 // then carried for the remaining steps); the elastic coupling over these 30 steps
 // (omega dt < 0.05, omega t < 1.5) amplifies that by less than the factor 10 allowed.
 TEST(Integrator, FloatBlocksStayWithinTheirRoundOffBoundThroughACut) {
-  CutSurface plane;
-  plane.origin = Vec3(6.3, -5, -5);
-  plane.edge = Vec3::UnitZ();
-  plane.sweep = Vec3::UnitY();
-  plane.edge_length = 30;
-  plane.sweep_length = 30;
+  const CutSurface plane = test_support::plane_x_at(6.3);
   const Real dt = 0.01;
   const int n = 30;
   Model md = build_model(fused_cube(13, OperatorKind::Corrected));
@@ -264,12 +254,8 @@ TEST(Integrator, FloatBlocksStayWithinTheirRoundOffBoundThroughACut) {
 // the order of the sums (the per-row sum here, the stencil's paired kernel in apply): each
 // of some 125 products is rounded once, so 1e-13 of the sum of their magnitudes bounds it.
 TEST(Integrator, ARestartAfterASplitRecomputesOnlyTheRecompiledRows) {
-  CutSurface plane;
-  plane.origin = Vec3(6.3, -5, -5);
-  plane.edge = Vec3::UnitZ();
-  plane.sweep = Vec3::UnitY();
-  plane.edge_length = 30;
-  plane.sweep_length = 9;  // a partial cut: rows on both sides of its end change
+  // A partial cut: rows on both sides of its end change.
+  const CutSurface plane = test_support::plane_x_at(6.3, 9);
   Model m = build_model(fused_cube(13, OperatorKind::Variational));
   State s = make_state(m);
   start_dilated(m, s);

@@ -5,6 +5,7 @@
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/cutting/cut_surface.hpp"
 
 namespace sphcut::test_support {
 
@@ -23,6 +24,19 @@ inline ModelSpec cuttable_cube(int n, OperatorKind op) {
   c.type = FaceType::Fixed;
   c.displacement.gradient = Mat3::Zero();
   return spec;
+}
+
+// The plane x = x0 from y = z = -5, `sweep` long along +y and `edge` along +z: through the
+// whole of a cube of up to 24^3 (spacing 1) at the defaults, a partial cut for a shorter
+// sweep. Particles sit at k + 1/2, so an x0 such as 6.3 runs between two columns.
+inline CutSurface plane_x_at(Real x0, Real sweep = 30, Real edge = 30) {
+  CutSurface s;
+  s.origin = Vec3(x0, -5, -5);
+  s.edge = Vec3::UnitZ();
+  s.sweep = Vec3::UnitY();
+  s.edge_length = edge;
+  s.sweep_length = sweep;
+  return s;
 }
 
 // op without its explicit zero blocks (compile.hpp): the entries a fresh compile of the

@@ -57,12 +57,7 @@ TEST(ParticleOrder, MortonOrderFillsEachOctantBeforeTheNext) {
 // particles to ghosts at step 16, after which the system is reordered again, on one and
 // two threads (17^3 = 4913 rows: above parallel_threshold, so two threads split them).
 TEST(ParticleOrder, MortonStepIsBitwiseTheReferencePathThroughCuts) {
-  CutSurface plane;
-  plane.origin = Vec3(8.3, -5, -5);
-  plane.edge = Vec3::UnitZ();
-  plane.sweep = Vec3::UnitY();
-  plane.edge_length = 40;
-  plane.sweep_length = 40;
+  const CutSurface plane = test_support::plane_x_at(8.3, 40, 40);
   for (OperatorKind kind : {OperatorKind::Corrected, OperatorKind::Variational})
     for (bool float_blocks : {false, true})
       for (int threads : {1, 2}) {

@@ -26,6 +26,10 @@ struct CompiledOperator {
   std::size_t memory_bytes() const;
 };
 
+// Empties op (no rows, no stencil), keeping its arrays' capacity for the next fill: a cut's
+// recompile refills megabytes of patch from cut to cut.
+void clear_keeping_capacity(CompiledOperator& op);
+
 // Whether an entry's block is exactly zero. A cut's splice keeps the slots of the couplings
 // it removes as such explicit zeros (splice_rows, compile.hpp), so the entries of a cut
 // operator are a superset of a fresh compile's; what builds a pattern from the entries (the
