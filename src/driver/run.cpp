@@ -609,7 +609,8 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
       apply_events();
     } else if (cutter && !cut_finished) {
       // The blade where the path has it at the new time; the cut applies from the next
-      // step on, which starts again with Euler-Cromer (mark_topology_change). After the
+      // step on, which starts again with Euler-Cromer (mark_rows_changed after a split,
+      // mark_topology_change after a conversion). After the
       // path's last keyframe the blade rests and is no longer tested (the contact test
       // scans every particle).
       const ScalpelPath& path = scene.cutting->path;
