@@ -67,8 +67,8 @@ void append_rows(CompiledOperator& out, const CompiledOperator& part) {
 // pairs), so the patch is bitwise the serial one for any number of threads. The cost:
 // the cells next to a chunk boundary are evaluated by both chunks.
 // The patch and the chunks are kept by the calling thread from cut to cut and their
-// capacity reused (a cut's patch is megabytes, and fresh pages cost a fifth of a cut's
-// update, docs/performance.md), up to kept_patch_bytes.
+// capacity reused (a cut's patch is megabytes, and fresh pages cost about as much as the
+// arithmetic on them on the VMs we measure on, docs/performance.md), up to kept_patch_bytes.
 const CompiledOperator& compile_rows_in_chunks(const Model& model, const std::vector<Index>& rows) {
   constexpr std::size_t kept_patch_bytes = std::size_t{64} << 20;
   thread_local CompiledOperator patch;
