@@ -93,10 +93,22 @@ inline void check_model(const ModelSpec& spec, const Model& model) {
   const CompiledOperator& op = model.op;
   require(op.offsets.size() == op.rows.size() + 1 && op.constant.size() == op.rows.size(),
           "operator row arrays differ in size");
-  require(
-      op.columns.size() == op.blocks.size() &&
-          (op.offsets.empty() || static_cast<std::size_t>(op.offsets.back()) == op.columns.size()),
-      "operator entry arrays differ in size");
+  require(op.offsets.empty() || static_cast<std::size_t>(op.offsets.back()) == op.columns.size(),
+          "operator entry arrays differ in size");
+  if (op.block_start.empty()) {
+    require(op.columns.size() == op.blocks.size(), "operator blocks differ from its entries");
+  } else {
+    require(op.block_start.size() == op.rows.size(), "operator block starts differ from its rows");
+    for (Index r = 0; r < op.row_count(); ++r) {
+      const Index start = op.block_start[r], length = op.offsets[r + 1] - op.offsets[r];
+      if (start < 0)
+        require(op.stencil.describes(op.row_count()),
+                "an operator row reads a stencil that does not describe the operator");
+      else
+        require(static_cast<std::size_t>(start + length) <= op.blocks.size(),
+                "operator row blocks out of range");
+    }
+  }
   for (const Index row : op.rows) require(row >= 0 && row < n, "operator row out of range");
   for (const Index column : op.columns)
     require(column >= 0 && column < n, "operator column out of range");

@@ -104,6 +104,7 @@ CompiledOperator compile_operator(const Model& model) {
                             ? compile_variational_operator(model)
                             : compile_strong_rows(model, rows_with_state(model));
   op.stencil = derive_shared_stencil(op);
+  store_only_differing_blocks(op);
   return op;
 }
 
@@ -172,6 +173,72 @@ std::optional<std::vector<Index>> within_rows_plan(const CompiledOperator& op,
   return target;
 }
 
+// The classes of the patch rows a within-rows splice writes to rows `target` of op (their
+// lengths unchanged), the counts following: a point-symmetric row gets its pattern's class,
+// the others one where their patterns repeat (a planar cut's rows do), so that they read
+// cached blocks instead of streaming their own and their explicit zeros.
+void assign_patch_classes(CompiledOperator& op, const CompiledOperator& patch,
+                          const std::vector<Index>& target) {
+  SharedStencil& stencil = op.stencil;
+  const bool track = stencil.describes(op.row_count());
+  const auto set_class = [&](Index r, std::uint16_t c) {
+    const Index length = op.offsets[r + 1] - op.offsets[r];
+    if (stencil.class_of[r] > 0) {
+      stencil.class_entries -= length;
+      --stencil.classed_rows;
+    }
+    stencil.class_of[r] = c;
+    if (c > 0) {
+      stencil.class_entries += length;
+      ++stencil.classed_rows;
+    }
+  };
+  std::vector<Index> unclassed;  // patch rows left in no class
+  for (Index p = 0; p < patch.row_count(); ++p) {
+    const Index r = target[p];
+    const bool shared = track && stencil.shared[r];
+    set_class(r, shared ? 0 : class_for_new_row(stencil, patch, p));
+    if (stencil.class_of[r] == 0 && !shared) unclassed.push_back(p);
+  }
+  const std::vector<std::uint16_t> found = classes_for_new_rows(stencil, patch, unclassed);
+  for (std::size_t i = 0; i < unclassed.size(); ++i) set_class(target[unclassed[i]], found[i]);
+}
+
+// Whether row r, carried by the stencil or its class, has exactly their columns, so that it
+// reads their blocks instead of storing its own (compiled_operator.hpp, block_start).
+bool stored_in_stencil(const CompiledOperator& op, Index r) {
+  const SharedStencil& s = op.stencil;
+  const Index length = op.offsets[r + 1] - op.offsets[r];
+  if (s.shared[r]) return length == static_cast<Index>(s.offset.size());
+  const Index c = s.class_of.empty() ? 0 : s.class_of[r];
+  return c > 0 && length == s.class_begin[c] - s.class_begin[c - 1];
+}
+
+// Room for `length` own blocks of a row whose storage starts at `start` with room for
+// `room` (start < 0: none): the old room when it suffices, else appended at the end (the old
+// room becomes a hole, settle_blocks packs them).
+Index room_for(std::vector<Mat3>& blocks, Index start, Index room, Index length) {
+  if (start >= 0 && room >= length) return start;
+  const auto end = static_cast<Index>(blocks.size());
+  blocks.resize(blocks.size() + static_cast<std::size_t>(length));
+  return end;
+}
+
+// After a splice: packs the own blocks when the holes the splices left outgrow them (each
+// splice appends the rows it turns from the stencil's into own ones), and stores every row's
+// own blocks again when there is no stencil to read.
+void settle_blocks(CompiledOperator& op) {
+  if (!op.stencil.describes(op.row_count())) {
+    expand_blocks(op);
+    return;
+  }
+  std::size_t live = 0;
+  for (Index r = 0; r < op.row_count(); ++r)
+    if (op.block_start[r] >= 0) live += static_cast<std::size_t>(op.offsets[r + 1] - op.offsets[r]);
+  constexpr std::size_t kSlack = 4096;  // blocks; below it packing is not worth a pass
+  if (op.blocks.size() > 2 * live + kSlack) store_only_differing_blocks(op);
+}
+
 }  // namespace
 
 void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
@@ -188,64 +255,59 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   // leave them in none. An unpaired class never shows in a result.
   const bool classes = stencil.classes_describe(op.row_count());
   if (!classes) stencil.class_of.clear();
+  // Every path below keeps block_start; an operator storing every row's blocks in entry
+  // order starts as one whose rows all store their own.
+  if (op.block_start.empty()) op.block_start.assign(op.offsets.begin(), op.offsets.end() - 1);
   if (const std::optional<std::vector<Index>> target = within_rows_plan(op, patch, kind)) {
     // No entry moves: a patch row's blocks go to its columns' slots, and the slots of the
     // couplings it lost keep an explicit zero block. The cost is the patch's, not the
     // operator's (compacting moves every entry after the first changed row: at organ scale
     // that was most of a cut's time, docs/performance.md).
-    std::vector<Index> unclassed;  // patch rows left in no class
-    // Every patch row writes only its own row's slots: the copies run on the threads (a
-    // cut's patch is megabytes), the class choices, which may add classes, after them.
+    // Every patch row writes only its own row's slots: the stencil choices and the copies
+    // run on the threads (a cut's patch is megabytes), the class choices, which may add
+    // classes, and the storage between them.
     const Index patch_rows = patch.row_count();
 #pragma omp parallel for if (patch_rows >= 256) schedule(static)
     for (Index p = 0; p < patch_rows; ++p) {
       const Index r = (*target)[p];
-      Index from = patch.offsets[p];
-      const Index patch_end = patch.offsets[p + 1];
-      for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-        if (from < patch_end && patch.columns[from] == op.columns[e]) {
-          op.blocks[e] = patch.blocks[from++];
-        } else {
-          op.blocks[e] = Mat3::Zero();
-        }
       op.constant[r] = patch.constant[p];
       // The stencil or class is chosen by the patch row, as a fresh compile would (a
       // point-symmetric row must be applied paired whatever its history). A row holding
       // explicit zeros is not the stencil, whose rows have its length (FloatRows counts on
       // it): a class carries it instead, with the same bits.
-      const bool same_shape = patch_end - patch.offsets[p] == op.offsets[r + 1] - op.offsets[r];
+      const bool same_shape =
+          patch.offsets[p + 1] - patch.offsets[p] == op.offsets[r + 1] - op.offsets[r];
       if (track) stencil.shared[r] = same_shape && row_matches(stencil, patch, p) ? 1 : 0;
     }
     if (track)
       stencil.shared_rows =
           static_cast<Index>(std::count(stencil.shared.begin(), stencil.shared.end(), 1));
-    if (!classes) {
-      count_classes(stencil, op);
-      return;
-    }
-    // The class counts follow the patch rows' changes (the rows keep their lengths).
-    const auto set_class = [&](Index r, std::uint16_t c) {
-      const Index length = op.offsets[r + 1] - op.offsets[r];
-      if (stencil.class_of[r] > 0) {
-        stencil.class_entries -= length;
-        --stencil.classed_rows;
-      }
-      stencil.class_of[r] = c;
-      if (c > 0) {
-        stencil.class_entries += length;
-        ++stencil.classed_rows;
-      }
-    };
+    if (classes) assign_patch_classes(op, patch, *target);
+    // Storage: a row the stencil or a class carries with its columns reads their blocks;
+    // any other keeps its room (its length does not change) or gets room at the end.
     for (Index p = 0; p < patch_rows; ++p) {
       const Index r = (*target)[p];
-      const bool shared = track && stencil.shared[r];
-      set_class(r, shared ? 0 : class_for_new_row(stencil, patch, p));
-      if (stencil.class_of[r] == 0 && !shared) unclassed.push_back(p);
+      const Index length = op.offsets[r + 1] - op.offsets[r];
+      const bool in_stencil = track && stored_in_stencil(op, r);
+      op.block_start[r] = in_stencil ? CompiledOperator::kStoredInStencil
+                                     : room_for(op.blocks, op.block_start[r], length, length);
     }
-    // The rest share classes where their patterns repeat (a planar cut's rows do), so that
-    // they read cached blocks instead of streaming their own and their explicit zeros.
-    const std::vector<std::uint16_t> found = classes_for_new_rows(stencil, patch, unclassed);
-    for (std::size_t i = 0; i < unclassed.size(); ++i) set_class((*target)[unclassed[i]], found[i]);
+#pragma omp parallel for if (patch_rows >= 256) schedule(static)
+    for (Index p = 0; p < patch_rows; ++p) {
+      const Index r = (*target)[p];
+      if (op.block_start[r] < 0) continue;
+      Mat3* block = op.blocks.data() + op.block_start[r];
+      Index from = patch.offsets[p];
+      const Index patch_end = patch.offsets[p + 1];
+      for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+        if (from < patch_end && patch.columns[from] == op.columns[e]) {
+          *block++ = patch.blocks[from++];
+        } else {
+          *block++ = Mat3::Zero();
+        }
+    }
+    if (!classes) count_classes(stencil, op);
+    settle_blocks(op);
     return;
   }
   if (const std::optional<std::vector<Index>> plan = in_place_plan(op, patch, kind)) {
@@ -261,16 +323,16 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       next_begin = end;
       if (from < 0 && !has_state(kind[particle])) continue;
       const Vec3 constant = from >= 0 ? patch.constant[from] : op.constant[r];
+      const Index old_start = op.block_start[r];  // read before row write_row's is written
+      const Index pb = from >= 0 ? patch.offsets[from] : 0;
+      const Index pe = from >= 0 ? patch.offsets[from + 1] : 0;
       if (from >= 0) {
-        const Index pb = patch.offsets[from], pe = patch.offsets[from + 1];
         std::copy(patch.columns.begin() + pb, patch.columns.begin() + pe,
                   op.columns.begin() + write);
-        std::copy(patch.blocks.begin() + pb, patch.blocks.begin() + pe, op.blocks.begin() + write);
         write += pe - pb;
       } else {
         // Forward moves within one array: the destination never lies after the source.
         std::copy(op.columns.begin() + begin, op.columns.begin() + end, op.columns.begin() + write);
-        std::copy(op.blocks.begin() + begin, op.blocks.begin() + end, op.blocks.begin() + write);
         write += end - begin;
       }
       if (track)  // write_row <= r: the flag of row r is read before anything overwrites it
@@ -283,13 +345,25 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       op.rows[write_row] = particle;
       op.constant[write_row] = constant;
       op.offsets[write_row + 1] = write;
+      // A kept row's blocks stay where they are; a patch row's go to its old room, or to the
+      // end, unless the stencil or a class carries it.
+      Index start = old_start;
+      if (from >= 0) {
+        start = CompiledOperator::kStoredInStencil;
+        if (!(track && stored_in_stencil(op, write_row))) {
+          start = room_for(op.blocks, old_start, end - begin, pe - pb);
+          std::copy(patch.blocks.begin() + pb, patch.blocks.begin() + pe,
+                    op.blocks.begin() + start);
+        }
+      }
+      op.block_start[write_row] = start;
       ++write_row;
     }
     op.rows.resize(write_row);
     op.constant.resize(write_row);
     op.offsets.resize(write_row + 1);
     op.columns.resize(write);
-    op.blocks.resize(write);
+    op.block_start.resize(write_row);
     if (track) {
       stencil.shared.resize(write_row);
       stencil.shared_rows =
@@ -297,6 +371,7 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
     }
     if (classes) stencil.class_of.resize(write_row);
     count_classes(stencil, op);
+    settle_blocks(op);
     return;
   }
   CompiledOperator out;
@@ -318,9 +393,18 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
     out.rows.push_back(from.rows[r]);
     out.columns.insert(out.columns.end(), from.columns.begin() + from.offsets[r],
                        from.columns.begin() + from.offsets[r + 1]);
-    out.blocks.insert(out.blocks.end(), from.blocks.begin() + from.offsets[r],
-                      from.blocks.begin() + from.offsets[r + 1]);
     out.offsets.push_back(static_cast<Index>(out.columns.size()));
+    // A patch row has the columns of the stencil or class that carries it; a kept row keeps
+    // its storage.
+    const bool in_stencil =
+        kept ? op.block_start[r] < 0 : is_shared || (classes && class_of.back() > 0);
+    if (in_stencil) {
+      out.block_start.push_back(CompiledOperator::kStoredInStencil);
+    } else {
+      out.block_start.push_back(static_cast<Index>(out.blocks.size()));
+      const Mat3* block = row_blocks(from, r);
+      out.blocks.insert(out.blocks.end(), block, block + (from.offsets[r + 1] - from.offsets[r]));
+    }
     out.constant.push_back(from.constant[r]);
   };
   // Both row lists are increasing: merge them, the patch winning.
@@ -359,6 +443,7 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   }
   count_classes(out.stencil, out);
   op = std::move(out);
+  settle_blocks(op);
 }
 
 }  // namespace sphcut

@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
@@ -15,8 +16,8 @@ void apply_reference(const CompiledOperator& op, const std::vector<Vec3>& w, std
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r) {
     Vec3 sum = with_constant ? op.constant[r] : Vec3::Zero();
-    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-      sum += op.blocks[e] * w[op.columns[e]];
+    const Mat3* block = row_blocks(op, r);
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) sum += *block++ * w[op.columns[e]];
     out[op.rows[r]] = sum;
   }
 }
@@ -175,8 +176,9 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
           row += b * w[column[k]];
         }
       } else {
+        const Mat3* block = row_blocks(op, r);
         for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-          row += op.blocks[e] * w[op.columns[e]];
+          row += *block++ * w[op.columns[e]];
       }
       finish(p, row);
       ++r;
@@ -291,9 +293,11 @@ FloatRows make_float_rows(const CompiledOperator& op) {
   }
   f.block.resize(static_cast<std::size_t>(f.begin[rows]));
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
-  for (Index r = 0; r < rows; ++r)
+  for (Index r = 0; r < rows; ++r) {
+    const Mat3* own = row_blocks(op, r);
     for (Index k = 0; k < f.begin[r + 1] - f.begin[r]; ++k)
-      f.block[f.begin[r] + k] = op.blocks[op.offsets[r] + k].cast<float>();
+      f.block[f.begin[r] + k] = own[k].cast<float>();
+  }
   return f;
 }
 
@@ -322,10 +326,60 @@ Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count) {
   std::vector<Index> column_of(particle_count, -1);
   for (Index r = 0; r < n; ++r) column_of[op.rows[r]] = r;
   Eigen::MatrixXd k = Eigen::MatrixXd::Zero(3 * n, 3 * n);
-  for (Index r = 0; r < n; ++r)
+  for (Index r = 0; r < n; ++r) {
+    const Mat3* block = row_blocks(op, r);
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-      k.block(3 * r, 3 * column_of[op.columns[e]], 3, 3) = op.blocks[e];
+      k.block(3 * r, 3 * column_of[op.columns[e]], 3, 3) = *block++;
+  }
   return k;
+}
+
+std::vector<Mat3> entry_blocks(const CompiledOperator& op) {
+  std::vector<Mat3> blocks(op.columns.size());
+  const Index rows = op.row_count();
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
+  for (Index r = 0; r < rows; ++r)
+    std::copy_n(row_blocks(op, r), op.offsets[r + 1] - op.offsets[r],
+                blocks.begin() + op.offsets[r]);
+  return blocks;
+}
+
+void expand_blocks(CompiledOperator& op) {
+  if (op.block_start.empty()) return;
+  op.blocks = entry_blocks(op);
+  op.block_start = {};
+}
+
+void store_only_differing_blocks(CompiledOperator& op) {
+  const Index rows = op.row_count();
+  const SharedStencil& s = op.stencil;
+  if (!s.describes(rows)) return;
+  const bool classes = s.classes_describe(rows);
+  const auto stencil_length = static_cast<Index>(s.offset.size());
+  std::vector<Index> start(static_cast<std::size_t>(rows));
+  Index stored = 0;
+  for (Index r = 0; r < rows; ++r) {
+    const Index length = op.offsets[r + 1] - op.offsets[r];
+    const Index c = classes ? s.class_of[r] : 0;
+    // Same length and the same pattern: the same columns (a cut's explicit zeros make a
+    // classed row longer than its class, and then it keeps its own blocks).
+    const bool in_stencil = (s.shared[r] && length == stencil_length) ||
+                            (c > 0 && length == s.class_begin[c] - s.class_begin[c - 1]);
+    start[r] = in_stencil ? CompiledOperator::kStoredInStencil : stored;
+    if (!in_stencil) stored += length;
+  }
+  std::vector<Mat3> blocks(static_cast<std::size_t>(stored));
+#pragma omp parallel for schedule(static) if (rows > parallel_threshold)
+  for (Index r = 0; r < rows; ++r)
+    if (start[r] >= 0)
+      std::copy_n(row_blocks(op, r), op.offsets[r + 1] - op.offsets[r], blocks.begin() + start[r]);
+  op.blocks = std::move(blocks);
+  op.block_start = std::move(start);
+}
+
+void drop_stencil(CompiledOperator& op) {
+  expand_blocks(op);
+  op.stencil = {};
 }
 
 void clear_keeping_capacity(CompiledOperator& op) {
@@ -333,6 +387,7 @@ void clear_keeping_capacity(CompiledOperator& op) {
   op.offsets.clear();
   op.columns.clear();
   op.blocks.clear();
+  op.block_start.clear();
   op.constant.clear();
   op.stencil = {};
 }
@@ -340,7 +395,8 @@ void clear_keeping_capacity(CompiledOperator& op) {
 std::size_t CompiledOperator::memory_bytes() const {
   return rows.capacity() * sizeof(Index) + offsets.capacity() * sizeof(Index) +
          columns.capacity() * sizeof(Index) + blocks.capacity() * sizeof(Mat3) +
-         constant.capacity() * sizeof(Vec3) + stencil.memory_bytes();
+         block_start.capacity() * sizeof(Index) + constant.capacity() * sizeof(Vec3) +
+         stencil.memory_bytes();
 }
 
 }  // namespace sphcut

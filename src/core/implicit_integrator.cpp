@@ -48,7 +48,7 @@ void held_accelerations(const Model& model, const Held& held, State& s) {
     const Index r = rows[static_cast<std::size_t>(k)];
     Vec3 sum = op.constant[static_cast<std::size_t>(r)];
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-      sum += op.blocks[e] * s.work[op.columns[e]];
+      sum += entry_block(op, r, e) * s.work[op.columns[e]];
     const Index i = op.rows[r];
     s.previous_acceleration[i] = s.acceleration[i];
     s.acceleration[i] = sum;

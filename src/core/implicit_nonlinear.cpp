@@ -110,7 +110,7 @@ CompiledOperator nonlinear_tangent(const Model& model, const std::vector<Vec3>& 
   op.rows = model.op.rows;
   op.offsets = model.op.offsets;
   op.columns = model.op.columns;
-  op.blocks.assign(model.op.blocks.size(), Mat3::Zero());
+  op.blocks.assign(model.op.columns.size(), Mat3::Zero());
   op.constant.assign(model.op.rows.size(), Vec3::Zero());
   const Real scale = -1.0 / (material.density * volume);
   const Index rows = op.row_count();

@@ -201,7 +201,7 @@ void mark_rows_changed(const Model& model, State& state, const std::vector<Index
     Vec3 a = op.constant[r];
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
       const Index j = op.columns[e];
-      a += op.blocks[e] * (state.displacement[j] + t * state.velocity[j]);
+      a += entry_block(op, r, e) * (state.displacement[j] + t * state.velocity[j]);
     }
     state.acceleration[i] = a;
   }

@@ -53,8 +53,8 @@ std::shared_ptr<const SparseFactor> factorise(const CompiledOperator& op, Index 
       if (b < 0 || b > a) continue;  // a fixed column (its value is in the right-hand side)
       // A cut's explicit zeros (compile.hpp) are no couplings: left out, the factor's
       // pattern and so its bits are a fresh compile's (a resumed run's).
-      if (b != a && is_explicit_zero(op.blocks[e])) continue;
-      Mat3 block = -beta * op.blocks[e];
+      if (b != a && is_explicit_zero(entry_block(op, r, e))) continue;
+      Mat3 block = -beta * entry_block(op, r, e);
       if (b == a) block += Mat3::Identity();
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j)
@@ -78,8 +78,10 @@ std::shared_ptr<const SparseFactor> factorise(const CompiledOperator& op, Index 
     const Real c = static_cast<Real>(l->outerIndexPtr()[j + 1] - l->outerIndexPtr()[j]);
     factor_flops += c * c;
   }
-  const auto couplings = std::count_if(op.blocks.begin(), op.blocks.end(),
-                                       [](const Mat3& b) { return !is_explicit_zero(b); });
+  std::size_t couplings = 0;
+  for (Index r = 0; r < op.row_count(); ++r)
+    for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
+      couplings += is_explicit_zero(entry_block(op, r, e)) ? 0 : 1;
   const Real iteration_flops =
       18 * static_cast<Real>(couplings) + 4 * static_cast<Real>(l->nonZeros());
   f->worth_iterations = factor_flops / iteration_flops;
@@ -312,7 +314,7 @@ Real operator_asymmetry(const CompiledOperator& op, Index particle_count) {
   for (Index r = 0; r < op.row_count(); ++r) {
     const Index a = op.rows[r];
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
-      largest = std::max(largest, op.blocks[e].cwiseAbs().maxCoeff());
+      largest = std::max(largest, entry_block(op, r, e).cwiseAbs().maxCoeff());
       const Index c = row_of[static_cast<std::size_t>(op.columns[e])];
       Mat3 transposed = Mat3::Zero();
       if (c >= 0) {
@@ -320,9 +322,10 @@ Real operator_asymmetry(const CompiledOperator& op, Index particle_count) {
         const auto begin = op.columns.begin() + op.offsets[c];
         const auto end = op.columns.begin() + op.offsets[c + 1];
         const auto it = std::lower_bound(begin, end, a);
-        if (it != end && *it == a) transposed = op.blocks[it - op.columns.begin()].transpose();
+        if (it != end && *it == a)
+          transposed = entry_block(op, c, static_cast<Index>(it - op.columns.begin())).transpose();
       }
-      difference = std::max(difference, (op.blocks[e] - transposed).cwiseAbs().maxCoeff());
+      difference = std::max(difference, (entry_block(op, r, e) - transposed).cwiseAbs().maxCoeff());
     }
   }
   return largest > 0 ? difference / largest : 0;
@@ -350,7 +353,7 @@ void prepare_workspace(const CompiledOperator& op, Index particle_count, Real be
       Mat3 diagonal = Mat3::Identity();
       if (!is_fixed(w, op.rows[r]))
         for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-          if (op.columns[e] == op.rows[r]) diagonal -= beta * op.blocks[e];
+          if (op.columns[e] == op.rows[r]) diagonal -= beta * entry_block(op, r, e);
       // Symmetrised for CG, whose preconditioner must be symmetric (it is already, up to
       // round-off, when K is).
       if (w.symmetric) diagonal = 0.5 * (diagonal + diagonal.transpose()).eval();

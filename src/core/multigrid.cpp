@@ -457,7 +457,7 @@ std::shared_ptr<const MultigridHierarchy> build_multigrid(const CompiledOperator
   const auto slot_of = [&](Index r, Index e) -> Index {
     const Index col = op.columns[e];
     if (col < 0 || col >= particle_count) return -1;
-    if (col != op.rows[r] && is_explicit_zero(op.blocks[e])) return -1;
+    if (col != op.rows[r] && is_explicit_zero(entry_block(op, r, e))) return -1;
     return h->slot[static_cast<std::size_t>(col)];
   };
   for (Index i = 0; i < n; ++i) {
@@ -476,7 +476,7 @@ std::shared_ptr<const MultigridHierarchy> build_multigrid(const CompiledOperator
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
       const Index j = slot_of(r, e);
       if (j < 0) continue;
-      Mat3 block = -beta * op.blocks[e];
+      Mat3 block = -beta * entry_block(op, r, e);
       if (j == i) {
         block += Mat3::Identity();
         diagonal = true;

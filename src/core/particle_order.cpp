@@ -117,14 +117,14 @@ ReorderedSystem reorder_system(const Model& model, ParticleOrder order) {
   out.rows.reserve(op.rows.size());
   out.offsets.reserve(op.offsets.size());
   out.columns.reserve(op.columns.size());
-  out.blocks.reserve(op.blocks.size());
+  out.blocks.reserve(op.columns.size());
   out.constant.reserve(op.constant.size());
   out.offsets.push_back(0);
   for (const auto& [particle, r] : row_of_new) {
     out.rows.push_back(particle);
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
       out.columns.push_back(order.new_of_old[op.columns[e]]);
-      out.blocks.push_back(op.blocks[e]);
+      out.blocks.push_back(entry_block(op, r, e));
     }
     out.offsets.push_back(static_cast<Index>(out.columns.size()));
     out.constant.push_back(op.constant[r]);

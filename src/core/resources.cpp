@@ -1,5 +1,6 @@
 #include "sphcut/core/resources.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -35,7 +36,6 @@ MemoryEstimate estimate_memory(const ModelSpec& spec) {
   const std::size_t stencil = stencil_size(spec.smoothing_ratio, layers);
   // Per pair: block, gradient weight, neighbour and rule indices.
   const std::size_t pair_bytes = sizeof(Mat3) + sizeof(Vec3) + 2 * sizeof(Index);
-  const std::size_t entry_bytes = sizeof(Mat3) + sizeof(Index);
   // A traction-free ghost rule references its 3x3x3 block plus the mirror particle.
   const std::size_t rule_bytes = 29 * sizeof(SourceTerm) + sizeof(Vec3) + sizeof(Index);
   // Compiled rows: the stencil plus the columns that ghost rules fold in (measured 30 of
@@ -45,15 +45,24 @@ MemoryEstimate estimate_memory(const ModelSpec& spec) {
   const std::size_t reach = static_cast<std::size_t>(std::floor(2.5 * spec.smoothing_ratio));
   const std::size_t two_hop = (4 * reach + 1) * (4 * reach + 1) * (4 * reach + 1) - 1;
   const std::size_t row_entries = variational ? two_hop : stencil + 4;
+  // The operator stores blocks only for the rows that are neither the stencil's nor a
+  // class's (compiled_operator.hpp). A face's rows at one depth share a pattern, and so do an
+  // edge's; the corners' rows remain (measured 56 rows of the corrected operator and 64 of
+  // the variational one, from 12^3 to 46^3). A cut adds its own rows to these.
+  const std::size_t corner = 2 * reach;
+  const std::size_t stored_rows = std::min(material, 8 * corner * corner * corner);
   MemoryEstimate e;
   e.model_bytes = material * stencil * pair_bytes + ghosts * rule_bytes +
-                  material * row_entries * entry_bytes +
+                  material * row_entries * sizeof(Index) +
+                  stored_rows * row_entries * sizeof(Mat3) +
                   total * (sizeof(Vec3) + sizeof(ParticleKind) + 2 * sizeof(Index));
   e.state_bytes = 7 * sizeof(Vec3) * total;
-  // Set-up holds the neighbour lists and, for the variational operator, a dense
-  // accumulator of the two-hop rows as large as the rows themselves.
-  const std::size_t transient =
-      material * stencil * sizeof(Index) + (variational ? material * row_entries * 80 : 0);
+  // Set-up holds the neighbour lists, every row's blocks before the shared ones are
+  // dropped and, for the variational operator, a dense accumulator of the two-hop rows as
+  // large as the rows themselves.
+  const std::size_t transient = material * stencil * sizeof(Index) +
+                                material * row_entries * sizeof(Mat3) +
+                                (variational ? material * row_entries * 80 : 0);
   e.peak_bytes = e.model_bytes + e.state_bytes + transient;
   return e;
 }

@@ -23,7 +23,7 @@ std::uint64_t row_hash(const CompiledOperator& op, Index r) {
   for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
     const Index offset = op.columns[e] - op.rows[r];
     mix(&offset, sizeof offset);
-    mix(op.blocks[e].data(), sizeof(Mat3));
+    mix(row_blocks(op, r)[e - op.offsets[r]].data(), sizeof(Mat3));
   }
   return h;
 }
@@ -70,7 +70,7 @@ std::optional<Pairs> row_pairs(const CompiledOperator& op, Index r) {
   std::vector<Index> offset(n);
   for (std::size_t e = 0; e < n; ++e)
     offset[e] = op.columns[begin + static_cast<Index>(e)] - op.rows[r];
-  return find_pairs(offset.data(), op.blocks.data() + begin, n, kPairTolerance);
+  return find_pairs(offset.data(), row_blocks(op, r), n, kPairTolerance);
 }
 
 // Appends row r's pattern as a new class (paired when `pairs`); returns its number.
@@ -82,8 +82,9 @@ Index add_class(SharedStencil& st, const CompiledOperator& op, Index r,
   const Index first = static_cast<Index>(st.class_offset.size());
   for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
     st.class_offset.push_back(op.columns[e] - op.rows[r]);
-    st.class_block.push_back(op.blocks[e]);
-    st.class_block_float.push_back(op.blocks[e].cast<float>().cast<Real>());
+    const Mat3& block = row_blocks(op, r)[e - op.offsets[r]];
+    st.class_block.push_back(block);
+    st.class_block_float.push_back(block.cast<float>().cast<Real>());
   }
   st.class_begin.push_back(static_cast<Index>(st.class_offset.size()));
   if (pairs) {
@@ -154,7 +155,7 @@ bool row_matches_class(const SharedStencil& stencil, Index c, const CompiledOper
   if (length != stencil.class_begin[c + 1] - class_begin) return false;
   for (Index s = 0; s < length; ++s)
     if (op.columns[begin + s] - op.rows[r] != stencil.class_offset[class_begin + s]) return false;
-  return std::memcmp(op.blocks.data() + begin, stencil.class_block.data() + class_begin,
+  return std::memcmp(row_blocks(op, r), stencil.class_block.data() + class_begin,
                      static_cast<std::size_t>(length) * sizeof(Mat3)) == 0;
 }
 
@@ -197,7 +198,7 @@ std::uint64_t row_key(const CompiledOperator& op, Index r, std::vector<Index>& o
   const Index begin = op.offsets[r], length = op.offsets[r + 1] - begin;
   offset.resize(static_cast<std::size_t>(length));
   for (Index e = 0; e < length; ++e) offset[e] = op.columns[begin + e] - op.rows[r];
-  return pattern_key(length, offset.data(), op.blocks.data() + begin);
+  return pattern_key(length, offset.data(), row_blocks(op, r));
 }
 
 bool same_row_pattern(const CompiledOperator& op, Index a, Index b) {
@@ -206,7 +207,7 @@ bool same_row_pattern(const CompiledOperator& op, Index a, Index b) {
   for (Index e = 0; e < length; ++e)
     if (op.columns[op.offsets[a] + e] - op.rows[a] != op.columns[op.offsets[b] + e] - op.rows[b])
       return false;
-  return std::memcmp(op.blocks.data() + op.offsets[a], op.blocks.data() + op.offsets[b],
+  return std::memcmp(row_blocks(op, a), row_blocks(op, b),
                      static_cast<std::size_t>(length) * sizeof(Mat3)) == 0;
 }
 
@@ -306,7 +307,7 @@ bool row_matches(const SharedStencil& stencil, const CompiledOperator& op, Index
   if (stencil.offset.empty() || length != static_cast<Index>(stencil.offset.size())) return false;
   for (Index s = 0; s < length; ++s)
     if (op.columns[begin + s] - op.rows[r] != stencil.offset[s]) return false;
-  return std::memcmp(op.blocks.data() + begin, stencil.block.data(),
+  return std::memcmp(row_blocks(op, r), stencil.block.data(),
                      static_cast<std::size_t>(length) * sizeof(Mat3)) == 0;
 }
 
@@ -332,8 +333,9 @@ SharedStencil derive_shared_stencil(const CompiledOperator& op) {
   if (best >= 0) {
     for (Index e = op.offsets[best]; e < op.offsets[best + 1]; ++e) {
       stencil.offset.push_back(op.columns[e] - op.rows[best]);
-      stencil.block.push_back(op.blocks[e]);
-      stencil.block_float.push_back(op.blocks[e].cast<float>().cast<Real>());
+      const Mat3& block = row_blocks(op, best)[e - op.offsets[best]];
+      stencil.block.push_back(block);
+      stencil.block_float.push_back(block.cast<float>().cast<Real>());
     }
     // A hash collision cannot make a row shared: each candidate is compared bitwise.
     Index shared = 0;

@@ -678,12 +678,19 @@ std::uint64_t operator_checksum(const CompiledOperator& op) {
   static_assert(sizeof(Mat3) == 9 * sizeof(double), "Mat3 blocks are hashed as their bytes");
   WordHash h;
   h.add(op.rows);
-  const auto kept = static_cast<std::uint64_t>(std::count_if(
-      op.blocks.begin(), op.blocks.end(), [](const Mat3& b) { return !is_explicit_zero(b); }));
-  if (kept == op.blocks.size()) {
+  // Entry by entry through entry_block: the hash of the blocks in entry order, however the
+  // operator stores them (compiled_operator.hpp, block_start).
+  const auto for_each_entry = [&op](auto&& visit) {
+    for (Index r = 0; r < op.row_count(); ++r)
+      for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) visit(e, entry_block(op, r, e));
+  };
+  std::uint64_t kept = 0;
+  for_each_entry([&kept](Index, const Mat3& b) { kept += is_explicit_zero(b) ? 0 : 1; });
+  if (kept == op.columns.size()) {
     h.add(op.offsets);
     h.add(op.columns);
-    h.add(op.blocks);
+    h.add_streamed<Mat3>(
+        kept, [&](auto&& feed) { for_each_entry([&feed](Index, const Mat3& b) { feed(b); }); });
   } else {
     // The explicit zeros a cut's splice leaves are not hashed: the operator is a fresh
     // compile's (compile.hpp), and a restore compiles it fresh.
@@ -692,17 +699,19 @@ std::uint64_t operator_checksum(const CompiledOperator& op) {
       feed(entries);
       for (Index r = 0; r < op.row_count(); ++r) {
         for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-          entries += is_explicit_zero(op.blocks[e]) ? 0 : 1;
+          entries += is_explicit_zero(entry_block(op, r, e)) ? 0 : 1;
         feed(entries);
       }
     });
     h.add_streamed<Index>(kept, [&](auto&& feed) {
-      for (std::size_t e = 0; e < op.blocks.size(); ++e)
-        if (!is_explicit_zero(op.blocks[e])) feed(op.columns[e]);
+      for_each_entry([&](Index e, const Mat3& b) {
+        if (!is_explicit_zero(b)) feed(op.columns[e]);
+      });
     });
     h.add_streamed<Mat3>(kept, [&](auto&& feed) {
-      for (const Mat3& b : op.blocks)
+      for_each_entry([&feed](Index, const Mat3& b) {
         if (!is_explicit_zero(b)) feed(b);
+      });
     });
   }
   h.add(op.constant);

@@ -57,7 +57,7 @@ Index expect_within_bound(const Model& m) {
     }
     Vec3 magnitude = op.constant[r].cwiseAbs();
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-      magnitude += op.blocks[e].cwiseAbs() * w[op.columns[e]].cwiseAbs();
+      magnitude += entry_block(op, r, e).cwiseAbs() * w[op.columns[e]].cwiseAbs();
     const double m_len = op.offsets[r + 1] - op.offsets[r];
     const Vec3 bound = (std::ldexp(1.0, -24) + 2 * (m_len + 1) * std::ldexp(1.0, -53)) * magnitude;
     for (int i = 0; i < 3; ++i)
@@ -89,14 +89,14 @@ TEST(CompiledOperator, FloatRowsCopyExactlyTheOwnRowsBlocks) {
     const bool own = !op.stencil.shared[r] && op.stencil.class_of[r] == 0;
     ASSERT_EQ(length, own ? op.offsets[r + 1] - op.offsets[r] : 0) << r;
     for (Index k = 0; k < length; ++k)
-      ASSERT_EQ(f.block[f.begin[r] + k], op.blocks[op.offsets[r] + k].cast<float>());
+      ASSERT_EQ(f.block[f.begin[r] + k], row_blocks(op, r)[k].cast<float>());
   }
   // Without a stencil every row is copied.
   CompiledOperator plain = op;
-  plain.stencil = SharedStencil{};
+  drop_stencil(plain);
   const FloatRows all = make_float_rows(plain);
   EXPECT_TRUE(all.describes(plain));
-  EXPECT_EQ(all.block.size(), plain.blocks.size());
+  EXPECT_EQ(all.block.size(), plain.columns.size());
   EXPECT_FALSE(all.describes(op));
 }
 
@@ -114,7 +114,7 @@ TEST(CompiledOperator, FloatRowsAreWithinTheRoundOffBoundOfDoubleThroughCuts) {
     ASSERT_GT(convert_to_ghosts(m, doomed).particles_converted, 0);
     EXPECT_GT(expect_within_bound(m), 0) << int(kind);
     // And without the stencil (every row from the float copy).
-    m.op.stencil = SharedStencil{};
+    drop_stencil(m.op);
     EXPECT_GT(expect_within_bound(m), 0) << int(kind);
   }
 }

@@ -223,8 +223,8 @@ TEST(ImplicitIntegrator, CutDuringAnImplicitRunDecouplesThePieces) {
     Index coupling = 0;
     for (Index row = 0; row < m.op.row_count(); ++row)
       for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-        coupling +=
-            !is_explicit_zero(m.op.blocks[e]) && upper(m.op.rows[row]) != upper(m.op.columns[e]);
+        coupling += !is_explicit_zero(entry_block(m.op, row, e)) &&
+                    upper(m.op.rows[row]) != upper(m.op.columns[e]);
     EXPECT_EQ(coupling, 0);
 
     // Two runs from the cut on, one with the upper piece kicked: the lower piece moves

@@ -43,7 +43,7 @@ ModelSpec clamped_box(MaterialModel model) {
 
 Real largest_block(const CompiledOperator& op) {
   Real m = 0;
-  for (const Mat3& b : op.blocks) m = std::max(m, b.cwiseAbs().maxCoeff());
+  for (const Mat3& b : entry_blocks(op)) m = std::max(m, b.cwiseAbs().maxCoeff());
   return m;
 }
 
@@ -56,11 +56,12 @@ TEST_P(ImplicitNonlinear, TangentAtRestIsTheLinearOperator) {
   const std::vector<Vec3> zero(m.particle_count(), Vec3::Zero());
   const Real weight = 7.0, t = m.spec.material.relaxation_time;
   const CompiledOperator k = nonlinear_tangent(m, zero, weight);
-  ASSERT_EQ(k.blocks.size(), m.op.blocks.size());
+  const std::vector<Mat3> linear = entry_blocks(m.op);
+  ASSERT_EQ(k.blocks.size(), linear.size());
   Real difference = 0;
   for (std::size_t e = 0; e < k.blocks.size(); ++e)
-    difference = std::max(difference,
-                          (k.blocks[e] - (1 + weight * t) * m.op.blocks[e]).cwiseAbs().maxCoeff());
+    difference =
+        std::max(difference, (k.blocks[e] - (1 + weight * t) * linear[e]).cwiseAbs().maxCoeff());
   std::printf("tangent at rest - (1 + w T) K: %.2e of %.2e\n", difference, largest_block(k));
   EXPECT_LT(difference, 1e-12 * largest_block(k));
 }

@@ -144,7 +144,7 @@ TEST(Integrator, FusedBeemanIsBitwiseTheUnfusedPassesThroughCuts) {
   for (OperatorKind kind : {OperatorKind::Corrected, OperatorKind::Variational})
     for (bool with_stencil : {true, false}) {
       Model fused = build_model(fused_cube(13, kind));
-      if (!with_stencil) fused.op.stencil = SharedStencil{};
+      if (!with_stencil) drop_stencil(fused.op);
       Model plain = fused;
       State sf = make_state(fused), sp = make_state(plain);
       start_dilated(fused, sf);
@@ -162,7 +162,7 @@ TEST(Integrator, FusedBeemanIsBitwiseTheUnfusedPassesThroughCuts) {
                   doomed.push_back(p);
               ASSERT_GT(convert_to_ghosts(*m, doomed).particles_converted, 0);
             }
-            if (!with_stencil) m->op.stencil = SharedStencil{};
+            if (!with_stencil) drop_stencil(m->op);
           }
           mark_topology_change(sf);
           mark_topology_change(sp);
@@ -230,7 +230,8 @@ TEST(Integrator, FloatBlocksStayWithinTheirRoundOffBoundThroughACut) {
       double magnitude = 0;
       for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
         magnitude = std::max(
-            magnitude, (op.blocks[e].cwiseAbs() * sf.work[op.columns[e]].cwiseAbs()).maxCoeff());
+            magnitude,
+            (entry_block(op, r, e).cwiseAbs() * sf.work[op.columns[e]].cwiseAbs()).maxCoeff());
       const double m_len = op.offsets[r + 1] - op.offsets[r];
       b = std::max(
           b, (std::ldexp(1.0, -24) + 2 * (m_len + 1) * std::ldexp(1.0, -53)) * m_len * magnitude);
@@ -284,7 +285,7 @@ TEST(Integrator, ARestartAfterASplitRecomputesOnlyTheRecompiledRows) {
     Real magnitude = m.op.constant[r].norm();
     for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e) {
       const Index j = m.op.columns[e];
-      magnitude += m.op.blocks[e].norm() * (s.displacement[j] + t * s.velocity[j]).norm();
+      magnitude += entry_block(m.op, r, e).norm() * (s.displacement[j] + t * s.velocity[j]).norm();
     }
     ASSERT_LE((confined.acceleration[i] - fresh[i]).norm(), 1e-13 * magnitude) << "row " << i;
   }

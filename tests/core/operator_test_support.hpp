@@ -48,9 +48,9 @@ inline CompiledOperator without_explicit_zeros(const CompiledOperator& op) {
   out.offsets.push_back(0);
   for (Index r = 0; r < op.row_count(); ++r) {
     for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-      if (!is_explicit_zero(op.blocks[e])) {
+      if (!is_explicit_zero(entry_block(op, r, e))) {
         out.columns.push_back(op.columns[e]);
-        out.blocks.push_back(op.blocks[e]);
+        out.blocks.push_back(entry_block(op, r, e));
       }
     out.offsets.push_back(static_cast<Index>(out.columns.size()));
   }

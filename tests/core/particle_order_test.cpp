@@ -67,7 +67,7 @@ TEST(ParticleOrder, MortonStepIsBitwiseTheReferencePathThroughCuts) {
             (float_blocks ? ", float" : ", double") + ", " + std::to_string(threads) + " thread(s)";
         Model model = build_model(cube(17, kind));
         const ParticleOrder order = morton_order(model.lattice);
-        model.op.stencil = SharedStencil{};
+        drop_stencil(model.op);
         ReorderedSystem system = reorder_system(model, order);
         State reference = make_state(model);
         const Vec3 centre = 0.5 * model.lattice.body.extent();
@@ -88,7 +88,7 @@ TEST(ParticleOrder, MortonStepIsBitwiseTheReferencePathThroughCuts) {
                   doomed.push_back(p);
               ASSERT_GT(convert_to_ghosts(model, doomed).particles_converted, 0);
             }
-            model.op.stencil = SharedStencil{};
+            drop_stencil(model.op);
             system = reorder_system(model, order);
             mark_topology_change(reference);
             mark_topology_change(reordered);

@@ -158,7 +158,7 @@ TEST(ShapedBody, ConvertingParticlesOfABallRelinksOnlyReachableGhosts) {
   EXPECT_EQ(r.particles_converted, static_cast<Index>(column.size()));
   for (Index p : column) EXPECT_GE(m.display_rule[p], 0);
   for (Index p : far) EXPECT_LT(m.display_rule[p], 0);
-  for (const Mat3& b : m.op.blocks) ASSERT_TRUE(b.allFinite());
+  for (const Mat3& b : entry_blocks(m.op)) ASSERT_TRUE(b.allFinite());
 }
 
 // The ghosts of a ball sampled from a sphere mesh (radius 0.5, 10 particles per diameter)

@@ -69,11 +69,12 @@ bool applied_paired(const CompiledOperator& op, Index r) {
 // bitwise.
 Mat3 pair_block_of(const CompiledOperator& op, Index r, Index e) {
   const Index o = op.columns[e] - op.rows[r];
-  if (o == 0) return op.blocks[e];
+  if (o == 0) return entry_block(op, r, e);
   for (Index f = op.offsets[r]; f < op.offsets[r + 1]; ++f)
-    if (op.columns[f] - op.rows[r] == -o) return 0.5 * (op.blocks[e] + op.blocks[f]);
+    if (op.columns[f] - op.rows[r] == -o)
+      return 0.5 * (entry_block(op, r, e) + entry_block(op, r, f));
   ADD_FAILURE() << "offset " << o << " has no pair";
-  return op.blocks[e];
+  return entry_block(op, r, e);
 }
 
 // What a paired row r may differ from its own blocks' sum by, per component: both sums'
@@ -90,8 +91,8 @@ Vec3 paired_bound(const CompiledOperator& op, const std::vector<Vec3>& w, Index 
   Vec3 magnitude = op.constant[r].cwiseAbs(), departure = Vec3::Zero();
   for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e) {
     const Vec3 wa = w[op.columns[e]].cwiseAbs();
-    magnitude += op.blocks[e].cwiseAbs() * wa;
-    departure += (pair_block_of(op, r, e) - op.blocks[e]).cwiseAbs() * wa;
+    magnitude += entry_block(op, r, e).cwiseAbs() * wa;
+    departure += (pair_block_of(op, r, e) - entry_block(op, r, e)).cwiseAbs() * wa;
   }
   return 2 * gamma * magnitude + departure;
 }
@@ -152,8 +153,8 @@ TEST(SharedStencil, InteriorStencilsArePointSymmetricAndPaired) {
     const Index r = static_cast<Index>(
         std::find(st.shared.begin(), st.shared.end(), std::uint8_t{1}) - st.shared.begin());
     for (Index e = m.op.offsets[r]; e < m.op.offsets[r + 1]; ++e) {
-      const Mat3 d = pair_block_of(m.op, r, e) - m.op.blocks[e];
-      EXPECT_LE(d.cwiseAbs().maxCoeff(), 1e-15 * m.op.blocks[e].cwiseAbs().maxCoeff())
+      const Mat3 d = pair_block_of(m.op, r, e) - entry_block(m.op, r, e);
+      EXPECT_LE(d.cwiseAbs().maxCoeff(), 1e-15 * entry_block(m.op, r, e).cwiseAbs().maxCoeff())
           << "kind " << int(kind) << ", offset " << m.op.columns[e] - m.op.rows[r];
     }
   }
@@ -302,6 +303,7 @@ void expect_classes_consistent(const CompiledOperator& op) {
 // expect_classes_consistent.)
 void expect_classes_never_show(const Model& m) {
   CompiledOperator unclassed = m.op;
+  expand_blocks(unclassed);  // the rows leaving their classes store their own blocks again
   SharedStencil& us = unclassed.stencil;
   for (std::uint16_t& c : us.class_of)
     if (c > 0 && !us.class_paired(c - 1)) c = 0;
@@ -461,7 +463,7 @@ TEST(SharedStencil, StepsMatchThePerRowReferenceThroughACut) {
   for (OperatorKind kind : {OperatorKind::Variational, OperatorKind::Corrected}) {
     Model fast = build_model(cube(13, kind));
     Model ref = fast;
-    ref.op.stencil = SharedStencil{};
+    drop_stencil(ref.op);
     ASSERT_TRUE(fast.op.stencil.paired());
     ASSERT_FALSE(ref.op.stencil.describes(ref.op.row_count()));
     State sf = make_state(fast), sr = make_state(ref);
@@ -475,7 +477,7 @@ TEST(SharedStencil, StepsMatchThePerRowReferenceThroughACut) {
       if (k == 10) {
         split_along(fast, mid_plane(), fast.reference_position);
         split_along(ref, mid_plane(), ref.reference_position);
-        ref.op.stencil = SharedStencil{};
+        drop_stencil(ref.op);
         mark_topology_change(sf);
         mark_topology_change(sr);
       }

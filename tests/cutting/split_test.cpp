@@ -67,7 +67,7 @@ TEST(Split, FullPlanarCutDecouplesTheCompiledOperator) {
     Index coupling = 0;
     for (Index row = 0; row < m.op.row_count(); ++row)
       for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-        coupling += !is_explicit_zero(m.op.blocks[e]) &&
+        coupling += !is_explicit_zero(entry_block(m.op, row, e)) &&
                     upper_side(m, m.op.rows[row], x0) != upper_side(m, m.op.columns[e], x0);
     EXPECT_EQ(coupling, 0) << "operator entries coupling the two halves, operator " << int(op);
 
@@ -111,7 +111,7 @@ TEST(Split, ObliqueCutMeetingAClampedFaceDecouplesThroughTheFixedGhosts) {
     Index coupling = 0;
     for (Index row = 0; row < m.op.row_count(); ++row)
       for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-        coupling += !is_explicit_zero(m.op.blocks[e]) &&
+        coupling += !is_explicit_zero(entry_block(m.op, row, e)) &&
                     side(m, m.op.rows[row]) != side(m, m.op.columns[e]);
     EXPECT_EQ(coupling, 0) << "operator entries coupling the two pieces, operator " << int(op);
   }
@@ -129,16 +129,17 @@ TEST(Split, StrongFormWithTractionFreeGhostsIsRefused) {
 TEST(Split, ACutKeepsEveryRowInItsSlotWithExplicitZeros) {
   Model m = build_model(prestretched_cube());
   const std::vector<Index> offsets = m.op.offsets, columns = m.op.columns;
-  const Mat3* storage = m.op.blocks.data();
+  const Index* storage = m.op.columns.data();
   const SplitResult r = split_along(m, plane_x(1.125), m.reference_position);
   ASSERT_GT(r.edit.pairs_severed, 0);
   EXPECT_EQ(m.op.offsets, offsets);
   EXPECT_EQ(m.op.columns, columns);
-  EXPECT_EQ(m.op.blocks.data(), storage) << "the blocks were not reallocated";
+  EXPECT_EQ(m.op.columns.data(), storage) << "the columns were not reallocated";
   const CompiledOperator fresh = compile_operator(m);
-  const auto zeros = std::count_if(m.op.blocks.begin(), m.op.blocks.end(), is_explicit_zero);
+  const std::vector<Mat3> blocks = entry_blocks(m.op);
+  const auto zeros = std::count_if(blocks.begin(), blocks.end(), is_explicit_zero);
   EXPECT_GT(zeros, 0);
-  EXPECT_EQ(static_cast<std::size_t>(zeros), m.op.blocks.size() - fresh.blocks.size());
+  EXPECT_EQ(static_cast<std::size_t>(zeros), blocks.size() - fresh.columns.size());
   std::vector<Vec3> w(m.particle_count());
   for (Index p = 0; p < m.particle_count(); ++p) {
     const Vec3& x = m.reference_position[p];
@@ -427,7 +428,7 @@ TEST(Split, CurrentPositionsDecideTheSidesWhenAsked) {
   split_along(m, plane_x(1.0), current);
   for (Index row = 0; row < m.op.row_count(); ++row)
     for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-      if (!is_explicit_zero(m.op.blocks[e])) {
+      if (!is_explicit_zero(entry_block(m.op, row, e))) {
         ASSERT_EQ(current[m.op.rows[row]].x() > 1.0, current[m.op.columns[e]].x() > 1.0);
       }
 }
@@ -464,6 +465,7 @@ void expect_same_model_on_one_and_two_threads(const ModelSpec& spec, Edit edit) 
   EXPECT_EQ(one.op.offsets, two.op.offsets);
   EXPECT_EQ(one.op.columns, two.op.columns);
   EXPECT_TRUE(one.op.blocks == two.op.blocks);
+  EXPECT_EQ(one.op.block_start, two.op.block_start);
   EXPECT_TRUE(one.op.constant == two.op.constant);
   EXPECT_EQ(one.op.stencil.shared, two.op.stencil.shared);
   EXPECT_EQ(one.op.stencil.class_of, two.op.stencil.class_of);

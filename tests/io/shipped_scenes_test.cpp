@@ -145,8 +145,9 @@ Index coupling(const Model& m, const Side& side) {
   Index n = 0;
   for (Index row = 0; row < m.op.row_count(); ++row)
     for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e)
-      n += !is_explicit_zero(m.op.blocks[e]) && side(m.reference_position[m.op.rows[row]]) !=
-                                                    side(m.reference_position[m.op.columns[e]]);
+      n +=
+          !is_explicit_zero(entry_block(m.op, row, e)) &&
+          side(m.reference_position[m.op.rows[row]]) != side(m.reference_position[m.op.columns[e]]);
   return n;
 }
 
@@ -308,8 +309,8 @@ TEST(ShippedCutScenes, DiagonalCutIsASurfaceCutAlongTheDiagonal) {
     for (Index e = m.op.offsets[row]; e < m.op.offsets[row + 1]; ++e) {
       const Vec3& xa = m.reference_position[m.op.rows[row]];
       const Vec3& xb = m.reference_position[m.op.columns[e]];
-      top_coupling +=
-          !is_explicit_zero(m.op.blocks[e]) && away(xa) && above_line(xa) != above_line(xb);
+      top_coupling += !is_explicit_zero(entry_block(m.op, row, e)) && away(xa) &&
+                      above_line(xa) != above_line(xb);
     }
   EXPECT_EQ(top_coupling, 0) << "entries across the cut within the cut layers";
 }

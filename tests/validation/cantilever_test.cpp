@@ -44,7 +44,7 @@ Deflection cantilever(OperatorKind op, StressFreeRule rule, double nu, int refin
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j)
           entries.emplace_back(3 * r + i, 3 * column_of[m.op.columns[e]] + j,
-                               -m.op.blocks[e](i, j));
+                               -entry_block(m.op, r, e)(i, j));
     rhs.segment<3>(3 * r) = m.op.constant[r];
   }
   Eigen::SparseMatrix<double> k(3 * n, 3 * n);  // -K (not symmetric for the strong forms)

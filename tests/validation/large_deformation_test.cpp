@@ -44,7 +44,7 @@ StaticSolve solve_static(const Model& model, const Model& linear, const std::vec
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j)
           entries.emplace_back(3 * r + i, 3 * column_of[linear.op.columns[e]] + j,
-                               -linear.op.blocks[e](i, j));
+                               -entry_block(linear.op, r, e)(i, j));
   Eigen::SparseMatrix<double> k(3 * n, 3 * n);
   k.setFromTriplets(entries.begin(), entries.end());
   const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(k);

@@ -15,7 +15,18 @@ struct CompiledOperator {
   std::vector<Index> rows;     // (rows) particle index of each row (the material particles)
   std::vector<Index> offsets;  // (rows + 1)
   std::vector<Index> columns;  // (entries) particle index k
-  std::vector<Mat3> blocks;    // (entries) K_ak; an exactly zero block is no coupling (below)
+  // K_ak, an exactly zero block being no coupling (below), where block_start says; read
+  // them through row_blocks.
+  std::vector<Mat3> blocks;
+  // Where each row's blocks are (docs/performance.md, "Blocks stored only where rows
+  // differ"). Empty: every row's own, blocks[offsets[r] .. offsets[r + 1]). Else row r's own
+  // blocks start at blocks[block_start[r]] (its offsets[r + 1] - offsets[r] of them), or,
+  // with kStoredInStencil, the row is bitwise the stencil or its class, whose blocks it
+  // reads: then its columns are exactly the row plus the stencil's or class's offsets, and the
+  // stencil describes the operator. compile_operator and splice_rows store this way; a cut's
+  // splice appends the rows it changes, leaving holes it packs when they outgrow the rest.
+  std::vector<Index> block_start;  // (rows, or empty)
+  static constexpr Index kStoredInStencil = -1;
   std::vector<Vec3> constant;  // (rows) c_a
   // Derived from the arrays above by compile_operator and kept up to date by splice_rows:
   // the rows that are bitwise the lattice's common stencil (shared_stencil.hpp). Ignored
@@ -25,6 +36,37 @@ struct CompiledOperator {
   Index row_count() const { return static_cast<Index>(rows.size()); }
   std::size_t memory_bytes() const;
 };
+
+// Row r's blocks, in the order of its columns (block_start above).
+inline const Mat3* row_blocks(const CompiledOperator& op, Index r) {
+  if (op.block_start.empty()) return op.blocks.data() + op.offsets[r];
+  const Index at = op.block_start[r];
+  if (at >= 0) return op.blocks.data() + at;
+  const SharedStencil& s = op.stencil;
+  if (s.shared[r]) return s.block.data();
+  return s.class_block.data() + s.class_begin[s.class_of[r] - 1];
+}
+
+// The block of entry e (offsets[r] <= e < offsets[r + 1]) of row r.
+inline const Mat3& entry_block(const CompiledOperator& op, Index r, Index e) {
+  return row_blocks(op, r)[e - op.offsets[r]];
+}
+
+// Every row's blocks stored again in entry order (block_start empty): before the stencil is
+// dropped or derived afresh, which the stored rows would otherwise read.
+void expand_blocks(CompiledOperator& op);
+
+// Stores only the blocks of the rows that are neither the stencil's nor a class's with their
+// columns (block_start above), packed in row order. Does nothing when the stencil does not
+// describe op.
+void store_only_differing_blocks(CompiledOperator& op);
+
+// Drops the stencil and classes (every row applied by its own blocks): expand_blocks, then
+// no stencil. For the reference comparisons of tests and benchmarks.
+void drop_stencil(CompiledOperator& op);
+
+// The blocks of every entry, in entry order (as `blocks` is when block_start is empty).
+std::vector<Mat3> entry_blocks(const CompiledOperator& op);
 
 // Empties op (no rows, no stencil), keeping its arrays' capacity for the next fill: a cut's
 // recompile refills megabytes of patch from cut to cut.
