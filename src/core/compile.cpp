@@ -217,11 +217,16 @@ bool stored_in_stencil(const CompiledOperator& op, Index r) {
 // Room for `length` own blocks of a row whose storage starts at `start` with room for
 // `room` (start < 0: none): the old room when it suffices, else appended at the end (the old
 // room becomes a hole, settle_blocks packs them).
-Index room_for(std::vector<Mat3>& blocks, Index start, Index room, Index length) {
+Index room_for(CompiledOperator& op, Index start, Index room, Index length) {
   if (start >= 0 && room >= length) return start;
-  const auto end = static_cast<Index>(blocks.size());
-  blocks.resize(blocks.size() + static_cast<std::size_t>(length));
-  return end;
+  BlockArray& blocks = op.blocks;
+  const std::size_t end = blocks.size(), needed = end + static_cast<std::size_t>(length);
+  // Room for many cuts at once (kCutRoomFraction), as a reallocation copies every stored
+  // block.
+  if (needed > blocks.capacity())
+    blocks.reserve(std::max(2 * blocks.capacity(), needed + op.columns.size() / kCutRoomFraction));
+  blocks.resize(needed);
+  return static_cast<Index>(end);
 }
 
 // After a splice: packs the own blocks when the holes the splices left outgrow them (each
@@ -290,7 +295,7 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       const Index length = op.offsets[r + 1] - op.offsets[r];
       const bool in_stencil = track && stored_in_stencil(op, r);
       op.block_start[r] = in_stencil ? CompiledOperator::kStoredInStencil
-                                     : room_for(op.blocks, op.block_start[r], length, length);
+                                     : room_for(op, op.block_start[r], length, length);
     }
 #pragma omp parallel for if (patch_rows >= 256) schedule(static)
     for (Index p = 0; p < patch_rows; ++p) {
@@ -351,7 +356,7 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
       if (from >= 0) {
         start = CompiledOperator::kStoredInStencil;
         if (!(track && stored_in_stencil(op, write_row))) {
-          start = room_for(op.blocks, old_start, end - begin, pe - pb);
+          start = room_for(op, old_start, end - begin, pe - pb);
           std::copy(patch.blocks.begin() + pb, patch.blocks.begin() + pe,
                     op.blocks.begin() + start);
         }

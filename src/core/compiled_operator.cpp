@@ -334,8 +334,8 @@ Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count) {
   return k;
 }
 
-std::vector<Mat3> entry_blocks(const CompiledOperator& op) {
-  std::vector<Mat3> blocks(op.columns.size());
+BlockArray entry_blocks(const CompiledOperator& op) {
+  BlockArray blocks(op.columns.size());
   const Index rows = op.row_count();
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r)
@@ -368,13 +368,23 @@ void store_only_differing_blocks(CompiledOperator& op) {
     start[r] = in_stencil ? CompiledOperator::kStoredInStencil : stored;
     if (!in_stencil) stored += length;
   }
-  std::vector<Mat3> blocks(static_cast<std::size_t>(stored));
+  BlockArray blocks(static_cast<std::size_t>(stored));
 #pragma omp parallel for schedule(static) if (rows > parallel_threshold)
   for (Index r = 0; r < rows; ++r)
     if (start[r] >= 0)
       std::copy_n(row_blocks(op, r), op.offsets[r + 1] - op.offsets[r], blocks.begin() + start[r]);
   op.blocks = std::move(blocks);
   op.block_start = std::move(start);
+}
+
+void reserve_cut_room(CompiledOperator& op) {
+  if (op.block_start.empty()) return;
+  const std::size_t used = op.blocks.size();
+  const std::size_t room = op.columns.size() / kCutRoomFraction;
+  op.blocks.reserve(std::max(op.blocks.capacity(), used + room));
+  // Written, then given back to the capacity: the pages stay with the array.
+  op.blocks.resize(op.blocks.capacity(), Mat3::Zero());
+  op.blocks.resize(used);
 }
 
 void drop_stencil(CompiledOperator& op) {

@@ -186,7 +186,7 @@ Model build_model(const ModelSpec& spec) {
     model.deformation = compile_deformation_stencil(model);
   // Growth headroom of the vectors is memory the model never uses again.
   for (auto* v : {&model.op.columns, &model.op.rows, &model.op.offsets}) v->shrink_to_fit();
-  model.op.blocks.shrink_to_fit();
+  // (The blocks keep the room store_only_differing_blocks reserves for cuts.)
   model.op.constant.shrink_to_fit();
   return model;
 }

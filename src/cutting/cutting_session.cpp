@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/parallel.hpp"
@@ -126,6 +127,11 @@ bool CuttingSession::apply(Model& model, State& state, const CutSurface& surface
 
 bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose, bool corner) {
   Stopwatch watch(statistics_.seconds);
+  // Before the first cut: its rows and the next ones' then go to memory already written.
+  if (!room_reserved_) {
+    reserve_cut_room(model.op);
+    room_reserved_ = true;
+  }
   // The collision test runs on the current geometry (thesis 3.3.1), whatever decides
   // the sides.
   const bool inside = blade_touches_body(model, state.displacement, pose, settings_.blade,

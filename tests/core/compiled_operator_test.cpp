@@ -10,11 +10,13 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <vector>
 
 #include "core/operator_test_support.hpp"
+#include "sphcut/core/compile.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/model_edit.hpp"
 #include "sphcut/cutting/split.hpp"
@@ -132,6 +134,99 @@ TEST(CompiledOperator, FloatRowsGiveIdenticalBitsOnOneAndTwoThreads) {
   }
   omp_set_num_threads(2);
   EXPECT_EQ(std::memcmp(out[0].data(), out[1].data(), out[0].size() * sizeof(Vec3)), 0);
+}
+
+}  // namespace
+}  // namespace sphcut
+
+namespace sphcut {
+namespace {
+
+// Which rows store their blocks (compiled_operator.hpp, block_start): a row the stencil or a
+// class carries with exactly its columns stores none; every other row's blocks lie in a
+// range of `blocks` of its length, the ranges disjoint; the holes cuts leave stay below the
+// packing threshold of splice_rows (twice the stored blocks plus 4096). Returns the rows
+// that store blocks.
+Index expect_storage_consistent(const CompiledOperator& op) {
+  const SharedStencil& st = op.stencil;
+  EXPECT_TRUE(st.classes_describe(op.row_count()));
+  EXPECT_EQ(op.block_start.size(), op.rows.size());
+  std::vector<std::pair<Index, Index>> ranges;
+  std::size_t stored = 0;
+  for (Index r = 0; r < op.row_count(); ++r) {
+    const Index length = op.offsets[r + 1] - op.offsets[r];
+    const Index c = st.class_of[r];
+    const bool carried = (st.shared[r] && length == static_cast<Index>(st.offset.size())) ||
+                         (c > 0 && length == st.class_begin[c] - st.class_begin[c - 1]);
+    EXPECT_EQ(op.block_start[r] < 0, carried) << "row " << r;
+    if (op.block_start[r] < 0) continue;
+    ranges.emplace_back(op.block_start[r], length);
+    stored += static_cast<std::size_t>(length);
+  }
+  std::sort(ranges.begin(), ranges.end());
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    const Index end = ranges[i].first + ranges[i].second;
+    EXPECT_LE(static_cast<std::size_t>(end), op.blocks.size());
+    if (i + 1 < ranges.size()) {
+      EXPECT_LE(end, ranges[i + 1].first) << "overlapping rows";
+    }
+  }
+  EXPECT_LE(op.blocks.size(), 2 * stored + 4096);
+  return static_cast<Index>(ranges.size());
+}
+
+// The operator holds, row by row, the bits of every row compiled on its own (no stencil, each
+// row's blocks stored), explicit zeros left out.
+void expect_rows_are_their_own_compile(const Model& m) {
+  test_support::expect_equal_without_explicit_zeros(m.op, compile_operator_rows(m, m.op.rows));
+}
+
+// The interior rows share the stencil and the faces' and edges' rows classes, so that only
+// the corners' rows store blocks: at most 8 (2 reach)^3 = 64 of them, reach 1 for the default
+// kernel (measured 56 and 64). Through cuts and a conversion, the rows the cuts change
+// store theirs, and every row still reads its own compile's bits.
+TEST(CompiledOperator, StoresBlocksOnlyForTheRowsThatDiffer) {
+  for (OperatorKind kind : {OperatorKind::Corrected, OperatorKind::Variational}) {
+    Model m = build_model(cube(13, kind));
+    const Index uncut = expect_storage_consistent(m.op);
+    EXPECT_GT(uncut, 0) << int(kind);
+    EXPECT_LE(uncut, 64) << int(kind);
+    EXPECT_LT(m.op.blocks.size(), m.op.columns.size() / 20) << "a few per cent of the entries";
+    expect_rows_are_their_own_compile(m);
+    // The room for cuts (reserve_cut_room): the stored blocks stay, and a cut's rows go to
+    // the room without moving them.
+    const BlockArray before = m.op.blocks;
+    reserve_cut_room(m.op);
+    EXPECT_TRUE(m.op.blocks == before);
+    EXPECT_GE(m.op.blocks.capacity(), before.size() + m.op.columns.size() / kCutRoomFraction);
+    const Mat3* storage = m.op.blocks.data();
+    // Partial cuts (the in-place splice), one across the first's end, then a conversion
+    // (rows lose their state: the compacting splice).
+    split_along(m, test_support::plane_x_at(6.3, 9), m.reference_position);
+    EXPECT_EQ(m.op.blocks.data(), storage) << "the stored blocks were not moved";
+    const Index once = expect_storage_consistent(m.op);
+    EXPECT_GT(once, uncut) << int(kind);
+    expect_rows_are_their_own_compile(m);
+    CutSurface across = test_support::plane_x_at(3.3, 9);
+    across.origin = Vec3(-5, 8.7, -5);
+    across.sweep = Vec3::UnitX();
+    across.sweep_length = 20;
+    split_along(m, across, m.reference_position);
+    expect_storage_consistent(m.op);
+    expect_rows_are_their_own_compile(m);
+    std::vector<Index> doomed;
+    for (Index p : m.op.rows)
+      if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
+        doomed.push_back(p);
+    ASSERT_GT(convert_to_ghosts(m, doomed).particles_converted, 0);
+    expect_storage_consistent(m.op);
+    expect_rows_are_their_own_compile(m);
+    // Without the stencil every row stores its blocks again, in entry order.
+    drop_stencil(m.op);
+    EXPECT_TRUE(m.op.block_start.empty());
+    EXPECT_EQ(m.op.blocks.size(), m.op.columns.size());
+    expect_rows_are_their_own_compile(m);
+  }
 }
 
 }  // namespace

@@ -56,7 +56,7 @@ TEST_P(ImplicitNonlinear, TangentAtRestIsTheLinearOperator) {
   const std::vector<Vec3> zero(m.particle_count(), Vec3::Zero());
   const Real weight = 7.0, t = m.spec.material.relaxation_time;
   const CompiledOperator k = nonlinear_tangent(m, zero, weight);
-  const std::vector<Mat3> linear = entry_blocks(m.op);
+  const BlockArray linear = entry_blocks(m.op);
   ASSERT_EQ(k.blocks.size(), linear.size());
   Real difference = 0;
   for (std::size_t e = 0; e < k.blocks.size(); ++e)

@@ -65,7 +65,7 @@ TEST(Convert, RecompiledRowsEqualAFullCompile) {
     const CompiledOperator full = compile_operator(m);
     ASSERT_EQ(m.op.rows, full.rows);
     ASSERT_EQ(m.op.columns, full.columns);
-    const std::vector<Mat3> cut = entry_blocks(m.op), fresh = entry_blocks(full);
+    const BlockArray cut = entry_blocks(m.op), fresh = entry_blocks(full);
     for (std::size_t e = 0; e < fresh.size(); ++e) ASSERT_EQ(cut[e], fresh[e]);
   }
 }

@@ -136,7 +136,7 @@ TEST(Split, ACutKeepsEveryRowInItsSlotWithExplicitZeros) {
   EXPECT_EQ(m.op.columns, columns);
   EXPECT_EQ(m.op.columns.data(), storage) << "the columns were not reallocated";
   const CompiledOperator fresh = compile_operator(m);
-  const std::vector<Mat3> blocks = entry_blocks(m.op);
+  const BlockArray blocks = entry_blocks(m.op);
   const auto zeros = std::count_if(blocks.begin(), blocks.end(), is_explicit_zero);
   EXPECT_GT(zeros, 0);
   EXPECT_EQ(static_cast<std::size_t>(zeros), blocks.size() - fresh.columns.size());

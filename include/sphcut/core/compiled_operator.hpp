@@ -6,10 +6,14 @@
 #include <cstdint>
 #include <vector>
 
+#include "sphcut/core/huge_page_allocator.hpp"
 #include "sphcut/core/shared_stencil.hpp"
 #include "sphcut/core/types.hpp"
 
 namespace sphcut {
+
+// The operator's blocks: megabytes that a cut extends (huge_page_allocator.hpp).
+using BlockArray = std::vector<Mat3, HugePageAllocator<Mat3>>;
 
 struct CompiledOperator {
   std::vector<Index> rows;     // (rows) particle index of each row (the material particles)
@@ -17,7 +21,7 @@ struct CompiledOperator {
   std::vector<Index> columns;  // (entries) particle index k
   // K_ak, an exactly zero block being no coupling (below), where block_start says; read
   // them through row_blocks.
-  std::vector<Mat3> blocks;
+  BlockArray blocks;
   // Where each row's blocks are (docs/performance.md, "Blocks stored only where rows
   // differ"). Empty: every row's own, blocks[offsets[r] .. offsets[r + 1]). Else row r's own
   // blocks start at blocks[block_start[r]] (its offsets[r + 1] - offsets[r] of them), or,
@@ -61,12 +65,22 @@ void expand_blocks(CompiledOperator& op);
 // describe op.
 void store_only_differing_blocks(CompiledOperator& op);
 
+// The room cuts get for the rows they make store blocks (splice_rows appends them): an
+// eighth of the operator's entries, at 46^3 the rows of about 12 cut surfaces, reserved at
+// once because growing the array copies every stored block.
+constexpr std::size_t kCutRoomFraction = 8;
+
+// Reserves that room and writes it once, so that the cuts that use it do not wait for fresh
+// pages (about 10 us per 4 kB page here, docs/performance.md): CuttingSession does this
+// before its first cut. Nothing when every row stores its blocks (cuts then write in place).
+void reserve_cut_room(CompiledOperator& op);
+
 // Drops the stencil and classes (every row applied by its own blocks): expand_blocks, then
 // no stencil. For the reference comparisons of tests and benchmarks.
 void drop_stencil(CompiledOperator& op);
 
 // The blocks of every entry, in entry order (as `blocks` is when block_start is empty).
-std::vector<Mat3> entry_blocks(const CompiledOperator& op);
+BlockArray entry_blocks(const CompiledOperator& op);
 
 // Empties op (no rows, no stencil), keeping its arrays' capacity for the next fill: a cut's
 // recompile refills megabytes of patch from cut to cut.

@@ -81,6 +81,7 @@ class CuttingSession {
   CutSurfaceGenerator generator_;
   std::vector<CutSurface> surfaces_;
   CutStatistics statistics_;
+  bool room_reserved_ = false;  // reserve_cut_room done (compiled_operator.hpp)
 };
 
 // Current positions xi + d of every particle: its own d for particles with state, the
