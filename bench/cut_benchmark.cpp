@@ -6,8 +6,9 @@
 //
 // BM_ApplyCutSurface: one surface of the size the scalpel issues (the blade through the
 //   whole height, swept by 1.5 dx sqrt 3 across the middle of the body), split and the
-//   touched rows recompiled, on 1 and 2 threads. The model is copied fresh (untimed) for
-//   every iteration.
+//   touched rows recompiled, on 1 and 2 threads. The model is copied fresh for every
+//   iteration and given its cut room (reserve_cut_room, as a CuttingSession does before its
+//   first cut), untimed.
 // BM_StepCut: steps of the body cut through along its mid-plane (range(2) = 1) or uncut
 //   (0), so that the two rates compare on the same machine in the same run; counter
 //   streaming_rows: the rows that stream their own blocks (in neither the stencil nor a
@@ -19,6 +20,7 @@
 #include <map>
 #include <memory>
 
+#include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/shared_stencil.hpp"
@@ -60,6 +62,8 @@ void BM_ApplyCutSurface(benchmark::State& bench) {
   for (auto _ : bench) {
     bench.PauseTiming();
     sphcut::Model model = uncut;
+    // As a CuttingSession does before its first cut: the cut's rows go to written memory.
+    sphcut::reserve_cut_room(model.op);
     bench.ResumeTiming();
     last = sphcut::split_along(model, surface, model.reference_position);
     benchmark::DoNotOptimize(model.op.blocks.data());
