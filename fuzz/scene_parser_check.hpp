@@ -82,7 +82,9 @@ inline void check_model(const ModelSpec& spec, const Model& model) {
   for (std::size_t p = 0; p < size; ++p)
     require(pairs.offsets[p] <= pairs.offsets[p + 1], "pair offsets decrease");
   const auto pair_count = static_cast<std::size_t>(pairs.offsets.back());
-  require(pairs.neighbor.size() == pair_count && pairs.block.size() == pair_count &&
+  const bool strong_form = model.spec.operator_kind != OperatorKind::Variational;
+  require(pairs.neighbor.size() == pair_count &&
+              pairs.block.size() == (strong_form ? pair_count : 0) &&
               pairs.gradient_weight.size() == pair_count && pairs.rule.size() == pair_count,
           "pair arrays differ in size");
   for (std::size_t e = 0; e < pair_count; ++e) {

@@ -153,7 +153,8 @@ Model build_model(const ModelSpec& spec) {
   pairs.offsets = neighbors.offsets;
   pairs.neighbor = neighbors.neighbors;
   const std::size_t pair_count = pairs.neighbor.size();
-  pairs.block.resize(pair_count);
+  const bool strong_form = spec.operator_kind != OperatorKind::Variational;
+  if (strong_form) pairs.block.resize(pair_count);
   pairs.gradient_weight.resize(pair_count);
   pairs.rule.assign(pair_count, -1);
   pairs.severed.assign(pair_count, 0);
@@ -169,7 +170,7 @@ Model build_model(const ModelSpec& spec) {
     for (Index e = pairs.offsets[a]; e < pairs.offsets[a + 1]; ++e) {
       const Index b = pairs.neighbor[e];
       const PairWeights& wgt = weights[e - pairs.offsets[a]];
-      pairs.block[e] = navier_block(wgt.hessian, model.lame);
+      if (strong_form) pairs.block[e] = navier_block(wgt.hessian, model.lame);
       pairs.gradient_weight[e] = wgt.gradient;
       if (is_material[b]) continue;
       if (shared_rule[b] >= 0) {

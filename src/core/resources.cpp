@@ -34,13 +34,16 @@ MemoryEstimate estimate_memory(const ModelSpec& spec) {
   }
   const std::size_t ghosts = total - material;
   const std::size_t stencil = stencil_size(spec.smoothing_ratio, layers);
-  // Per pair: block, gradient weight, neighbour and rule indices.
-  const std::size_t pair_bytes = sizeof(Mat3) + sizeof(Vec3) + 2 * sizeof(Index);
+
   // A traction-free ghost rule references its 3x3x3 block plus the mirror particle.
   const std::size_t rule_bytes = 29 * sizeof(SourceTerm) + sizeof(Vec3) + sizeof(Index);
   // Compiled rows: the stencil plus the columns that ghost rules fold in (measured 30 of
   // 27 at 46^3); the variational operator spans two hops (measured 115 at 46^3).
   const bool variational = spec.operator_kind == OperatorKind::Variational;
+  // Per pair: gradient weight, neighbour and rule indices, and the Navier block that only
+  // the strong-form operators compile.
+  const std::size_t pair_bytes =
+      (variational ? 0 : sizeof(Mat3)) + sizeof(Vec3) + 2 * sizeof(Index);
   // Two hops reach twice the largest lattice offset of the stencil along each axis.
   const std::size_t reach = static_cast<std::size_t>(std::floor(2.5 * spec.smoothing_ratio));
   const std::size_t two_hop = (4 * reach + 1) * (4 * reach + 1) * (4 * reach + 1) - 1;

@@ -18,7 +18,7 @@ std::size_t state_bytes(const State& s) {
 
 // The estimate is for refusing what cannot fit, so it must not underestimate much;
 // within a factor 1.5 either way of what the built model really holds (measured 1.18
-// for the corrected operator, 1.19 for the variational one).
+// for the corrected operator, 1.31 for the variational one).
 TEST(MemoryEstimate, MatchesBuiltModels) {
   for (OperatorKind op : {OperatorKind::Corrected, OperatorKind::Variational}) {
     ModelSpec spec;

@@ -43,9 +43,11 @@ void validate(const ModelSpec& spec);
 // Neighbour pairs of the material particles (rows), in CSR form, with what set-up
 // computed once for each pair (DESIGN.md section 2).
 struct PairTable {
-  std::vector<Index> offsets;         // (particles + 1); ghost rows are empty
-  std::vector<Index> neighbor;        // (pairs) particle b of pair (a, b)
-  std::vector<Mat3> block;            // (pairs) B_ab = V_b[(lambda+mu) H + mu tr(H) I]
+  std::vector<Index> offsets;   // (particles + 1); ghost rows are empty
+  std::vector<Index> neighbor;  // (pairs) particle b of pair (a, b)
+  // (pairs) B_ab = V_b[(lambda+mu) H + mu tr(H) I], what the strong-form operators compile;
+  // empty for the variational operator, which never reads it (1.9 kB per particle).
+  std::vector<Mat3> block;
   std::vector<Vec3> gradient_weight;  // (pairs) g_ab with grad w_a ~ sum_b g_ab (w_b - w_a)^T
   std::vector<Index> rule;            // (pairs) source rule of b as seen by a; -1: b itself
   // (pairs) 1 when a cut lies between a and b: b then acts towards a as a stress-free
