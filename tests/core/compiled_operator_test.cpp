@@ -109,10 +109,7 @@ TEST(CompiledOperator, FloatRowsAreWithinTheRoundOffBoundOfDoubleThroughCuts) {
     EXPECT_GT(expect_within_bound(m), 0) << int(kind);
     split_along(m, mid_plane(), m.reference_position);
     EXPECT_GT(expect_within_bound(m), 0) << int(kind);
-    std::vector<Index> doomed;
-    for (Index p : m.op.rows)
-      if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
-        doomed.push_back(p);
+    const std::vector<Index> doomed = test_support::slot_rows(m);
     ASSERT_GT(convert_to_ghosts(m, doomed).particles_converted, 0);
     EXPECT_GT(expect_within_bound(m), 0) << int(kind);
     // And without the stencil (every row from the float copy).
@@ -214,10 +211,7 @@ TEST(CompiledOperator, StoresBlocksOnlyForTheRowsThatDiffer) {
     split_along(m, across, m.reference_position);
     expect_storage_consistent(m.op);
     expect_rows_are_their_own_compile(m);
-    std::vector<Index> doomed;
-    for (Index p : m.op.rows)
-      if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
-        doomed.push_back(p);
+    const std::vector<Index> doomed = test_support::slot_rows(m);
     ASSERT_GT(convert_to_ghosts(m, doomed).particles_converted, 0);
     expect_storage_consistent(m.op);
     expect_rows_are_their_own_compile(m);

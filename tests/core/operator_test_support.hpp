@@ -2,6 +2,9 @@
 // Comparing operators that cuts spliced with fresh compiles.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <vector>
+
 #include "sphcut/core/compile.hpp"
 #include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/model.hpp"
@@ -37,6 +40,16 @@ inline CutSurface plane_x_at(Real x0, Real sweep = 30, Real edge = 30) {
   s.edge_length = edge;
   s.sweep_length = sweep;
   return s;
+}
+
+// The rows of m on the plane x = 6.5 below y = 6: what the tests convert to ghosts (a
+// slot through part of a 13^3 cube, particles sitting at k + 1/2).
+inline std::vector<Index> slot_rows(const Model& m) {
+  std::vector<Index> rows;
+  for (Index p : m.op.rows)
+    if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
+      rows.push_back(p);
+  return rows;
 }
 
 // op without its explicit zero blocks (compile.hpp): the entries a fresh compile of the

@@ -239,10 +239,7 @@ TEST(SharedStencil, ACutsRecompiledRowsLeaveTheClassAndTheRestStays) {
       expect_apply_matches_reference(m);
 
       // A conversion removes rows (the splice's other path): still consistent and exact.
-      std::vector<Index> doomed;
-      for (Index p : m.op.rows)
-        if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
-          doomed.push_back(p);
+      const std::vector<Index> doomed = test_support::slot_rows(m);
       const EditResult converted = convert_to_ghosts(m, doomed);
       ASSERT_GT(converted.particles_converted, 0);
       expect_consistent(m.op);
@@ -360,10 +357,7 @@ TEST(SharedStencil, FacesAndEdgesFormClassesThatNeverShowInAResult) {
       split_along(m, mid_plane(), m.reference_position);
       expect_classes_consistent(m.op);
       expect_classes_never_show(m);
-      std::vector<Index> doomed;
-      for (Index p : m.op.rows)
-        if (std::abs(m.reference_position[p].x() - 6.5) < 0.1 && m.reference_position[p].y() < 6)
-          doomed.push_back(p);
+      const std::vector<Index> doomed = test_support::slot_rows(m);
       ASSERT_GT(convert_to_ghosts(m, doomed).particles_converted, 0);
       expect_classes_consistent(m.op);
       expect_classes_never_show(m);
