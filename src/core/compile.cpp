@@ -262,7 +262,8 @@ void splice_rows(CompiledOperator& op, const CompiledOperator& patch,
   if (!classes) stencil.class_of.clear();
   // Every path below keeps block_start; an operator storing every row's blocks in entry
   // order starts as one whose rows all store their own.
-  if (op.block_start.empty()) op.block_start.assign(op.offsets.begin(), op.offsets.end() - 1);
+  if (op.block_start.empty() && !op.offsets.empty())
+    op.block_start.assign(op.offsets.begin(), op.offsets.end() - 1);
   if (const std::optional<std::vector<Index>> target = within_rows_plan(op, patch, kind)) {
     // No entry moves: a patch row's blocks go to its columns' slots, and the slots of the
     // couplings it lost keep an explicit zero block. The cost is the patch's, not the
