@@ -15,6 +15,7 @@
 // (libFuzzer reports the abort as a crash); the replay test catches and reports them.
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -141,14 +142,44 @@ inline void check_cutting(const SceneCutting& cutting) {
   }
 }
 
+// One surface update costs a kernel term per particle and footprint point, then a marching
+// cube per grid point. In the fuzz build 8e6 terms take about 2 s (4^3 particles at
+// resolution 48, support 2.1 dx), a tenth of what a finer grid or a wider support can ask
+// for (the same body at support 4 makes 6e7): such an update would spend the fuzzing time,
+// and libFuzzer's 10 s limit, on one input.
+inline constexpr double max_surface_terms = 8e6;
+inline constexpr double max_surface_points = 2e6;
+
+// Estimates the two costs of one update of the rest body from the grid DensityField fits
+// (density_field.cpp, fit_grid): cells of (longest extent + dx) / resolution, padded by
+// the support R and the slack on each side.
+inline bool surface_update_affordable(const DensityFieldSettings& d, Real dx, const Model& model) {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<Real>::infinity()), hi = -lo;
+  double material = 0;
+  for (Index p = 0; p < model.particle_count(); ++p) {
+    if (!has_state(model.kind[p])) continue;
+    lo = lo.cwiseMin(model.reference_position[p]);
+    hi = hi.cwiseMax(model.reference_position[p]);
+    ++material;
+  }
+  if (material == 0) return true;
+  const Vec3 extent = hi - lo;
+  const double spacing = (extent.maxCoeff() + dx) / double(d.resolution);
+  const double radius = d.support_ratio * dx;
+  double points = 1;
+  for (int a = 0; a < 3; ++a)
+    points *= std::ceil((extent[a] + 2 * radius) / spacing) + 2.0 * double(d.slack_cells) + 1;
+  const double footprint = std::pow(2 * radius / spacing + 1, 3);
+  return points <= max_surface_points && material * footprint <= max_surface_terms;
+}
+
 // An accepted surface section builds its OrganSurface; on a small built model the surface
 // of the body at rest is a closed, oriented mesh.
 inline void check_surface(const SurfaceSettings& settings, Real dx, const Model* model) {
   try {
     validate(settings);
     OrganSurface surface(settings, dx);
-    // Coarse grids only: a fine one would spend the fuzzing time in one update.
-    if (!model || settings.density.resolution > 48) return;
+    if (!model || !surface_update_affordable(settings.density, dx, *model)) return;
     const MeshAnalysis a = analyse_mesh(surface.update(*model, make_state(*model)));
     require(a.closed_manifold && a.consistently_oriented, "rest surface not closed and oriented");
   } catch (const std::invalid_argument& e) {

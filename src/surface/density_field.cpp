@@ -119,6 +119,13 @@ void validate(const DensityFieldSettings& settings) {
   if (!positive_finite(settings.support_ratio)) {
     bad_setting("support_ratio", settings.support_ratio, "must be positive and finite");
   }
+  // Beyond max_support_ratio a support only blurs: M5 at 2.5 already ripples by 0.05 %
+  // (display_kernel.hpp), while every grid point sums (R / dx)^3 times more particles.
+  if (settings.support_ratio > DensityFieldSettings::max_support_ratio) {
+    bad_setting("support_ratio", settings.support_ratio,
+                "must be at most 4 (a wider support only blurs the surface, at a cost that "
+                "grows as its cube)");
+  }
   if (settings.slack_cells < 2) {
     bad_setting("slack_cells", settings.slack_cells,
                 "must be at least 2 (one cell of motion before a refit)");

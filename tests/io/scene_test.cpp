@@ -830,6 +830,8 @@ TEST(SceneReject, SurfaceSettings) {
   EXPECT_TRUE(rejected(R"({"surface": {"field": "mass"}})",
                        {"surface.field = \"mass\"", "\"volume_fraction\""}));
   EXPECT_TRUE(rejected(R"({"surface": {"support_ratio": -1}})", {"surface.support_ratio = -1"}));
+  EXPECT_TRUE(rejected(R"({"surface": {"support_ratio": 15}})",
+                       {"surface.support_ratio = 15", "at most 4"}));
   EXPECT_TRUE(rejected(R"({"surface": {"iso": 0}})", {"surface.iso = 0"}));
   EXPECT_TRUE(rejected(R"({"surface": {"iso": 5}})", {"surface", "5"}));
   EXPECT_TRUE(

@@ -96,6 +96,10 @@ TEST(DensityField, ValidateNamesTheFieldAndValue) {
             std::string::npos);
   EXPECT_NE(message([](auto& s) { s.support_ratio = std::nan(""); }).find("support_ratio"),
             std::string::npos);
+  EXPECT_NE(message([](auto& s) { s.support_ratio = 4.5; }).find("support_ratio = 4.5"),
+            std::string::npos);
+  EXPECT_EQ(message([](auto& s) { s.support_ratio = DensityFieldSettings::max_support_ratio; }),
+            "no throw");
   EXPECT_NE(message([](auto& s) { s.iso_band = -0.1; }).find("iso_band = -0.1"), std::string::npos);
   EXPECT_NE(message([](auto& s) { s.full_every = 0; }).find("full_every = 0"), std::string::npos);
   EXPECT_NE(message([](auto& s) { s.move_tolerance = -1; }).find("move_tolerance"),

@@ -60,7 +60,8 @@ const char* to_string(DensityUpdateMode mode);
 
 struct DensityFieldSettings {
   DisplayKernelKind kernel = DisplayKernelKind::Cone;  // see display_kernel.hpp for why
-  Real support_ratio = 1.5;                            // R / dx
+  Real support_ratio = 1.5;                            // R / dx, at most max_support_ratio
+  static constexpr Real max_support_ratio = 4;
   Index resolution = 20;   // cells across the body's longest side (thesis 5.1: 20); the
                            // padding (R and the slack) comes on top
   Index slack_cells = 2;   // cells beyond R on each side; >= 2 so that a body can move
