@@ -62,7 +62,7 @@ std::size_t state_bytes(const sphcut::State& s) {
        {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration, &s.work,
         &s.scratch_displacement, &s.scratch_velocity})
     bytes += field->capacity() * sizeof(sphcut::Vec3);
-  return bytes + s.float_rows.memory_bytes();
+  return bytes + s.work_planes.capacity() * sizeof(sphcut::Real) + s.float_rows.memory_bytes();
 }
 
 // A small uniform dilation about the centre: the free body oscillates, so every step

@@ -36,20 +36,45 @@ constexpr Index kRun = 32;
 
 // One run's sums, component by component (structure of arrays), so that the loop over the
 // run's particles vectorises: each lane is one particle, doing that particle's operations
-// in their scalar order. Written by hand rather than with Eigen's 3x3 product because the
-// row's values sit interleaved (x y z x y z ...) and Eigen vectorises within one product,
-// not across the run. Each component is summed in the order Eigen's Mat3 * Vec3 uses
-// (rows 0 and 1: (b0 x + b1 y) + b2 z, row 2: b0 x + (b1 y + b2 z), measured), so a shared
-// row stays bit for bit its own blocks' sum. No FMA: the AVX2 variant is compiled without
-// it, so both variants round every product and sum alike.
+// in their scalar order. Written by hand rather than with Eigen's 3x3 product because
+// Eigen vectorises within one product, not across the run. Each component is summed in the order
+// Eigen's Mat3 * Vec3 uses (rows 0 and 1: (b0 x + b1 y) + b2 z, row 2: b0 x + (b1 y + b2 z),
+// measured), so a shared row stays bit for bit its own blocks' sum. No FMA: the AVX2 variant is
+// compiled without it, so both variants round every product and sum alike.
 struct RunSums {
   double x[kRun], y[kRun], z[kRun];
 };
 
+// Where a run's values come from: interleaved (x y z of each particle in turn) or planes
+// (every x, then every y, then every z; Vec3Planes). `at(i)` is particle i's value;
+// `shifted(o)` the same values seen from o particles on. A plane's x, y and z of a run are
+// contiguous, so the loop below loads them with plain vector loads instead of
+// de-interleaving triples (docs/performance.md, "Structure of arrays for w").
+struct Interleaved {
+  const double* v;
+  Interleaved shifted(std::ptrdiff_t o) const { return {v + 3 * o}; }
+  void load(Index j, double& x, double& y, double& z) const {
+    x = v[3 * j];
+    y = v[3 * j + 1];
+    z = v[3 * j + 2];
+  }
+};
+struct Planar {
+  const double* x;
+  const double* y;
+  const double* z;
+  Planar shifted(std::ptrdiff_t o) const { return {x + o, y + o, z + o}; }
+  void load(Index j, double& vx, double& vy, double& vz) const {
+    vx = x[j];
+    vy = y[j];
+    vz = z[j];
+  }
+};
+
 // sums += sum over entries s of B_s (w[p + o_s] (+ w[p - o_s] when Paired)), B_s column-major
-// at blocks + 9 s, `w` the interleaved values at particle p.
-template <bool Paired>
-inline __attribute__((always_inline)) void accumulate_run(const double* __restrict w, Index n,
+// at blocks + 9 s, `w` the values seen from particle p.
+template <bool Paired, class Values>
+inline __attribute__((always_inline)) void accumulate_run(Values w, Index n,
                                                           const Index* __restrict offset,
                                                           const double* __restrict blocks,
                                                           Index entries, RunSums& __restrict s) {
@@ -57,15 +82,18 @@ inline __attribute__((always_inline)) void accumulate_run(const double* __restri
     const double* b = blocks + 9 * e;
     const double b00 = b[0], b10 = b[1], b20 = b[2], b01 = b[3], b11 = b[4], b21 = b[5], b02 = b[6],
                  b12 = b[7], b22 = b[8];
-    const double* __restrict qa = w + 3 * static_cast<std::ptrdiff_t>(offset[e]);
+    const Values qa = w.shifted(offset[e]);
     // Formed only for pairs: a one-sided entry has no partner inside the array.
-    const double* __restrict qb = Paired ? w - 3 * static_cast<std::ptrdiff_t>(offset[e]) : qa;
+    const Values qb = Paired ? w.shifted(-static_cast<std::ptrdiff_t>(offset[e])) : qa;
     for (Index j = 0; j < n; ++j) {
-      double x = qa[3 * j], y = qa[3 * j + 1], z = qa[3 * j + 2];
+      double x, y, z;
+      qa.load(j, x, y, z);
       if constexpr (Paired) {
-        x += qb[3 * j];
-        y += qb[3 * j + 1];
-        z += qb[3 * j + 2];
+        double px, py, pz;
+        qb.load(j, px, py, pz);
+        x += px;
+        y += py;
+        z += pz;
       }
       s.x[j] += (b00 * x + b01 * y) + b02 * z;
       s.y[j] += (b10 * x + b11 * y) + b12 * z;
@@ -75,9 +103,10 @@ inline __attribute__((always_inline)) void accumulate_run(const double* __restri
 }
 
 // Either kind of run, inlined into each instruction-set variant below.
-inline __attribute__((always_inline)) void accumulate_any(const double* w, Index n,
-                                                          const Index* offset, const double* blocks,
-                                                          Index entries, bool paired, RunSums& s) {
+template <class Values>
+inline __attribute__((always_inline)) void accumulate_any(Values w, Index n, const Index* offset,
+                                                          const double* blocks, Index entries,
+                                                          bool paired, RunSums& s) {
   if (paired)
     accumulate_run<true>(w, n, offset, blocks, entries, s);
   else
@@ -88,10 +117,15 @@ inline __attribute__((always_inline)) void accumulate_any(const double* w, Index
 // AVX-512 (eight), chosen once by what the CPU has. The build stays portable, and the result
 // does not depend on which runs (lanes are particles; no FMA in any: -ffp-contract=off on
 // this file, CMakeLists.txt).
-#define SPHCUT_RUN_VARIANT(attributes, name)                                                \
-  attributes void name(const double* w, Index n, const Index* offset, const double* blocks, \
-                       Index entries, bool paired, RunSums& s) {                            \
-    accumulate_any(w, n, offset, blocks, entries, paired, s);                               \
+#define SPHCUT_RUN_VARIANT(attributes, name)                                                  \
+  attributes void name##_interleaved(Interleaved w, Index n, const Index* offset,             \
+                                     const double* blocks, Index entries, bool paired,        \
+                                     RunSums& s) {                                            \
+    accumulate_any(w, n, offset, blocks, entries, paired, s);                                 \
+  }                                                                                           \
+  attributes void name##_planar(Planar w, Index n, const Index* offset, const double* blocks, \
+                                Index entries, bool paired, RunSums& s) {                     \
+    accumulate_any(w, n, offset, blocks, entries, paired, s);                                 \
   }
 // clang-format off
 SPHCUT_RUN_VARIANT(, run_baseline)
@@ -120,24 +154,43 @@ bool cpu_has_avx2() {
 #endif
 }
 
-using RunKernel = void (*)(const double*, Index, const Index*, const double*, Index, bool,
-                           RunSums&);
-RunKernel kernel_for(KernelIsa isa) {
+template <class Values>
+using RunKernel = void (*)(Values, Index, const Index*, const double*, Index, bool, RunSums&);
+struct RunKernels {
+  RunKernel<Interleaved> interleaved;
+  RunKernel<Planar> planar;
+  void operator()(Interleaved w, Index n, const Index* offset, const double* blocks, Index entries,
+                  bool paired, RunSums& s) const {
+    interleaved(w, n, offset, blocks, entries, paired, s);
+  }
+  void operator()(Planar w, Index n, const Index* offset, const double* blocks, Index entries,
+                  bool paired, RunSums& s) const {
+    planar(w, n, offset, blocks, entries, paired, s);
+  }
+};
+RunKernels kernel_for(KernelIsa isa) {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (isa == KernelIsa::Avx2) return run_avx2;
-  if (isa == KernelIsa::Avx512) return run_avx512;
+  if (isa == KernelIsa::Avx2) return {run_avx2_interleaved, run_avx2_planar};
+  if (isa == KernelIsa::Avx512) return {run_avx512_interleaved, run_avx512_planar};
 #endif
   (void)isa;
-  return run_baseline;
+  return {run_baseline_interleaved, run_baseline_planar};
 }
 KernelIsa chosen_isa = cpu_has_avx512() ? KernelIsa::Avx512
                        : cpu_has_avx2() ? KernelIsa::Avx2
                                         : KernelIsa::Baseline;
-RunKernel run_kernel = kernel_for(chosen_isa);
+RunKernels run_kernel = kernel_for(chosen_isa);
+
+// The values of w seen from particle p, and particle i's own, for either layout.
+Interleaved values_from(const Vec3* w, Index p) { return {w[p].data()}; }
+Planar values_from(const Vec3Planes& w, Index p) { return {w.x + p, w.y + p, w.z + p}; }
+Vec3 value_at(const Vec3* w, Index i) { return w[i]; }
+Vec3 value_at(const Vec3Planes& w, Index i) { return {w.x[i], w.y[i], w.z[i]}; }
 
 // The stencil's run: every entry, or the pairs and then the centre. Unpaired in float
 // mode, from its float-rounded blocks (as its rows' own float copies would be).
-void apply_stencil(const SharedStencil& st, bool float_mode, const double* w, Index n, RunSums& s) {
+template <class Values>
+void apply_stencil(const SharedStencil& st, bool float_mode, Values w, Index n, RunSums& s) {
   if (st.paired()) {
     run_kernel(w, n, st.pair_offset.data(), st.pair_block.data()->data(),
                static_cast<Index>(st.pair_offset.size()), true, s);
@@ -151,9 +204,9 @@ void apply_stencil(const SharedStencil& st, bool float_mode, const double* w, In
   }
 }
 
-template <class Finish>
+template <class Source, class Finish>
 void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
-                const std::uint16_t* class_of, const FloatRows* rows_f, const std::vector<Vec3>& w,
+                const std::uint16_t* class_of, const FloatRows* rows_f, const Source& w,
                 bool with_constant, Index begin, Index end, const Finish& finish) {
   const SharedStencil& stencil = op.stencil;
   const std::vector<Mat3>& class_block = rows_f ? stencil.class_block_float : stencil.class_block;
@@ -173,12 +226,12 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
         // sums differently), the order the class kernel keeps: bit for bit the same.
         for (Index k = 0; k < entries; ++k) {
           const Mat3 b = block[k].cast<Real>();
-          row += b * w[column[k]];
+          row += b * value_at(w, column[k]);
         }
       } else {
         const Mat3* block = row_blocks(op, r);
         for (Index e = op.offsets[r]; e < op.offsets[r + 1]; ++e)
-          row += *block++ * w[op.columns[e]];
+          row += *block++ * value_at(w, op.columns[e]);
       }
       finish(p, row);
       ++r;
@@ -202,18 +255,18 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
     if (own && stencil.class_paired(c - 1)) {
       // As the stencil's pairs, with double blocks in float mode too (shared_stencil.hpp).
       const Index b = stencil.class_pair_begin[c - 1];
-      run_kernel(w[p].data(), n, stencil.class_pair_offset.data() + b,
+      run_kernel(values_from(w, p), n, stencil.class_pair_offset.data() + b,
                  stencil.class_pair_block[b].data(), stencil.class_pair_begin[c] - b, true, sums);
       const Index centre = stencil.class_centre[c - 1];
       if (centre >= 0)
-        run_kernel(w[p].data(), n, stencil.class_offset.data() + centre,
+        run_kernel(values_from(w, p), n, stencil.class_offset.data() + centre,
                    stencil.class_block[centre].data(), 1, false, sums);
     } else if (own) {
       const Index b = stencil.class_begin[c - 1];
-      run_kernel(w[p].data(), n, stencil.class_offset.data() + b, class_block[b].data(),
+      run_kernel(values_from(w, p), n, stencil.class_offset.data() + b, class_block[b].data(),
                  stencil.class_begin[c] - b, false, sums);
     } else {
-      apply_stencil(stencil, rows_f != nullptr, w[p].data(), n, sums);
+      apply_stencil(stencil, rows_f != nullptr, values_from(w, p), n, sums);
     }
     for (Index j = 0; j < n; ++j) finish(p + j, Vec3(sums.x[j], sums.y[j], sums.z[j]));
     r += n;
@@ -222,8 +275,8 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
 
 // Each thread takes one contiguous range of rows (rows are independent: no reduction), so
 // the result does not depend on the number of threads.
-template <class Finish>
-void apply_parallel(const CompiledOperator& op, const FloatRows* rows_f, const std::vector<Vec3>& w,
+template <class Source, class Finish>
+void apply_parallel(const CompiledOperator& op, const FloatRows* rows_f, const Source& w,
                     bool with_constant, const Finish& finish) {
   const Index rows = op.row_count();
   const SharedStencil& stencil = op.stencil;
@@ -250,6 +303,13 @@ void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<V
     apply_reference(op, w, out, with_constant);
     return;
   }
+  Vec3* o = out.data();
+  apply_parallel(op, nullptr, w.data(), with_constant,
+                 [o](Index p, const Vec3& sum) { o[p] = sum; });
+}
+
+void apply(const CompiledOperator& op, const Vec3Planes& w, std::vector<Vec3>& out,
+           bool with_constant) {
   Vec3* o = out.data();
   apply_parallel(op, nullptr, w, with_constant, [o](Index p, const Vec3& sum) { o[p] = sum; });
 }
@@ -304,10 +364,11 @@ FloatRows make_float_rows(const CompiledOperator& op) {
 void apply_float(const CompiledOperator& op, const FloatRows& rows_f, const std::vector<Vec3>& w,
                  std::vector<Vec3>& out, bool with_constant) {
   Vec3* o = out.data();
-  apply_parallel(op, &rows_f, w, with_constant, [o](Index p, const Vec3& sum) { o[p] = sum; });
+  apply_parallel(op, &rows_f, w.data(), with_constant,
+                 [o](Index p, const Vec3& sum) { o[p] = sum; });
 }
 
-void apply_beeman(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+void apply_beeman(const CompiledOperator& op, const Vec3Planes& w, std::vector<Vec3>& out,
                   const BeemanCorrector& c, const FloatRows* rows_f) {
   Vec3* o = out.data();
   const Vec3* a = c.acceleration;

@@ -1,6 +1,7 @@
 #include "sphcut/core/integrator.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <stdexcept>
 #include <utility>
 
@@ -76,13 +77,29 @@ void extrapolate_history(const AccelerationFunction& acceleration, const std::ve
 }
 
 // Beeman's step for the linear model with the passes fused (docs/performance.md): the
-// predictor writes w = d(t+dt) + T u* directly (u* is never stored), and the corrector runs
-// inside the operator's kernel on each row's fresh a(t+dt) (apply_beeman). Every value is
-// computed by the same expression as in beeman + evaluate_acceleration, so d, u and a are
-// bit for bit theirs.
+// predictor writes w = d(t+dt) + T u* directly, as planes (State::work_planes; u* is never
+// stored), and the corrector runs inside the operator's kernel on each row's fresh
+// a(t+dt) (apply_beeman). Every value is computed by the same expression as in beeman +
+// evaluate_acceleration, so d, u and a are bit for bit theirs.
 void fused_linear_beeman(const CompiledOperator& op, Real t, State& s, Real dt,
                          const FloatRows* rows_f) {
   const Index n = op.row_count();
+  const std::size_t particles = s.work.size();
+  if (!s.work_planes_valid || s.work_planes.size() != 3 * particles) {
+    // What `work` holds (the step below writes both): a column that is not a row (a
+    // converted particle's explicit zero) reads the same value from either.
+    s.work_planes.resize(3 * particles);
+    const auto count = static_cast<std::int64_t>(particles);
+#pragma omp parallel for schedule(static) if (count > parallel_threshold)
+    for (std::int64_t i = 0; i < count; ++i)
+      for (std::int64_t a = 0; a < 3; ++a)
+        s.work_planes[static_cast<std::size_t>(a * count + i)] =
+            s.work[static_cast<std::size_t>(i)][a];
+    s.work_planes_valid = true;
+  }
+  Real* wx = s.work_planes.data();
+  Real* wy = wx + particles;
+  Real* wz = wy + particles;
   const Real dt2 = dt * dt;
 #pragma omp parallel for schedule(static) if (n > parallel_threshold)
   for (Index r = 0; r < n; ++r) {
@@ -91,9 +108,13 @@ void fused_linear_beeman(const CompiledOperator& op, Real t, State& s, Real dt,
     const Vec3& ap = s.previous_acceleration[i];
     s.displacement[i] += dt * s.velocity[i] + (dt2 / 6.0) * (4.0 * a - ap);
     const Vec3 predicted = s.velocity[i] + (dt / 2.0) * (3.0 * a - ap);
-    s.work[i] = s.displacement[i] + t * predicted;
+    const Vec3 w = s.displacement[i] + t * predicted;
+    wx[i] = w.x();
+    wy[i] = w.y();
+    wz[i] = w.z();
+    s.work[i] = w;
   }
-  apply_beeman(op, s.work, s.scratch_displacement,
+  apply_beeman(op, Vec3Planes{wx, wy, wz}, s.scratch_displacement,
                {s.acceleration.data(), s.previous_acceleration.data(), s.velocity.data(), dt},
                rows_f);
   std::swap(s.previous_acceleration, s.acceleration);

@@ -59,7 +59,8 @@ MemoryEstimate estimate_memory(const ModelSpec& spec) {
                   material * row_entries * sizeof(Index) +
                   stored_rows * row_entries * sizeof(Mat3) +
                   total * (sizeof(Vec3) + sizeof(ParticleKind) + 2 * sizeof(Index));
-  e.state_bytes = 7 * sizeof(Vec3) * total;
+  // Seven Vec3 arrays and the fused step's planes of w (State).
+  e.state_bytes = 8 * sizeof(Vec3) * total;
   // Set-up holds the neighbour lists, every row's blocks before the shared ones are
   // dropped and, for the variational operator, a dense accumulator of the two-hop rows as
   // large as the rows themselves.

@@ -11,6 +11,7 @@ State make_state(const Model& model) {
        {&s.displacement, &s.velocity, &s.acceleration, &s.previous_acceleration, &s.work,
         &s.scratch_displacement, &s.scratch_velocity})
     field->assign(n, Vec3::Zero());
+  s.work_planes.assign(3 * n, 0.0);
   return s;
 }
 
@@ -19,6 +20,7 @@ void mark_topology_change(State& state) {
   state.history = 0;
   state.solver_work.valid = false;
   state.float_rows_valid = false;
+  state.work_planes_valid = false;
 }
 
 }  // namespace sphcut

@@ -772,7 +772,8 @@ SceneInfo describe(const Scene& scene) {
   info.ghost_particles = model.count(ParticleKind::Ghost);
   info.pairs = model.pairs.neighbor.size();
   info.model_bytes = model.memory_bytes();
-  info.state_bytes = 7 * sizeof(Vec3) * static_cast<std::size_t>(model.particle_count());
+  // Seven Vec3 arrays and the fused step's planes of w (State).
+  info.state_bytes = 8 * sizeof(Vec3) * static_cast<std::size_t>(model.particle_count());
   // The implicit solver's nine vectors (KrylovWorkspace) and its 3x3 block per row.
   if (is_implicit(scene.integrator.kind))
     info.state_bytes += 9 * sizeof(Vec3) * static_cast<std::size_t>(model.particle_count()) +

@@ -13,7 +13,8 @@ std::size_t state_bytes(const State& s) {
   return (s.displacement.capacity() + s.velocity.capacity() + s.acceleration.capacity() +
           s.previous_acceleration.capacity() + s.work.capacity() +
           s.scratch_displacement.capacity() + s.scratch_velocity.capacity()) *
-         sizeof(Vec3);
+             sizeof(Vec3) +
+         s.work_planes.capacity() * sizeof(Real);
 }
 
 // The estimate is for refusing what cannot fit, so it must not underestimate much;

@@ -296,8 +296,8 @@ void expect_classes_consistent(const CompiledOperator& op) {
 
 // apply and apply_float give the same bits with the unpaired classes as without them, on
 // every instruction set of the run kernel: so which rows such a class holds never shows in
-// a result. (A paired class's rows are applied paired wherever they are: the invariant of
-// expect_classes_consistent.)
+// a result. apply from planes of w gives apply's bits. (A paired class's rows are applied paired
+// wherever they are: the invariant of expect_classes_consistent.)
 void expect_classes_never_show(const Model& m) {
   CompiledOperator unclassed = m.op;
   expand_blocks(unclassed);  // the rows leaving their classes store their own blocks again
@@ -306,6 +306,12 @@ void expect_classes_never_show(const Model& m) {
     if (c > 0 && !us.class_paired(c - 1)) c = 0;
   count_classes(us, unclassed);
   const std::vector<Vec3> w = test_field(m);
+  std::vector<Real> x, y, z;
+  for (const Vec3& v : w) {
+    x.push_back(v.x());
+    y.push_back(v.y());
+    z.push_back(v.z());
+  }
   const FloatRows fc = make_float_rows(m.op), fu = make_float_rows(unclassed);
   ASSERT_LT(fc.block.size(), fu.block.size()) << "classed rows stream no blocks";
   const KernelIsa native = kernel_isa();
@@ -325,6 +331,10 @@ void expect_classes_never_show(const Model& m) {
       if (!with_float && first.empty()) first = a;
       if (!with_float) {
         EXPECT_TRUE(bitwise_equal(a, first)) << "isa " << int(isa);
+        // w as planes (the fused step's layout) loads differently, sums the same.
+        std::vector<Vec3> c(m.particle_count(), Vec3::Zero());
+        apply(m.op, Vec3Planes{x.data(), y.data(), z.data()}, c);
+        EXPECT_TRUE(bitwise_equal(a, c)) << "planes, isa " << int(isa);
       }
     }
   }

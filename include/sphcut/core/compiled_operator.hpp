@@ -104,6 +104,20 @@ Eigen::MatrixXd dense_matrix(const CompiledOperator& op, Index particle_count);
 void apply(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
            bool with_constant = true);
 
+// w as planes (structure of arrays): the x of every particle, then every y, then every z,
+// as State::work_planes holds them for the fused step. The run kernel loads a run's
+// neighbours from planes with contiguous vector loads instead of de-interleaving x y z
+// triples (docs/performance.md, "Structure of arrays for w"); the products and sums are the
+// same, so every result is bit for bit the interleaved one's.
+struct Vec3Planes {
+  const Real* x;
+  const Real* y;
+  const Real* z;
+};
+// apply with w given as planes: bit for bit the interleaved apply.
+void apply(const CompiledOperator& op, const Vec3Planes& w, std::vector<Vec3>& out,
+           bool with_constant = true);
+
 // A float copy of the blocks of the rows that are neither the shared stencil's nor a
 // class's (the only blocks `apply` streams from memory): IntegratorSettings::float_blocks,
 // docs/performance.md. Row r's blocks are block[begin[r]] .. block[begin[r + 1] - 1], in
@@ -136,7 +150,7 @@ struct BeemanCorrector {
   Real dt;
 };
 // With `rows_f` non-null, the non-shared rows' blocks come from it (apply_float).
-void apply_beeman(const CompiledOperator& op, const std::vector<Vec3>& w, std::vector<Vec3>& out,
+void apply_beeman(const CompiledOperator& op, const Vec3Planes& w, std::vector<Vec3>& out,
                   const BeemanCorrector& corrector, const FloatRows* rows_f = nullptr);
 
 // The instruction set of the kernel for runs of stencil or class rows: AVX2 where the CPU

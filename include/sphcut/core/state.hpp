@@ -20,6 +20,13 @@ struct State {
   std::vector<Vec3> work;                   // (particles) scratch: w = d + T u
   std::vector<Vec3> scratch_displacement;   // (particles) scratch of the integrator
   std::vector<Vec3> scratch_velocity;       // (particles) scratch of the integrator
+  // The fused linear Beeman step's w = d + T u as planes (Vec3Planes: 3 particles values,
+  // every x, then every y, then every z), which the operator's kernel loads faster than the
+  // interleaved `work`. Scratch, not part of a checkpoint. While valid it holds exactly what
+  // `work` holds: the fused step writes both; it is copied from `work` when not valid
+  // (mark_topology_change, or a size that does not fit).
+  std::vector<Real> work_planes;
+  bool work_planes_valid = false;
   Real time = 0;
   std::int64_t step = 0;
   // Whether `acceleration` belongs to the current d, u and operator.
