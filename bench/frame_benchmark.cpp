@@ -106,6 +106,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
     auto model = std::make_unique<sphcut::Model>(pristine);
     sphcut::State state = prestretched_state(*model, n);
     sphcut::CuttingSession session(*model, cutting);
+    session.prepare(*model);  // set-up, as the run loop does before its first frame
     sphcut::OrganSurface surface(surface_settings, model->lattice.body.spacing);
     surface.update(*model, state);  // the first, full pass: before the blade arrives
     bench.ResumeTiming();

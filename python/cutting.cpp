@@ -192,6 +192,9 @@ for the topology change. finish() ends the motion.)")
            py::arg("model"), py::arg("settings"),
            "A session for `model` with the given CuttingSettings (raises ValueError for a bad "
            "blade).")
+      .def("prepare", &CuttingSession::prepare, py::arg("model"),
+           "The set-up a first cut needs, done now rather than in the first move_to: the "
+           "operator's room for the rows cuts recompile.")
       .def(
           "move_to",
           [](CuttingSession& c, Model& mo, State& s, const BladePose& pose) {

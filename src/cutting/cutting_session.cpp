@@ -125,13 +125,16 @@ bool CuttingSession::apply(Model& model, State& state, const CutSurface& surface
   return true;
 }
 
+void CuttingSession::prepare(Model& model) {
+  // Before the first cut: its rows and the next ones' then go to memory already written.
+  if (room_reserved_) return;
+  reserve_cut_room(model.op);
+  room_reserved_ = true;
+}
+
 bool CuttingSession::move_to(Model& model, State& state, const BladePose& pose, bool corner) {
   Stopwatch watch(statistics_.seconds);
-  // Before the first cut: its rows and the next ones' then go to memory already written.
-  if (!room_reserved_) {
-    reserve_cut_room(model.op);
-    room_reserved_ = true;
-  }
+  prepare(model);
   // The collision test runs on the current geometry (thesis 3.3.1), whatever decides
   // the sides.
   const bool inside = blade_touches_body(model, state.displacement, pose, settings_.blade,

@@ -432,7 +432,10 @@ RunSummary execute(RunStart start, const RunOptions& options, int threads) {
   const bool can_checkpoint = !start.scene_text.empty();
   check_checkpoint_interval(start.checkpoint_every, can_checkpoint);
   std::optional<CuttingSession> cutter;
-  if (scene.cutting) cutter.emplace(model, scene.cutting->settings);
+  if (scene.cutting) {
+    cutter.emplace(model, scene.cutting->settings);
+    cutter->prepare(model);
+  }
   bool cut_finished = false;
   // The step of the last edit of the model (a cut), for the blow-up cause, and how many
   // edits changed the model (a snapshot of its edits is taken again when this grows).

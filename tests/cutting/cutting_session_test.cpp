@@ -107,3 +107,36 @@ TEST(CuttingSession, NonFiniteParticleIsReportedAsBodyProximityReportsIt) {
 
 }  // namespace
 }  // namespace sphcut
+
+namespace sphcut {
+namespace {
+
+// prepare() reserves the room the first cut's rows go to (reserve_cut_room): the first cut
+// surface then appends them without moving the operator's blocks, and a second prepare (or
+// move_to's own) changes nothing.
+TEST(CuttingSession, PrepareReservesTheFirstCutsRoomOnce) {
+  ModelSpec spec;
+  spec.body.counts = {13, 13, 13};
+  Model model = build_model(spec);
+  State state = make_state(model);
+  CuttingSettings settings;
+  settings.blade.length = 20;
+  CuttingSession session(model, settings);
+  const std::size_t stored = model.op.blocks.size();
+  session.prepare(model);
+  EXPECT_EQ(model.op.blocks.size(), stored) << "the room is capacity, not blocks";
+  EXPECT_GE(model.op.blocks.capacity(), stored + model.op.columns.size() / kCutRoomFraction);
+  const Mat3* before = model.op.blocks.data();
+  session.prepare(model);
+  EXPECT_EQ(model.op.blocks.data(), before);
+  // Up to the first surface (about 100 rows of 115 blocks, under the room of 2197 x 115 / 8).
+  bool changed = false;
+  for (Real y = -1.5; y <= 8 && !changed; y += 0.5)
+    changed = session.move_to(model, state, {Vec3(6.3, y, -3.0), Vec3::UnitZ()});
+  ASSERT_TRUE(changed);
+  EXPECT_GT(model.op.blocks.size(), stored) << "the cut rows store their own blocks";
+  EXPECT_EQ(model.op.blocks.data(), before) << "and went to the reserved room";
+}
+
+}  // namespace
+}  // namespace sphcut

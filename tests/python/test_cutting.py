@@ -59,6 +59,7 @@ def test_cutting_session_cuts_along_a_scripted_path(small):
     scene, model, state = small
     settings = sphcut.CuttingSettings(blade=sphcut.Blade(2.0))
     session = sphcut.CuttingSession(model, settings)
+    session.prepare(model)
     path = sphcut.ScalpelPath([sphcut.ScalpelKeyframe(0.0, [0.5, -0.5, -0.5], [0, 0, 1]),
                                sphcut.ScalpelKeyframe(0.3, [0.5, 1.5, -0.5], [0, 0, 1])])
     changed = False

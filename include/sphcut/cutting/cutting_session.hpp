@@ -57,6 +57,11 @@ class CuttingSession {
  public:
   CuttingSession(const Model& model, const CuttingSettings& settings);
 
+  // The set-up a first cut needs, done now so that it falls in no frame: the operator's
+  // room for the rows cuts recompile, written once (reserve_cut_room; about 10 ms at 46^3).
+  // move_to does it on its first call when it was not done.
+  void prepare(Model& model);
+
   // The blade's next pose. Cuts what it passed since the last pose, if it is in the body,
   // and then marks the state's topology change. Returns whether the model changed.
   // `corner`: the pose is a corner of the path (CutSurfaceGenerator::corner).
