@@ -104,6 +104,7 @@ CompiledOperator compile_operator(const Model& model) {
                             ? compile_variational_operator(model)
                             : compile_strong_rows(model, rows_with_state(model));
   op.stencil = derive_shared_stencil(op);
+  op.stencil.run_stride = model.lattice.dims()[0];
   store_only_differing_blocks(op);
   return op;
 }

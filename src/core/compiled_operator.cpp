@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "sphcut/core/parallel.hpp"
 
@@ -71,6 +72,32 @@ struct Planar {
   }
 };
 
+// The same with lane j at particle p + j * stride: a run of one class's rows along y
+// (apply_rows). The loads are strided; the products are the same.
+struct StridedInterleaved {
+  const double* v;
+  std::ptrdiff_t stride;
+  StridedInterleaved shifted(std::ptrdiff_t o) const { return {v + 3 * o, stride}; }
+  void load(Index j, double& x, double& y, double& z) const {
+    const double* q = v + 3 * (j * stride);
+    x = q[0];
+    y = q[1];
+    z = q[2];
+  }
+};
+struct StridedPlanar {
+  const double* x;
+  const double* y;
+  const double* z;
+  std::ptrdiff_t stride;
+  StridedPlanar shifted(std::ptrdiff_t o) const { return {x + o, y + o, z + o, stride}; }
+  void load(Index j, double& vx, double& vy, double& vz) const {
+    vx = x[j * stride];
+    vy = y[j * stride];
+    vz = z[j * stride];
+  }
+};
+
 // sums += sum over entries s of B_s (w[p + o_s] (+ w[p - o_s] when Paired)), B_s column-major
 // at blocks + 9 s, `w` the values seen from particle p.
 template <bool Paired, class Values>
@@ -117,16 +144,16 @@ inline __attribute__((always_inline)) void accumulate_any(Values w, Index n, con
 // AVX-512 (eight), chosen once by what the CPU has. The build stays portable, and the result
 // does not depend on which runs (lanes are particles; no FMA in any: -ffp-contract=off on
 // this file, CMakeLists.txt).
-#define SPHCUT_RUN_VARIANT(attributes, name)                                                  \
-  attributes void name##_interleaved(Interleaved w, Index n, const Index* offset,             \
-                                     const double* blocks, Index entries, bool paired,        \
-                                     RunSums& s) {                                            \
-    accumulate_any(w, n, offset, blocks, entries, paired, s);                                 \
-  }                                                                                           \
-  attributes void name##_planar(Planar w, Index n, const Index* offset, const double* blocks, \
-                                Index entries, bool paired, RunSums& s) {                     \
-    accumulate_any(w, n, offset, blocks, entries, paired, s);                                 \
+#define SPHCUT_RUN_LAYOUT(attributes, name, Values)                                  \
+  attributes void name(Values w, Index n, const Index* offset, const double* blocks, \
+                       Index entries, bool paired, RunSums& s) {                     \
+    accumulate_any(w, n, offset, blocks, entries, paired, s);                        \
   }
+#define SPHCUT_RUN_VARIANT(attributes, name)                                    \
+  SPHCUT_RUN_LAYOUT(attributes, name##_interleaved, Interleaved)                \
+  SPHCUT_RUN_LAYOUT(attributes, name##_planar, Planar)                          \
+  SPHCUT_RUN_LAYOUT(attributes, name##_strided_interleaved, StridedInterleaved) \
+  SPHCUT_RUN_LAYOUT(attributes, name##_strided_planar, StridedPlanar)
 // clang-format off
 SPHCUT_RUN_VARIANT(, run_baseline)
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -135,6 +162,7 @@ SPHCUT_RUN_VARIANT(__attribute__((target("avx512f"))), run_avx512)
 #endif
 // clang-format on
 #undef SPHCUT_RUN_VARIANT
+#undef SPHCUT_RUN_LAYOUT
 
 bool cpu_has_avx512() {
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -159,23 +187,34 @@ using RunKernel = void (*)(Values, Index, const Index*, const double*, Index, bo
 struct RunKernels {
   RunKernel<Interleaved> interleaved;
   RunKernel<Planar> planar;
-  void operator()(Interleaved w, Index n, const Index* offset, const double* blocks, Index entries,
+  RunKernel<StridedInterleaved> strided_interleaved;
+  RunKernel<StridedPlanar> strided_planar;
+  template <class Values>
+  void operator()(Values w, Index n, const Index* offset, const double* blocks, Index entries,
                   bool paired, RunSums& s) const {
-    interleaved(w, n, offset, blocks, entries, paired, s);
-  }
-  void operator()(Planar w, Index n, const Index* offset, const double* blocks, Index entries,
-                  bool paired, RunSums& s) const {
-    planar(w, n, offset, blocks, entries, paired, s);
+    if constexpr (std::is_same_v<Values, Interleaved>)
+      interleaved(w, n, offset, blocks, entries, paired, s);
+    else if constexpr (std::is_same_v<Values, Planar>)
+      planar(w, n, offset, blocks, entries, paired, s);
+    else if constexpr (std::is_same_v<Values, StridedInterleaved>)
+      strided_interleaved(w, n, offset, blocks, entries, paired, s);
+    else
+      strided_planar(w, n, offset, blocks, entries, paired, s);
   }
 };
+#define SPHCUT_KERNELS(name)                                                             \
+  RunKernels {                                                                           \
+    name##_interleaved, name##_planar, name##_strided_interleaved, name##_strided_planar \
+  }
 RunKernels kernel_for(KernelIsa isa) {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (isa == KernelIsa::Avx2) return {run_avx2_interleaved, run_avx2_planar};
-  if (isa == KernelIsa::Avx512) return {run_avx512_interleaved, run_avx512_planar};
+  if (isa == KernelIsa::Avx2) return SPHCUT_KERNELS(run_avx2);
+  if (isa == KernelIsa::Avx512) return SPHCUT_KERNELS(run_avx512);
 #endif
   (void)isa;
-  return {run_baseline_interleaved, run_baseline_planar};
+  return SPHCUT_KERNELS(run_baseline);
 }
+#undef SPHCUT_KERNELS
 KernelIsa chosen_isa = cpu_has_avx512() ? KernelIsa::Avx512
                        : cpu_has_avx2() ? KernelIsa::Avx2
                                         : KernelIsa::Baseline;
@@ -184,6 +223,12 @@ RunKernels run_kernel = kernel_for(chosen_isa);
 // The values of w seen from particle p, and particle i's own, for either layout.
 Interleaved values_from(const Vec3* w, Index p) { return {w[p].data()}; }
 Planar values_from(const Vec3Planes& w, Index p) { return {w.x + p, w.y + p, w.z + p}; }
+StridedInterleaved strided_from(const Vec3* w, Index p, Index stride) {
+  return {w[p].data(), stride};
+}
+StridedPlanar strided_from(const Vec3Planes& w, Index p, Index stride) {
+  return {w.x + p, w.y + p, w.z + p, stride};
+}
 Vec3 value_at(const Vec3* w, Index i) { return w[i]; }
 Vec3 value_at(const Vec3Planes& w, Index i) { return {w.x[i], w.y[i], w.z[i]}; }
 
@@ -202,6 +247,42 @@ void apply_stencil(const SharedStencil& st, bool float_mode, Values w, Index n, 
     run_kernel(w, n, st.offset.data(), (rounded ? st.block_float : st.block).data()->data(),
                static_cast<Index>(st.offset.size()), false, s);
   }
+}
+
+// Class c's run (c as in class_of: class + 1): by its pairs and centre when paired, with
+// double blocks in float mode too (shared_stencil.hpp), else every entry.
+template <class Values>
+void apply_class(const SharedStencil& st, const std::vector<Mat3>& class_block, Index c, Values w,
+                 Index n, RunSums& s) {
+  if (st.class_paired(c - 1)) {
+    const Index b = st.class_pair_begin[c - 1];
+    run_kernel(w, n, st.class_pair_offset.data() + b, st.class_pair_block[b].data(),
+               st.class_pair_begin[c] - b, true, s);
+    const Index centre = st.class_centre[c - 1];
+    if (centre >= 0)
+      run_kernel(w, n, st.class_offset.data() + centre, st.class_block[centre].data(), 1, false, s);
+  } else {
+    const Index b = st.class_begin[c - 1];
+    run_kernel(w, n, st.class_offset.data() + b, class_block[b].data(), st.class_begin[c] - b,
+               false, s);
+  }
+}
+
+// Whether classed row r (class c + 1 = `c`, not shared) has a neighbour along x in its class,
+// so that runs along x carry it; a row without one goes in a run along y.
+bool class_continues_along_x(const CompiledOperator& op, const std::uint8_t* shared,
+                             const std::uint16_t* class_of, Index r, Index c) {
+  const Index p = op.rows[r];
+  const auto same = [&](Index q) { return class_of[q] == c && !shared[q]; };
+  return (r + 1 < op.row_count() && op.rows[r + 1] == p + 1 && same(r + 1)) ||
+         (r > 0 && op.rows[r - 1] == p - 1 && same(r - 1));
+}
+
+// The row of particle p among rows [from, to) (sorted), or -1.
+Index row_of_particle(const CompiledOperator& op, Index p, Index from, Index to) {
+  const auto first = op.rows.begin() + from, last = op.rows.begin() + to;
+  const auto it = std::lower_bound(first, last, p);
+  return it != last && *it == p ? static_cast<Index>(it - op.rows.begin()) : -1;
 }
 
 template <class Source, class Finish>
@@ -237,6 +318,44 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
       ++r;
       continue;
     }
+    const Index stride = op.stencil.run_stride;
+    if (own && stride > 0 && !class_continues_along_x(op, shared, class_of, r, c)) {
+      // A run along y: rows of class c at particles p, p + stride, ... (a chain), none with a
+      // neighbour along x in the class. The chain's first row in this range takes them all;
+      // a row whose predecessor is in the chain and in the range was done with it. Each
+      // lane does its own particle's operations, so a result does not depend on the runs.
+      const auto in_chain = [&](Index q) {
+        return q >= 0 && class_of[q] == c && !shared[q] &&
+               !class_continues_along_x(op, shared, class_of, q, c);
+      };
+      if (in_chain(row_of_particle(op, p - stride, std::max(begin, r - stride), r))) {
+        ++r;
+        continue;
+      }
+      Index chain_row = r;
+      while (chain_row >= 0) {
+        Index run_rows[kRun];
+        Index n = 0;
+        while (chain_row >= 0 && n < kRun) {
+          run_rows[n++] = chain_row;
+          const Index next = row_of_particle(op, op.rows[chain_row] + stride, chain_row + 1,
+                                             std::min(end, chain_row + stride + 1));
+          chain_row = in_chain(next) ? next : -1;
+        }
+        for (Index j = 0; j < n; ++j) {
+          const Vec3 k = with_constant ? op.constant[run_rows[j]] : Vec3::Zero();
+          sums.x[j] = k.x();
+          sums.y[j] = k.y();
+          sums.z[j] = k.z();
+        }
+        const Index first = op.rows[run_rows[0]];
+        apply_class(stencil, class_block, c, strided_from(w, first, stride), n, sums);
+        for (Index j = 0; j < n; ++j)
+          finish(op.rows[run_rows[j]], Vec3(sums.x[j], sums.y[j], sums.z[j]));
+      }
+      ++r;
+      continue;
+    }
     // A run: consecutive particles of the stencil, or of one class.
     Index n = 1;
     if (own) {
@@ -252,22 +371,10 @@ void apply_rows(const CompiledOperator& op, const std::uint8_t* shared,
       sums.y[j] = k.y();
       sums.z[j] = k.z();
     }
-    if (own && stencil.class_paired(c - 1)) {
-      // As the stencil's pairs, with double blocks in float mode too (shared_stencil.hpp).
-      const Index b = stencil.class_pair_begin[c - 1];
-      run_kernel(values_from(w, p), n, stencil.class_pair_offset.data() + b,
-                 stencil.class_pair_block[b].data(), stencil.class_pair_begin[c] - b, true, sums);
-      const Index centre = stencil.class_centre[c - 1];
-      if (centre >= 0)
-        run_kernel(values_from(w, p), n, stencil.class_offset.data() + centre,
-                   stencil.class_block[centre].data(), 1, false, sums);
-    } else if (own) {
-      const Index b = stencil.class_begin[c - 1];
-      run_kernel(values_from(w, p), n, stencil.class_offset.data() + b, class_block[b].data(),
-                 stencil.class_begin[c] - b, false, sums);
-    } else {
+    if (own)
+      apply_class(stencil, class_block, c, values_from(w, p), n, sums);
+    else
       apply_stencil(stencil, rows_f != nullptr, values_from(w, p), n, sums);
-    }
     for (Index j = 0; j < n; ++j) finish(p + j, Vec3(sums.x[j], sums.y[j], sums.z[j]));
     r += n;
   }

@@ -296,8 +296,8 @@ void expect_classes_consistent(const CompiledOperator& op) {
 
 // apply and apply_float give the same bits with the unpaired classes as without them, on
 // every instruction set of the run kernel: so which rows such a class holds never shows in
-// a result. apply from planes of w gives apply's bits. (A paired class's rows are applied paired
-// wherever they are: the invariant of expect_classes_consistent.)
+// a result. apply from planes of w gives apply's bits, and so do the class runs along y. (A paired
+// class's rows are applied paired wherever they are: the invariant of expect_classes_consistent.)
 void expect_classes_never_show(const Model& m) {
   CompiledOperator unclassed = m.op;
   expand_blocks(unclassed);  // the rows leaving their classes store their own blocks again
@@ -314,6 +314,9 @@ void expect_classes_never_show(const Model& m) {
   }
   const FloatRows fc = make_float_rows(m.op), fu = make_float_rows(unclassed);
   ASSERT_LT(fc.block.size(), fu.block.size()) << "classed rows stream no blocks";
+  ASSERT_EQ(m.op.stencil.run_stride, m.lattice.dims()[0]);
+  CompiledOperator along_x = m.op;
+  along_x.stencil.run_stride = 0;
   const KernelIsa native = kernel_isa();
   std::vector<Vec3> first;
   for (const KernelIsa isa : {KernelIsa::Baseline, KernelIsa::Avx2, KernelIsa::Avx512}) {
@@ -332,9 +335,12 @@ void expect_classes_never_show(const Model& m) {
       if (!with_float) {
         EXPECT_TRUE(bitwise_equal(a, first)) << "isa " << int(isa);
         // w as planes (the fused step's layout) loads differently, sums the same.
-        std::vector<Vec3> c(m.particle_count(), Vec3::Zero());
+        std::vector<Vec3> c(m.particle_count(), Vec3::Zero()), d = c;
         apply(m.op, Vec3Planes{x.data(), y.data(), z.data()}, c);
         EXPECT_TRUE(bitwise_equal(a, c)) << "planes, isa " << int(isa);
+        // So do the class runs along y (run_stride), against runs along x alone.
+        apply(along_x, w, d);
+        EXPECT_TRUE(bitwise_equal(a, d)) << "runs along y, isa " << int(isa);
       }
     }
   }

@@ -69,6 +69,12 @@ struct SharedStencil {
   std::vector<Mat3> class_pair_block;
   std::vector<Index> class_centre;  // (classes)
   bool pairing = false;
+  // Particles between lattice neighbours along y (points per x line, ghosts included):
+  // class rows with no neighbour along x in their class (those of an x face, or on either
+  // side of a cut across x) are applied in runs along y, rows p, p + run_stride, ...
+  // (compiled_operator.cpp), which vectorise where runs of one would not. 0: no such runs.
+  // Set by compile_operator; which runs carry a row never shows in its result.
+  Index run_stride = 0;
   Index class_entries = 0;  // entries of all classed rows together
   Index classed_rows = 0;   // how many rows have a class
 
