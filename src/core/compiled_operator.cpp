@@ -47,8 +47,9 @@ struct RunSums {
 };
 
 // Where a run's values come from: interleaved (x y z of each particle in turn) or planes
-// (every x, then every y, then every z; Vec3Planes). `at(i)` is particle i's value;
-// `shifted(o)` the same values seen from o particles on. A plane's x, y and z of a run are
+// (every x, then every y, then every z; Vec3Planes). `load(j, x, y, z)` reads lane j's
+// particle (p + j, p the particle the values are seen from); `shifted(o)` sees them from
+// p + o. A plane's x, y and z of a run are
 // contiguous, so the loop below loads them with plain vector loads instead of
 // de-interleaving triples (docs/performance.md, "Structure of arrays for w").
 struct Interleaved {
@@ -268,8 +269,9 @@ void apply_class(const SharedStencil& st, const std::vector<Mat3>& class_block, 
   }
 }
 
-// Whether classed row r (class c + 1 = `c`, not shared) has a neighbour along x in its class,
-// so that runs along x carry it; a row without one goes in a run along y.
+// Whether classed row r (`c` its class + 1, as in class_of; not shared) has a neighbour
+// along x in its class, so that runs along x carry it; a row without one goes in a run
+// along y.
 bool class_continues_along_x(const CompiledOperator& op, const std::uint8_t* shared,
                              const std::uint16_t* class_of, Index r, Index c) {
   const Index p = op.rows[r];
