@@ -8,6 +8,7 @@
 #include <type_traits>
 
 #include "sphcut/core/parallel.hpp"
+#include "sphcut/core/written_capacity.hpp"
 
 namespace sphcut {
 
@@ -548,13 +549,28 @@ void store_only_differing_blocks(CompiledOperator& op) {
 }
 
 void reserve_cut_room(CompiledOperator& op) {
+  // The classes cuts add (classes_for_new_rows): at 46^3 one pass of the frame benchmark
+  // takes them from 60 to 112, and each growth of their arrays copied them to fresh pages
+  // (280 of them in the blade's exit surface). Room for four times as many entries.
+  SharedStencil& st = op.stencil;
+  const auto class_room = [](std::size_t size, std::size_t least) {
+    return std::max(4 * size, least);
+  };
+  const std::size_t entries = class_room(st.class_offset.size(), 4096);
+  reserve_written(st.class_offset, entries, Index{0});
+  reserve_written(st.class_block, entries, Mat3::Zero().eval());
+  reserve_written(st.class_block_float, entries, Mat3::Zero().eval());
+  const std::size_t pair_entries = class_room(st.class_pair_offset.size(), 1024);
+  reserve_written(st.class_pair_offset, pair_entries, Index{0});
+  reserve_written(st.class_pair_block, pair_entries, Mat3::Zero().eval());
+  const std::size_t classes = class_room(st.class_begin.size(), 256);
+  reserve_written(st.class_begin, classes, Index{0});
+  reserve_written(st.class_pair_begin, classes, Index{0});
+  reserve_written(st.class_centre, classes, Index{0});
   if (op.block_start.empty()) return;
   const std::size_t used = op.blocks.size();
   const std::size_t room = op.columns.size() / kCutRoomFraction;
-  op.blocks.reserve(std::max(op.blocks.capacity(), used + room));
-  // Written, then given back to the capacity: the pages stay with the array.
-  op.blocks.resize(op.blocks.capacity(), Mat3::Zero());
-  op.blocks.resize(used);
+  reserve_written(op.blocks, std::max(op.blocks.capacity(), used + room), Mat3::Zero().eval());
 }
 
 void drop_stencil(CompiledOperator& op) {

@@ -15,6 +15,15 @@
 namespace sphcut {
 namespace {
 
+// The rules' room prepare_edits reserves. A cut adds a rule of a few terms per pair it
+// severs: at 46^3 a cut surface of the frame benchmark severs 1,656 pairs (one term each),
+// and a cut through the whole middle 37,000. Growing past the room copies the rules' offset
+// and constant arrays (28 B a rule) into fresh pages, a spike of several ms in one frame:
+// room for half as many rules as particles (1.5 MB at 46^3) covers 1.5 such cuts. Terms
+// are stored in pages that never move, so a page or two of room is enough.
+constexpr Index kRuleRoomFraction = 2;
+constexpr Index kTermRoomFraction = 8;
+
 bool in_lattice(const Lattice& lat, const Int3& c) {
   const Int3 dims = lat.dims();
   for (int a = 0; a < 3; ++a)
@@ -233,6 +242,42 @@ EditResult sever_pairs(Model& model, const std::vector<PairCut>& cuts) {
   recompile(model, rows_near(model, invokers, is_variational(model) ? variational_reach(model) : 0),
             result);
   return result;
+}
+
+void prepare_edits(Model& model, Real cut_length) {
+  model.rules.reserve_room(model.particle_count() / kRuleRoomFraction,
+                           model.particle_count() / kTermRoomFraction);
+  // The rows a cut recompiles: those within reach of the particles next to it. A box of
+  // lattice points through the middle of the body stands for them, `cut_length` long along
+  // z and as wide as those rows across.
+  const Lattice& lat = model.lattice;
+  const Index reach = (is_variational(model) ? variational_reach(model) : 0) + 1;
+  const Int3 dims = lat.dims();
+  const Index half_length = static_cast<Index>(std::ceil(0.5 * cut_length / lat.body.spacing));
+  Int3 lo, hi;
+  for (int a = 0; a < 3; ++a) {
+    const Index half = a == 2 ? half_length : reach;
+    const Index mid = dims[a] / 2 - lat.layers;
+    lo[a] = std::max(mid - half, -lat.layers);
+    hi[a] = std::min(mid + half, dims[a] - lat.layers - 1);
+  }
+  std::vector<Index> rows;
+  for (Index k = lo[2]; k <= hi[2]; ++k)
+    for (Index j = lo[1]; j <= hi[1]; ++j)
+      for (Index i = lo[0]; i <= hi[0]; ++i) {
+        const Index p = lat.index_of({i, j, k});
+        if (has_state(model.kind[p])) rows.push_back(p);
+      }
+  if (rows.empty()) return;
+  if (is_variational(model)) {
+    // Each thread's accumulator, for its share of rows that are summed cell by cell (the
+    // rows next to a cut are; the compile below replays the uniform interior's).
+    const int threads = std::max(1, omp_get_max_threads());
+    const Index share = static_cast<Index>(rows.size()) / threads + 1;
+#pragma omp parallel num_threads(threads)
+    reserve_variational_scratch(model, share);
+  }
+  compile_rows_in_chunks(model, rows);
 }
 
 EditResult convert_to_ghosts(Model& model, const std::vector<Index>& particles) {

@@ -12,6 +12,7 @@
 #include "sphcut/core/ghost_rules.hpp"
 #include "sphcut/core/kernel.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/written_capacity.hpp"
 
 namespace sphcut {
 namespace {
@@ -445,17 +446,28 @@ RowTemplate row_from_templates(const CellTemplates& templates, const std::vector
 // The other rows are summed cell by cell. op's arrays keep their capacity: a cut's
 // recompile fills fresh pages of megabytes otherwise, and the first touch of a page cost as
 // much as the arithmetic on the virtual machines we measure on.
+// Scratch each thread keeps between recompiles (fresh pages, above); a whole body's
+// accumulator is released.
+constexpr std::size_t kept_scratch_bytes = std::size_t{64} << 20;
+struct KeptScratch {
+  AccumulatorStorage storage, one_row_storage;
+  std::vector<Index> slot_of;
+  std::vector<std::int32_t> template_of;
+};
+KeptScratch& kept_scratch() {
+  thread_local KeptScratch scratch;
+  return scratch;
+}
+
 void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
                   const std::vector<Index>& cells, InteriorCells interior, CompiledOperator& op) {
   const Model& model = ctx.model;
   const Lattice& lat = model.lattice;
   const auto particles = static_cast<std::size_t>(model.particle_count());
-  // Scratch each thread keeps between recompiles (fresh pages, above); a whole body's
-  // accumulator is released.
-  constexpr std::size_t kept_scratch_bytes = std::size_t{64} << 20;
-  thread_local AccumulatorStorage storage, one_row_storage;
-  thread_local std::vector<Index> slot_of;
-  thread_local std::vector<std::int32_t> template_of;
+  KeptScratch& kept = kept_scratch();
+  AccumulatorStorage &storage = kept.storage, &one_row_storage = kept.one_row_storage;
+  std::vector<Index>& slot_of = kept.slot_of;
+  std::vector<std::int32_t>& template_of = kept.template_of;
   constexpr std::int32_t kNoCell = -2, kEvaluated = -1;
 
   CellWorkspace ws;
@@ -547,6 +559,18 @@ void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
 }
 
 }  // namespace
+
+void reserve_variational_scratch(const Model& model, Index rows) {
+  KeptScratch& kept = kept_scratch();
+  const auto particles = static_cast<std::size_t>(model.particle_count());
+  reserve_written(kept.slot_of, particles, Index{0});
+  reserve_written(kept.template_of, particles, std::int32_t{0});
+  const auto width = static_cast<std::size_t>(4 * variational_reach(model) + 1);
+  const std::size_t slots = std::min(static_cast<std::size_t>(rows) * width * width * width,
+                                     kept_scratch_bytes / sizeof(Mat3));
+  reserve_written(kept.storage.blocks, slots, Mat3::Zero().eval());
+  reserve_written(kept.storage.used, slots, std::uint8_t{0});
+}
 
 CompiledOperator compile_variational_operator(const Model& model, InteriorCells interior) {
   std::vector<Index> rows;

@@ -9,6 +9,7 @@
 #include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/model_edit.hpp"
 #include "sphcut/core/parallel.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/cutting/blade_contact.hpp"
@@ -129,6 +130,7 @@ void CuttingSession::prepare(Model& model) {
   // Before the first cut: its rows and the next ones' then go to memory already written.
   if (room_reserved_) return;
   reserve_cut_room(model.op);
+  prepare_edits(model, settings_.blade.length);
   room_reserved_ = true;
 }
 

@@ -11,9 +11,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/operator_test_support.hpp"
+#include "sphcut/core/compile.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/state.hpp"
 #include "sphcut/cutting/blade_contact.hpp"
+#include "sphcut/cutting/split.hpp"
 
 namespace sphcut {
 namespace {
@@ -136,6 +139,61 @@ TEST(CuttingSession, PrepareReservesTheFirstCutsRoomOnce) {
   ASSERT_TRUE(changed);
   EXPECT_GT(model.op.blocks.size(), stored) << "the cut rows store their own blocks";
   EXPECT_EQ(model.op.blocks.data(), before) << "and went to the reserved room";
+}
+
+void expect_same_rules(const RuleTable& a, const RuleTable& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (Index r = 0; r < a.size(); ++r) {
+    ASSERT_EQ(a.begin(r), b.begin(r));
+    ASSERT_EQ(a.end(r), b.end(r));
+    ASSERT_EQ(a.constant(r), b.constant(r));
+    for (Index t = a.begin(r); t < a.end(r); ++t) {
+      ASSERT_EQ(a.term(t).particle, b.term(t).particle);
+      ASSERT_EQ(a.term(t).coefficient, b.term(t).coefficient);
+    }
+  }
+}
+
+void expect_same_operator(const CompiledOperator& a, const CompiledOperator& b) {
+  EXPECT_EQ(a.rows, b.rows);
+  EXPECT_EQ(a.offsets, b.offsets);
+  EXPECT_EQ(a.columns, b.columns);
+  EXPECT_EQ(a.block_start, b.block_start);
+  EXPECT_TRUE(a.constant == b.constant);
+  EXPECT_EQ(a.stencil.class_of, b.stencil.class_of);
+  for (Index r = 0; r < a.row_count(); ++r)
+    for (Index e = a.offsets[r]; e < a.offsets[r + 1]; ++e)
+      ASSERT_EQ(entry_block(a, r, e), entry_block(b, r, e)) << "row " << r;
+}
+
+// prepare writes room and warms the recompile's scratch by compiling rows of its own: the
+// model stays as it was, and a cut after it gives the operator a cut without it gives, and
+// a fresh compile's (17^3: the recompile runs in two chunks on two threads).
+TEST(CuttingSession, PrepareChangesNoResult) {
+  for (const OperatorKind kind : {OperatorKind::Variational, OperatorKind::Corrected}) {
+    SCOPED_TRACE(static_cast<int>(kind));
+    const Model pristine = build_model(test_support::cuttable_cube(17, kind));
+    Model prepared = pristine;
+    CuttingSettings settings;
+    settings.blade.length = 25;
+    CuttingSession session(prepared, settings);
+    session.prepare(prepared);
+    expect_same_operator(prepared.op, pristine.op);
+    expect_same_rules(prepared.rules, pristine.rules);
+    EXPECT_GT(prepared.rules.memory_bytes(), pristine.rules.memory_bytes()) << "the room";
+
+    State state = make_state(prepared);
+    for (Real y = -1.5; y <= 19; y += 0.5)
+      session.move_to(prepared, state, {Vec3(8.3, y, -3.0), Vec3::UnitZ()});
+    session.finish(prepared, state);
+    ASSERT_GE(session.surfaces().size(), 3u);
+    Model direct = pristine;
+    for (const CutSurface& s : session.surfaces())
+      split_along(direct, s, direct.reference_position);
+    expect_same_operator(prepared.op, direct.op);
+    expect_same_rules(prepared.rules, direct.rules);
+    test_support::expect_equal_without_explicit_zeros(prepared.op, compile_operator(prepared));
+  }
 }
 
 }  // namespace

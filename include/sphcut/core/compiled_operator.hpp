@@ -72,7 +72,8 @@ constexpr std::size_t kCutRoomFraction = 8;
 
 // Reserves that room and writes it once, so that the cuts that use it do not wait for fresh
 // pages (about 10 us per 4 kB page here, docs/performance.md): CuttingSession does this
-// before its first cut. Nothing when every row stores its blocks (cuts then write in place).
+// before its first cut. No block room when every row stores its blocks (cuts then write in
+// place). The stencil's class arrays get room for the classes cuts add as well.
 void reserve_cut_room(CompiledOperator& op);
 
 // Drops the stencil and classes (every row applied by its own blocks): expand_blocks, then

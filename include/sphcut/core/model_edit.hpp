@@ -34,6 +34,14 @@ struct EditResult {
 // Severs the pairs (already severed ones are left as they are) and recompiles.
 EditResult sever_pairs(Model& model, const std::vector<PairCut>& cuts);
 
+// The set-up the edits of a cut `cut_length` long need, done before the first one
+// (CuttingSession::prepare), so that no frame waits for fresh pages (written_capacity.hpp):
+// model.rules' room for the rules of the cuts to come, and the scratch every recompile keeps
+// from edit to edit, written by compiling (and dropping) the rows a cut that long through the
+// middle of the body recompiles. Changes no result: the model's operator and rules are the
+// same as before.
+void prepare_edits(Model& model, Real cut_length);
+
 // Turns the given particles with state into stress-free ghosts (thesis 3.2): each is
 // linked to its direct neighbours (the six along the axes) with state; ghosts whose rules
 // referred to a converted particle relink to the nearest particles with state; towards

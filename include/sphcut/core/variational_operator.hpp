@@ -49,4 +49,9 @@ void compile_variational_rows(const Model& model, const std::vector<Index>& rows
 // Lattice steps along each axis within which a particle's energy cell reaches (one hop).
 Index variational_reach(const Model& model);
 
+// Sizes the scratch the calling thread keeps from recompile to recompile for `rows` rows
+// summed cell by cell (those a cut makes) and writes it once (written_capacity.hpp), so
+// that a first cut finds its pages mapped. Changes no result.
+void reserve_variational_scratch(const Model& model, Index rows);
+
 }  // namespace sphcut

@@ -57,8 +57,11 @@ class CuttingSession {
  public:
   CuttingSession(const Model& model, const CuttingSettings& settings);
 
-  // The set-up a first cut needs, done now so that it falls in no frame: the operator's
-  // room for the rows cuts recompile, written once (reserve_cut_room; about 10 ms at 46^3).
+  // The set-up a first cut needs, done now so that it falls in no frame: the room cuts
+  // write into, written once (the operator's blocks and classes, reserve_cut_room; the
+  // rules, prepare_edits), and the recompile's scratch, warmed by compiling the rows a cut
+  // of the blade's length through the middle of the body recompiles. At 46^3 it takes 70 ms
+  // the first time in a process (mostly fresh pages) and 12 ms after; it changes no result.
   // move_to does it on its first call when it was not done.
   void prepare(Model& model);
 

@@ -1,0 +1,52 @@
+#include "sphcut/core/source_rule.hpp"
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+namespace sphcut {
+namespace {
+
+// A rule of 1 + k % 3 terms with values that tell the rules apart.
+std::vector<SourceTerm> terms_of(Index k) {
+  std::vector<SourceTerm> terms;
+  for (Index t = 0; t <= k % 3; ++t)
+    terms.push_back({k + t, Real(k) * Mat3::Identity() + Real(t) * Mat3::Ones()});
+  return terms;
+}
+
+void expect_same(const RuleTable& a, const RuleTable& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (Index r = 0; r < a.size(); ++r) {
+    ASSERT_EQ(a.begin(r), b.begin(r));
+    ASSERT_EQ(a.end(r), b.end(r));
+    EXPECT_EQ(a.constant(r), b.constant(r));
+    for (Index t = a.begin(r); t < a.end(r); ++t) {
+      ASSERT_EQ(a.term(t).particle, b.term(t).particle);
+      ASSERT_EQ(a.term(t).coefficient, b.term(t).coefficient);
+    }
+  }
+}
+
+TEST(RuleTable, ReservedRoomChangesNoRule) {
+  RuleTable plain;
+  for (Index k = 0; k < 1000; ++k) plain.add(terms_of(k), Vec3::Constant(Real(k)));
+  RuleTable reserved = plain;  // a model copy, as a cutting session starts from
+  const std::size_t bytes = reserved.memory_bytes();
+  // Room for fewer terms than follow, so that the added rules use the room, then the spare
+  // pages, then fresh pages (a page holds 16,384 terms).
+  reserved.reserve_room(20000, 20000);
+  EXPECT_GT(reserved.memory_bytes(), bytes);
+  expect_same(plain, reserved);
+  for (Index k = 1000; k < 40000; ++k) {
+    EXPECT_EQ(plain.add(terms_of(k), Vec3::Constant(Real(k))), k);
+    EXPECT_EQ(reserved.add(terms_of(k), Vec3::Constant(Real(k))), k);
+  }
+  expect_same(plain, reserved);
+  // Reserving again, on a table whose spare pages are used up, changes nothing either.
+  reserved.reserve_room(10, 10);
+  expect_same(plain, reserved);
+}
+
+}  // namespace
+}  // namespace sphcut
