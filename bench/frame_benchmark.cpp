@@ -17,8 +17,14 @@
 // per frame until it has left the far face: a cut surface is issued every 3-4 frames
 // (every dx sqrt 3 of motion), 30 fps at 1 cm/s for a 5 cm organ at 46^3. One benchmark
 // iteration is one such pass; the counters are per frame (means over every frame of
-// every pass, and the slowest frame). Surface: resolution 20 (9^3) and 128 (46^3) cells
-// across, the sizes of organ_surface_benchmark.cpp.
+// every pass, the 99th percentile and the slowest frame, and the share of frames over the
+// 16 ms budget). Surface: resolution 20 (9^3) and 128 (46^3) cells across, the sizes of
+// organ_surface_benchmark.cpp.
+//
+// BM_SpinStall measures the machine, not sphcut: on every thread, chunks of arithmetic
+// that touch no memory, timed one by one. The slowest chunk less the fastest is the
+// longest the machine took a thread away (the VMs we run on do, for several ms at a time,
+// with no page fault and nothing else running), the floor under any single frame's time.
 //
 //   OMP_WAIT_POLICY=passive build/bench/sphcut_bench --benchmark_filter=BM_FrameWithCut
 #include <benchmark/benchmark.h>
@@ -29,6 +35,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <vector>
 
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
@@ -98,6 +105,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
   surface_settings.density.mode = sphcut::DensityUpdateMode::MovedParticles;
 
   double step_ms = 0, cut_ms = 0, surface_ms = 0, frame_ms = 0, worst_ms = 0;
+  std::vector<double> frame_times;
   double cut_frame_ms = 0, cut_frame_cut_ms = 0, worst_cut_ms = 0;
   long frame_count = 0, cut_frames = 0;
   double surfaces = 0, rows = 0;
@@ -129,6 +137,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
       surface_ms += t_surface;
       frame_ms += t_frame;
       worst_ms = std::max(worst_ms, t_frame);
+      frame_times.push_back(t_frame);
       ++frame_count;
       if (changed) {
         ++cut_frames;
@@ -153,6 +162,15 @@ void BM_FrameWithCut(benchmark::State& bench) {
   bench.counters["cut_ms"] = cut_ms * per_frame;
   bench.counters["surface_ms"] = surface_ms * per_frame;
   bench.counters["worst_frame_ms"] = worst_ms;
+  std::sort(frame_times.begin(), frame_times.end());
+  if (!frame_times.empty()) {
+    const auto at = static_cast<std::size_t>(0.99 * static_cast<double>(frame_times.size() - 1));
+    bench.counters["p99_frame_ms"] = frame_times[at];
+  }
+  bench.counters["over_16ms"] =  // the share of frames over the budget
+      static_cast<double>(frame_times.end() -
+                          std::upper_bound(frame_times.begin(), frame_times.end(), 16.0)) *
+      per_frame;
   bench.counters["cut_frame_ms"] = cut_frame_ms * per_cut;  // frames that applied a surface
   bench.counters["cut_frame_cut_ms"] = cut_frame_cut_ms * per_cut;
   bench.counters["worst_cut_ms"] = worst_cut_ms;
@@ -160,6 +178,40 @@ void BM_FrameWithCut(benchmark::State& bench) {
   bench.counters["surfaces"] = surfaces / passes;
   bench.counters["rows_recompiled"] = rows / passes;
 }
+
+void BM_SpinStall(benchmark::State& bench) {
+  const int threads = static_cast<int>(bench.range(0));
+  omp_set_num_threads(threads);
+  double fastest = 1e300, slowest = 0;
+  for (auto _ : bench) {
+#pragma omp parallel num_threads(threads) reduction(min : fastest) reduction(max : slowest)
+    {
+      // About 3 ms of dependent multiply-adds on a register: no memory traffic at all.
+      double x = 1.0;
+      for (int chunk = 0; chunk < 100; ++chunk) {
+        const auto start = Clock::now();
+        for (int i = 0; i < 1000000; ++i) {
+          x = x * 0.999999 + 1e-6;
+          benchmark::DoNotOptimize(x);  // keeps every step: no folding, no vectorising
+        }
+        const double ms = ms_since(start);
+        fastest = std::min(fastest, ms);
+        slowest = std::max(slowest, ms);
+      }
+      benchmark::DoNotOptimize(x);
+    }
+  }
+  bench.counters["fastest_chunk_ms"] = fastest;
+  bench.counters["slowest_chunk_ms"] = slowest;
+  bench.counters["stall_ms"] = slowest - fastest;
+}
+
+BENCHMARK(BM_SpinStall)
+    ->ArgName("threads")
+    ->Arg(2)
+    ->Iterations(20)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK(BM_FrameWithCut)
     ->ArgNames({"n", "threads"})
