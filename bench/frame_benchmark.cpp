@@ -18,8 +18,8 @@
 // (every dx sqrt 3 of motion), 30 fps at 1 cm/s for a 5 cm organ at 46^3. One benchmark
 // iteration is one such pass; the counters are per frame (means over every frame of
 // every pass, the 99th percentile and the slowest frame, and the share of frames over the
-// 16 ms budget). Surface: resolution 20 (9^3) and 128 (46^3) cells across, the sizes of
-// organ_surface_benchmark.cpp.
+// 16 ms budget; the minor page faults inside the frames, per pass and of the worst frame). Surface:
+// resolution 20 (9^3) and 128 (46^3) cells across, the sizes of organ_surface_benchmark.cpp.
 //
 // BM_SpinStall measures the machine, not sphcut: on every thread, chunks of arithmetic
 // that touch no memory, timed one by one. The slowest chunk less the fastest is the
@@ -29,6 +29,7 @@
 //   OMP_WAIT_POLICY=passive build/bench/sphcut_bench --benchmark_filter=BM_FrameWithCut
 #include <benchmark/benchmark.h>
 #include <omp.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -46,6 +47,13 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// Minor page faults of the process so far: fresh pages, each about 7-10 us on our VMs.
+long minor_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
 
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
@@ -106,6 +114,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
 
   double step_ms = 0, cut_ms = 0, surface_ms = 0, frame_ms = 0, worst_ms = 0;
   std::vector<double> frame_times;
+  long faults = 0, worst_frame_faults = 0;
   double cut_frame_ms = 0, cut_frame_cut_ms = 0, worst_cut_ms = 0;
   long frame_count = 0, cut_frames = 0;
   double surfaces = 0, rows = 0;
@@ -119,6 +128,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
     surface.update(*model, state);  // the first, full pass: before the blade arrives
     bench.ResumeTiming();
     for (int f = 1; f <= frames; ++f) {
+      const long faults_before = minor_faults();
       const auto start = Clock::now();
       sphcut::step(*model, state, 0.01, {});
       const double t_step = ms_since(start);
@@ -132,6 +142,9 @@ void BM_FrameWithCut(benchmark::State& bench) {
       benchmark::DoNotOptimize(surface.update(*model, state).vertices.data());
       const double t_surface = ms_since(surface_start);
       const double t_frame = ms_since(start);
+      const long frame_faults = minor_faults() - faults_before;
+      faults += frame_faults;
+      worst_frame_faults = std::max(worst_frame_faults, frame_faults);
       step_ms += t_step;
       cut_ms += t_cut;
       surface_ms += t_surface;
@@ -175,6 +188,8 @@ void BM_FrameWithCut(benchmark::State& bench) {
   bench.counters["cut_frame_cut_ms"] = cut_frame_cut_ms * per_cut;
   bench.counters["worst_cut_ms"] = worst_cut_ms;
   bench.counters["cut_frames"] = static_cast<double>(cut_frames) / passes;
+  bench.counters["faults_per_pass"] = static_cast<double>(faults) / passes;  // minor faults
+  bench.counters["worst_frame_faults"] = static_cast<double>(worst_frame_faults);
   bench.counters["surfaces"] = surfaces / passes;
   bench.counters["rows_recompiled"] = rows / passes;
 }
