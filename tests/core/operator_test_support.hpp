@@ -29,6 +29,20 @@ inline ModelSpec cuttable_cube(int n, OperatorKind op) {
   return spec;
 }
 
+// The same rules, term by term, to the bit.
+inline void expect_same_rules(const RuleTable& a, const RuleTable& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (Index r = 0; r < a.size(); ++r) {
+    ASSERT_EQ(a.begin(r), b.begin(r));
+    ASSERT_EQ(a.end(r), b.end(r));
+    ASSERT_EQ(a.constant(r), b.constant(r));
+    for (Index t = a.begin(r); t < a.end(r); ++t) {
+      ASSERT_EQ(a.term(t).particle, b.term(t).particle);
+      ASSERT_EQ(a.term(t).coefficient, b.term(t).coefficient);
+    }
+  }
+}
+
 // The plane x = x0 from y = z = -5, `sweep` long along +y and `edge` along +z: through the
 // whole of a cube of up to 24^3 (spacing 1) at the defaults, a partial cut for a shorter
 // sweep. Particles sit at k + 1/2, so an x0 such as 6.3 runs between two columns.

@@ -4,6 +4,8 @@
 
 #include <vector>
 
+#include "core/operator_test_support.hpp"
+
 namespace sphcut {
 namespace {
 
@@ -15,18 +17,7 @@ std::vector<SourceTerm> terms_of(Index k) {
   return terms;
 }
 
-void expect_same(const RuleTable& a, const RuleTable& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (Index r = 0; r < a.size(); ++r) {
-    ASSERT_EQ(a.begin(r), b.begin(r));
-    ASSERT_EQ(a.end(r), b.end(r));
-    EXPECT_EQ(a.constant(r), b.constant(r));
-    for (Index t = a.begin(r); t < a.end(r); ++t) {
-      ASSERT_EQ(a.term(t).particle, b.term(t).particle);
-      ASSERT_EQ(a.term(t).coefficient, b.term(t).coefficient);
-    }
-  }
-}
+using test_support::expect_same_rules;
 
 TEST(RuleTable, ReservedRoomChangesNoRule) {
   RuleTable plain;
@@ -37,15 +28,15 @@ TEST(RuleTable, ReservedRoomChangesNoRule) {
   // pages, then fresh pages (a page holds 16,384 terms).
   reserved.reserve_room(20000, 20000);
   EXPECT_GT(reserved.memory_bytes(), bytes);
-  expect_same(plain, reserved);
+  expect_same_rules(plain, reserved);
   for (Index k = 1000; k < 40000; ++k) {
     EXPECT_EQ(plain.add(terms_of(k), Vec3::Constant(Real(k))), k);
     EXPECT_EQ(reserved.add(terms_of(k), Vec3::Constant(Real(k))), k);
   }
-  expect_same(plain, reserved);
+  expect_same_rules(plain, reserved);
   // Reserving again, on a table whose spare pages are used up, changes nothing either.
   reserved.reserve_room(10, 10);
-  expect_same(plain, reserved);
+  expect_same_rules(plain, reserved);
 }
 
 }  // namespace

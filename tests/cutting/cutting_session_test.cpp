@@ -141,18 +141,7 @@ TEST(CuttingSession, PrepareReservesTheFirstCutsRoomOnce) {
   EXPECT_EQ(model.op.blocks.data(), before) << "and went to the reserved room";
 }
 
-void expect_same_rules(const RuleTable& a, const RuleTable& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (Index r = 0; r < a.size(); ++r) {
-    ASSERT_EQ(a.begin(r), b.begin(r));
-    ASSERT_EQ(a.end(r), b.end(r));
-    ASSERT_EQ(a.constant(r), b.constant(r));
-    for (Index t = a.begin(r); t < a.end(r); ++t) {
-      ASSERT_EQ(a.term(t).particle, b.term(t).particle);
-      ASSERT_EQ(a.term(t).coefficient, b.term(t).coefficient);
-    }
-  }
-}
+using test_support::expect_same_rules;
 
 void expect_same_operator(const CompiledOperator& a, const CompiledOperator& b) {
   EXPECT_EQ(a.rows, b.rows);
