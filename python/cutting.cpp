@@ -194,7 +194,8 @@ for the topology change. finish() ends the motion.)")
            "blade).")
       .def("prepare", &CuttingSession::prepare, py::arg("model"),
            "The set-up a first cut needs, done now rather than in the first move_to: the "
-           "operator's room for the rows cuts recompile.")
+           "room cuts write into (operator blocks and classes, rules) and the recompile's "
+           "scratch, written once. Changes no result.")
       .def(
           "move_to",
           [](CuttingSession& c, Model& mo, State& s, const BladePose& pose) {
