@@ -13,6 +13,8 @@ Index RuleTable::add(const std::vector<SourceTerm>& terms, const Vec3& constant)
       } else {
         term_pages_.push_back(std::move(spare_pages_.back()));
         spare_pages_.pop_back();
+        // A copied table's spare pages hold no capacity (a vector copy keeps none).
+        term_pages_.back().reserve(static_cast<std::size_t>(kPageTerms));
       }
     }
     term_pages_.back().push_back(t);
@@ -43,7 +45,10 @@ void RuleTable::reserve_room(Index rules, Index terms) {
     reserve_written(last, page_size, blank);
     room = page_size - last.size();
   }
-  for (const std::vector<SourceTerm>& page : spare_pages_) room += page.capacity();
+  for (std::vector<SourceTerm>& page : spare_pages_) {
+    reserve_written(page, page_size, blank);  // again after a copy, which keeps no capacity
+    room += page_size;
+  }
   term_pages_.reserve(term_pages_.size() + spare_pages_.size() +
                       (static_cast<std::size_t>(terms) + page_size - 1) / page_size);
   while (room < static_cast<std::size_t>(terms)) {

@@ -437,16 +437,7 @@ RowTemplate row_from_templates(const CellTemplates& templates, const std::vector
   return row;
 }
 
-// The rows `rows` (increasing particle indices with state), from the cells `cells`
-// (increasing), which must include every cell that involves one of the rows, into `op`.
-// Summing the cells in increasing order makes a row the same to the last bit however many
-// rows are compiled with it. Rows whose cells all replay templates (CellTemplate) are
-// summed once per pattern of templates around them and copied: a planar cut's 900 rows
-// have a few dozen, and the sums were most of a cut's recompile (docs/performance.md).
-// The other rows are summed cell by cell. op's arrays keep their capacity: a cut's
-// recompile fills fresh pages of megabytes otherwise, and the first touch of a page cost as
-// much as the arithmetic on the virtual machines we measure on.
-// Scratch each thread keeps between recompiles (fresh pages, above); a whole body's
+// Scratch each thread keeps between recompiles (fresh pages: compile_rows below); a whole body's
 // accumulator is released.
 constexpr std::size_t kept_scratch_bytes = std::size_t{64} << 20;
 struct KeptScratch {
@@ -459,6 +450,15 @@ KeptScratch& kept_scratch() {
   return scratch;
 }
 
+// The rows `rows` (increasing particle indices with state), from the cells `cells`
+// (increasing), which must include every cell that involves one of the rows, into `op`.
+// Summing the cells in increasing order makes a row the same to the last bit however many
+// rows are compiled with it. Rows whose cells all replay templates (CellTemplate) are
+// summed once per pattern of templates around them and copied: a planar cut's 900 rows
+// have a few dozen, and the sums were most of a cut's recompile (docs/performance.md).
+// The other rows are summed cell by cell. op's arrays keep their capacity: a cut's
+// recompile fills fresh pages of megabytes otherwise, and the first touch of a page cost as
+// much as the arithmetic on the virtual machines we measure on.
 void compile_rows(const CellContext& ctx, const std::vector<Index>& rows,
                   const std::vector<Index>& cells, InteriorCells interior, CompiledOperator& op) {
   const Model& model = ctx.model;

@@ -622,14 +622,15 @@ constexpr std::size_t kMeshRoomNumerator = 3, kMeshRoomDenominator = 2;
 void write_mesh_room(const TriangleMesh& like, TriangleMesh& mesh,
                      std::vector<std::uint8_t>& flagged) {
   const auto room = [](std::size_t n) { return n * kMeshRoomNumerator / kMeshRoomDenominator; };
-  reserve_written(mesh.vertices, room(like.vertices.size()), Vec3::Zero().eval());
-  reserve_written(mesh.normals, room(like.normals.size()), Vec3::Zero().eval());
-  reserve_written(mesh.triangles, room(like.triangles.size()), std::array<Index, 3>{});
-  reserve_written(flagged, room(like.vertices.size()), std::uint8_t{0});
+  grow_written(mesh.vertices, room(like.vertices.size()), Vec3::Zero().eval());
+  grow_written(mesh.normals, room(like.normals.size()), Vec3::Zero().eval());
+  grow_written(mesh.triangles, room(like.triangles.size()), std::array<Index, 3>{});
+  grow_written(flagged, room(like.vertices.size()), std::uint8_t{0});
 }
 
 // After a full extraction, the arrays the incremental updates that follow write: the other
-// buffer's planes and mesh, the dilation's, and room to grow in both meshes, written now.
+// buffer's planes and mesh, the dilation's, and room to grow in both meshes, written now
+// where they are too small (a full extraction every frame writes nothing more).
 // Measured at 46^3 particles, resolution 128: the first incremental update wrote about
 // 2,200 fresh pages, 18 ms of a 28 ms frame (written_capacity.hpp).
 void write_spare_buffers(const Planes& used, Planes& spare, TriangleMesh& used_mesh,
@@ -637,14 +638,14 @@ void write_spare_buffers(const Planes& used, Planes& spare, TriangleMesh& used_m
                          std::vector<std::uint8_t>& spare_flagged, std::vector<Word>& dilated,
                          std::vector<Word>& scratch) {
   const std::size_t slots = used.inside.size();
-  reserve_written(spare.inside, slots, Word{0});
+  grow_written(spare.inside, slots, Word{0});
   for (int axis = 0; axis < 3; ++axis) {
-    reserve_written(spare.crossing[axis], slots, Word{0});
-    reserve_written(spare.vertex_base[axis], slots, Index{0});
+    grow_written(spare.crossing[axis], slots, Word{0});
+    grow_written(spare.vertex_base[axis], slots, Index{0});
   }
-  reserve_written(spare.row_base, used.row_base.size(), Index{0});
-  reserve_written(dilated, slots, Word{0});
-  reserve_written(scratch, slots, Word{0});
+  grow_written(spare.row_base, used.row_base.size(), Index{0});
+  grow_written(dilated, slots, Word{0});
+  grow_written(scratch, slots, Word{0});
   write_mesh_room(used_mesh, used_mesh, used_flagged);
   write_mesh_room(used_mesh, spare_mesh, spare_flagged);
 }

@@ -29,11 +29,15 @@ TEST(RuleTable, ReservedRoomChangesNoRule) {
   reserved.reserve_room(20000, 20000);
   EXPECT_GT(reserved.memory_bytes(), bytes);
   expect_same_rules(plain, reserved);
+  RuleTable copied = reserved;  // its spare pages hold no capacity: add must not mind
+  for (Index k = 1000; k < 20000; ++k) copied.add(terms_of(k), Vec3::Constant(Real(k)));
   for (Index k = 1000; k < 40000; ++k) {
     EXPECT_EQ(plain.add(terms_of(k), Vec3::Constant(Real(k))), k);
     EXPECT_EQ(reserved.add(terms_of(k), Vec3::Constant(Real(k))), k);
   }
   expect_same_rules(plain, reserved);
+  for (Index k = 20000; k < 40000; ++k) copied.add(terms_of(k), Vec3::Constant(Real(k)));
+  expect_same_rules(plain, copied);
   // Reserving again, on a table whose spare pages are used up, changes nothing either.
   reserved.reserve_room(10, 10);
   expect_same_rules(plain, reserved);

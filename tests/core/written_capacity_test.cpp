@@ -27,5 +27,18 @@ TEST(ReserveWritten, KeepsSizeAndContentsAndReachesTheCapacity) {
   EXPECT_EQ(v[999], Vec3::Ones());
 }
 
+TEST(GrowWritten, WritesOnlyWhenTheCapacityIsTooSmall) {
+  std::vector<int> v{7};
+  grow_written(v, 100, 0);
+  ASSERT_GE(v.capacity(), 100u);
+  const int* data = v.data();
+  grow_written(v, 50, 0);  // enough already: nothing happens
+  EXPECT_EQ(v.data(), data);
+  grow_written(v, 10000, 0);
+  EXPECT_GE(v.capacity(), 10000u);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0], 7);
+}
+
 }  // namespace
 }  // namespace sphcut
