@@ -201,7 +201,7 @@ void BM_SpinStall(benchmark::State& bench) {
   for (auto _ : bench) {
 #pragma omp parallel num_threads(threads) reduction(min : fastest) reduction(max : slowest)
     {
-      // About 3 ms of dependent multiply-adds on a register: no memory traffic at all.
+      // About 4 ms of dependent multiply-adds on a register: no memory traffic at all.
       double x = 1.0;
       for (int chunk = 0; chunk < 100; ++chunk) {
         const auto start = Clock::now();
