@@ -18,7 +18,8 @@
 // (every dx sqrt 3 of motion), 30 fps at 1 cm/s for a 5 cm organ at 46^3. One benchmark
 // iteration is one such pass; the counters are per frame (means over every frame of
 // every pass, the 99th percentile and the slowest frame, and the share of frames over the
-// 16 ms budget; the minor page faults inside the frames, per pass and of the worst frame). Surface:
+// 16 ms budget; the minor page faults inside the frames, per pass and of the worst frame;
+// the untimed CuttingSession::prepare of the first and of the last pass). Surface:
 // resolution 20 (9^3) and 128 (46^3) cells across, the sizes of organ_surface_benchmark.cpp.
 //
 // BM_SpinStall measures the machine, not sphcut: on every thread, chunks of arithmetic
@@ -115,6 +116,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
   double step_ms = 0, cut_ms = 0, surface_ms = 0, frame_ms = 0, worst_ms = 0;
   std::vector<double> frame_times;
   long faults = 0, worst_frame_faults = 0;
+  double first_prepare_ms = -1, prepare_ms = 0;  // untimed set-up: the first and last pass
   double cut_frame_ms = 0, cut_frame_cut_ms = 0, worst_cut_ms = 0;
   long frame_count = 0, cut_frames = 0;
   double surfaces = 0, rows = 0;
@@ -123,7 +125,11 @@ void BM_FrameWithCut(benchmark::State& bench) {
     auto model = std::make_unique<sphcut::Model>(pristine);
     sphcut::State state = prestretched_state(*model, n);
     sphcut::CuttingSession session(*model, cutting);
+    const auto prepare_start = Clock::now();
     session.prepare(*model);  // set-up, as the run loop does before its first frame
+    const double t_prepare = ms_since(prepare_start);
+    first_prepare_ms = first_prepare_ms < 0 ? t_prepare : first_prepare_ms;
+    prepare_ms = t_prepare;
     sphcut::OrganSurface surface(surface_settings, model->lattice.body.spacing);
     surface.update(*model, state);  // the first, full pass: before the blade arrives
     bench.ResumeTiming();
@@ -188,6 +194,8 @@ void BM_FrameWithCut(benchmark::State& bench) {
   bench.counters["cut_frame_cut_ms"] = cut_frame_cut_ms * per_cut;
   bench.counters["worst_cut_ms"] = worst_cut_ms;
   bench.counters["cut_frames"] = static_cast<double>(cut_frames) / passes;
+  bench.counters["first_prepare_ms"] = first_prepare_ms;
+  bench.counters["prepare_ms"] = prepare_ms;
   bench.counters["faults_per_pass"] = static_cast<double>(faults) / passes;  // minor faults
   bench.counters["worst_frame_faults"] = static_cast<double>(worst_frame_faults);
   bench.counters["surfaces"] = surfaces / passes;

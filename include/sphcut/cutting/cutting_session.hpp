@@ -60,8 +60,8 @@ class CuttingSession {
   // The set-up a first cut needs, done now so that it falls in no frame: the room cuts
   // write into, written once (the operator's blocks and classes, reserve_cut_room; the
   // rules, prepare_edits), and the recompile's scratch, warmed by compiling the rows a cut
-  // of the blade's length through the middle of the body recompiles. At 46^3 it takes 70 ms
-  // the first time in a process (mostly fresh pages) and 12 ms after; it changes no result.
+  // of the blade's length through the middle of the body recompiles. At 46^3 it takes about 60 ms
+  // the first time in a process (mostly fresh pages) and 17 ms after; it changes no result.
   // move_to does it on its first call when it was not done.
   void prepare(Model& model);
 
