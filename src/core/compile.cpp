@@ -160,17 +160,24 @@ std::optional<std::vector<Index>> within_rows_plan(const CompiledOperator& op,
                                                    const std::vector<ParticleKind>& kind) {
   for (const Index particle : op.rows)
     if (!has_state(kind[particle])) return std::nullopt;
+  // Each patch row is checked on its own: on the threads (a cut's patch has ~10^5 entries).
   std::vector<Index> target(patch.rows.size());
-  for (Index p = 0; p < patch.row_count(); ++p) {
+  const Index patch_rows = patch.row_count();
+  int fits = 1;
+#pragma omp parallel for if (patch_rows >= 256) schedule(static) reduction(min : fits)
+  for (Index p = 0; p < patch_rows; ++p) {
     const auto it = std::lower_bound(op.rows.begin(), op.rows.end(), patch.rows[p]);
-    if (it == op.rows.end() || *it != patch.rows[p]) return std::nullopt;
     const Index r = static_cast<Index>(it - op.rows.begin());
-    if (!std::includes(op.columns.begin() + op.offsets[r], op.columns.begin() + op.offsets[r + 1],
+    if (it == op.rows.end() || *it != patch.rows[p] ||
+        !std::includes(op.columns.begin() + op.offsets[r], op.columns.begin() + op.offsets[r + 1],
                        patch.columns.begin() + patch.offsets[p],
-                       patch.columns.begin() + patch.offsets[p + 1]))
-      return std::nullopt;
+                       patch.columns.begin() + patch.offsets[p + 1])) {
+      fits = 0;
+      continue;
+    }
     target[p] = r;
   }
+  if (fits == 0) return std::nullopt;
   return target;
 }
 
@@ -194,12 +201,17 @@ void assign_patch_classes(CompiledOperator& op, const CompiledOperator& patch,
       ++stencil.classed_rows;
     }
   };
+  std::vector<Index> not_shared;  // patch rows the stencil does not carry
+  for (Index p = 0; p < patch.row_count(); ++p)
+    if (!(track && stencil.shared[target[p]])) not_shared.push_back(p);
+  const std::vector<std::uint16_t> paired = paired_classes_for_new_rows(stencil, patch, not_shared);
   std::vector<Index> unclassed;  // patch rows left in no class
+  std::size_t next = 0;          // into not_shared
   for (Index p = 0; p < patch.row_count(); ++p) {
-    const Index r = target[p];
-    const bool shared = track && stencil.shared[r];
-    set_class(r, shared ? 0 : class_for_new_row(stencil, patch, p));
-    if (stencil.class_of[r] == 0 && !shared) unclassed.push_back(p);
+    const bool carried = next == not_shared.size() || not_shared[next] != p;
+    const std::uint16_t c = carried ? 0 : paired[next++];
+    set_class(target[p], c);
+    if (!carried && c == 0) unclassed.push_back(p);
   }
   const std::vector<std::uint16_t> found = classes_for_new_rows(stencil, patch, unclassed);
   for (std::size_t i = 0; i < unclassed.size(); ++i) set_class(target[unclassed[i]], found[i]);

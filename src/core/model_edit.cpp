@@ -57,18 +57,6 @@ std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centr
   return rows;
 }
 
-// Appends `part`'s rows to `out`.
-void append_rows(CompiledOperator& out, const CompiledOperator& part) {
-  const Index shift = static_cast<Index>(out.columns.size());
-  out.rows.insert(out.rows.end(), part.rows.begin(), part.rows.end());
-  if (out.offsets.empty()) out.offsets.push_back(0);
-  for (std::size_t r = 1; r < part.offsets.size(); ++r)
-    out.offsets.push_back(part.offsets[r] + shift);
-  out.columns.insert(out.columns.end(), part.columns.begin(), part.columns.end());
-  out.blocks.insert(out.blocks.end(), part.blocks.begin(), part.blocks.end());
-  out.constant.insert(out.constant.end(), part.constant.begin(), part.constant.end());
-}
-
 // compile_operator_rows(model, rows), compiled in contiguous chunks of `rows` on the
 // OpenMP threads and concatenated. A compiled row is the same to the last bit however
 // many rows are compiled with it (its cells are summed in increasing order whatever the
@@ -101,11 +89,42 @@ const CompiledOperator& compile_rows_in_chunks(const Model& model, const std::ve
   const auto bound = [&](std::size_t k) {
     return rows.begin() + static_cast<std::ptrdiff_t>(k * rows.size() / chunks);
   };
-#pragma omp parallel for schedule(static, 1) num_threads(threads)
-  for (std::size_t k = 0; k < chunks; ++k)
-    compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)), parts[k]);
-  clear_keeping_capacity(patch);
-  for (std::size_t k = 0; k < chunks; ++k) append_rows(patch, parts[k]);
+  // The chunks are compiled, then each copied to its place in the patch, on the threads (a
+  // cut's patch is megabytes: copied on one thread it was a tenth of a cut's time).
+  std::vector<std::size_t> row_at(chunks + 1, 0), entry_at(chunks + 1, 0);
+  CompiledOperator& out = patch;  // this thread's, in the workers too
+#pragma omp parallel num_threads(threads)
+  {
+    const auto first = static_cast<std::size_t>(omp_get_thread_num());
+    const auto stride = static_cast<std::size_t>(omp_get_num_threads());
+    for (std::size_t k = first; k < chunks; k += stride)
+      compile_operator_rows(model, std::vector<Index>(bound(k), bound(k + 1)), parts[k]);
+#pragma omp barrier
+#pragma omp single
+    {
+      for (std::size_t k = 0; k < chunks; ++k) {
+        row_at[k + 1] = row_at[k] + parts[k].rows.size();
+        entry_at[k + 1] = entry_at[k] + parts[k].columns.size();
+      }
+      clear_keeping_capacity(out);
+      out.rows.resize(row_at[chunks]);
+      out.constant.resize(row_at[chunks]);
+      out.offsets.assign(row_at[chunks] + 1, 0);
+      out.columns.resize(entry_at[chunks]);
+      out.blocks.resize(entry_at[chunks]);
+    }
+    for (std::size_t k = first; k < chunks; k += stride) {
+      const CompiledOperator& part = parts[k];
+      const auto at = static_cast<std::ptrdiff_t>(row_at[k]);
+      std::copy(part.rows.begin(), part.rows.end(), out.rows.begin() + at);
+      std::copy(part.constant.begin(), part.constant.end(), out.constant.begin() + at);
+      const auto shift = static_cast<Index>(entry_at[k]);
+      for (std::size_t r = 1; r < part.offsets.size(); ++r)
+        out.offsets[row_at[k] + r] = part.offsets[r] + shift;
+      std::copy(part.columns.begin(), part.columns.end(), out.columns.begin() + shift);
+      std::copy(part.blocks.begin(), part.blocks.end(), out.blocks.begin() + shift);
+    }
+  }
   return patch;
 }
 

@@ -163,15 +163,41 @@ bool row_is_point_symmetric(const CompiledOperator& op, Index r) {
   return row_pairs(op, r).has_value();
 }
 
-std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& from, Index r) {
-  if (!stencil.pairing) return 0;
-  const std::optional<Pairs> pairs = row_pairs(from, r);
+namespace {
+
+// class_for_new_row with the row's pairs found (nullopt: not point-symmetric).
+std::uint16_t class_for_row_pairs(SharedStencil& stencil, const CompiledOperator& from, Index r,
+                                  const std::optional<Pairs>& pairs) {
   if (!pairs) return 0;
   for (Index c = 0; c < stencil.class_count(); ++c)
     if (stencil.class_paired(c) && row_matches_class(stencil, c, from, r))
       return static_cast<std::uint16_t>(c + 1);
   if (stencil.class_count() >= 65535) return 0;
   return static_cast<std::uint16_t>(add_class(stencil, from, r, pairs) + 1);
+}
+
+}  // namespace
+
+std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& from, Index r) {
+  if (!stencil.pairing) return 0;
+  return class_for_row_pairs(stencil, from, r, row_pairs(from, r));
+}
+
+std::vector<std::uint16_t> paired_classes_for_new_rows(SharedStencil& stencil,
+                                                       const CompiledOperator& from,
+                                                       const std::vector<Index>& rows) {
+  std::vector<std::uint16_t> result(rows.size(), 0);
+  if (!stencil.pairing) return result;
+  // Finding a row's pairs reads only the row: on the threads. Matching and adding classes,
+  // which later rows see, in order.
+  std::vector<std::optional<Pairs>> pairs(rows.size());
+  const auto count = static_cast<std::int64_t>(rows.size());
+#pragma omp parallel for schedule(static) if (count >= 256)
+  for (std::int64_t i = 0; i < count; ++i)
+    pairs[static_cast<std::size_t>(i)] = row_pairs(from, rows[static_cast<std::size_t>(i)]);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    result[i] = class_for_row_pairs(stencil, from, rows[i], pairs[i]);
+  return result;
 }
 
 namespace {
@@ -228,17 +254,30 @@ std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
         c);
   }
   // Rows matching no class, grouped by exact pattern in order of their first row.
+  // Each row's key and its match among the existing classes read only the row and those
+  // classes: on the threads. The grouping of the others, in order.
+  std::vector<std::uint64_t> keys(candidates.size());
+  const auto count = static_cast<std::int64_t>(candidates.size());
+#pragma omp parallel if (count >= 256)
+  {
+    std::vector<Index> offset;
+#pragma omp for schedule(static)
+    for (std::int64_t n = 0; n < count; ++n) {
+      const auto i = static_cast<std::size_t>(n);
+      const Index r = candidates[i];
+      keys[i] = row_key(from, r, offset);
+      const auto [first, last] = class_by_key.equal_range(keys[i]);
+      for (auto it = first; it != last && result[i] == 0; ++it)
+        if (row_matches_class(stencil, it->second, from, r))
+          result[i] = static_cast<std::uint16_t>(it->second + 1);
+    }
+  }
   std::unordered_map<std::uint64_t, std::vector<std::size_t>> groups_by_key;
   std::vector<std::vector<std::size_t>> groups;  // indices into candidates
-  std::vector<Index> offset;
   for (std::size_t i = 0; i < candidates.size(); ++i) {
-    const Index r = candidates[i];
-    const std::uint64_t key = row_key(from, r, offset);
-    const auto [first, last] = class_by_key.equal_range(key);
-    for (auto it = first; it != last && result[i] == 0; ++it)
-      if (row_matches_class(stencil, it->second, from, r))
-        result[i] = static_cast<std::uint16_t>(it->second + 1);
     if (result[i] != 0) continue;
+    const Index r = candidates[i];
+    const std::uint64_t key = keys[i];
     std::vector<std::size_t>& same_key = groups_by_key[key];
     bool placed = false;
     for (const std::size_t g : same_key)

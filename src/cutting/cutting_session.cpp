@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -44,48 +45,95 @@ void clear_ghost_accelerations(const Model& model, State& state) {
   }
 }
 
-// BodyProximity(current, counted, radius).touches(pose, blade) with counted = the
-// particles with state, without building the proximity grid: that build sorts and hashes
-// every particle, once per blade pose, which at 100k particles cost more than the test
-// it serves. The answer is the same by definition (touches is exact: whether some counted
-// particle lies within `radius` of the edge segment, inclusive), and so are the errors;
-// each particle is tested independently, so the parallel scan is deterministic (whether
-// any particle is hit, and the least index of a non-finite position).
-// The current positions are formed here, of the particles with state only: the ghosts'
-// (a rule of tens of terms each) are not tested, and forming them every frame cost a third
-// of a frame's cut update at organ scale (docs/performance.md).
+// Whether some particle with state lies within `radius` of the blade's edge segment on the
+// current geometry: BodyProximity(current, counted, radius).touches(pose, blade) with
+// counted = the particles with state, without building the proximity grid (that build
+// sorts and hashes every particle, once per blade pose, which at 100k particles cost more
+// than the test it serves). The answer is the same by definition (touches is exact: whether
+// some counted particle lies within `radius` of the segment, inclusive), and so are the
+// errors. The current positions are formed here, of the particles with state only: their
+// shown value is their own d (the ghosts' is a rule of tens of terms each).
+// This runs every frame, so it reads the body once, d and the kinds only: the largest |d|
+// bounds how far a particle near the blade can have come from, and only the lattice box
+// around the segment grown by that and the radius is tested. A non-finite d (or one so
+// large that its square overflows) sends it to the exact scan of every particle, which
+// names the least such index.
 bool blade_touches_body(const Model& model, const std::vector<Vec3>& displacement,
                         const BladePose& pose, const Blade& blade, Real radius) {
   const Index n = model.particle_count();
   const Real r2 = radius * radius;
   const Vec3 tip = pose.tip, edge = pose.edge;
   const Real length = blade.length;
-  // Both reductions are a min: the least bad index, and 0 once a particle is hit.
-  Index first_bad = n;
-  int missed = 1;
-  // clang-format off
-#pragma omp parallel for if (n >= parallel_threshold) schedule(static) \
-    reduction(min : first_bad, missed)
-  // clang-format on
-  for (Index p = 0; p < n; ++p) {
-    if (!has_state(model.kind[p])) continue;
-    const Vec3 x = model.reference_position[p] + displayed_value(model, p, displacement);
-    if (!x.allFinite()) {
-      first_bad = std::min(first_bad, p);
-      continue;
-    }
+  const auto hit = [&](Index p) {
+    const Vec3 x = model.reference_position[p] + displacement[p];
     // squared_distance_to_segment of blade_contact.cpp.
     const Real s = std::clamp((x - tip).dot(edge), Real{0}, length);
-    if ((x - tip - s * edge).squaredNorm() <= r2) missed = 0;
+    return (x - tip - s * edge).squaredNorm() <= r2;
+  };
+  // The largest |d|^2, and whether any is not finite: deterministic max reductions.
+  Real largest = 0;
+  int suspect = 0;
+#pragma omp parallel for if (n >= parallel_threshold) schedule(static) \
+    reduction(max                                                      \
+              : largest, suspect)
+  for (Index p = 0; p < n; ++p) {
+    if (!has_state(model.kind[p])) continue;
+    const Real d2 = displacement[p].squaredNorm();
+    if (d2 <= std::numeric_limits<Real>::max()) {
+      largest = std::max(largest, d2);
+    } else {
+      suspect = 1;
+    }
   }
-  if (first_bad < n) {
-    std::ostringstream m;
-    m << "positions[" << first_bad << "]: counted particle at a non-finite position";
-    throw std::invalid_argument(m.str());
+  if (suspect != 0) {
+    // Both reductions are a min: the least bad index, and 0 once a particle is hit.
+    Index first_bad = n;
+    int missed = 1;
+#pragma omp parallel for if (n >= parallel_threshold) schedule(static) \
+    reduction(min                                                      \
+              : first_bad, missed)
+    for (Index p = 0; p < n; ++p) {
+      if (!has_state(model.kind[p])) continue;
+      if (!(model.reference_position[p] + displacement[p]).allFinite()) {
+        first_bad = std::min(first_bad, p);
+      } else if (hit(p)) {
+        missed = 0;
+      }
+    }
+    if (first_bad < n) {
+      std::ostringstream m;
+      m << "positions[" << first_bad << "]: counted particle at a non-finite position";
+      throw std::invalid_argument(m.str());
+    }
+    if (!tip.allFinite() || !edge.allFinite())
+      throw std::invalid_argument("touches: blade pose is not finite");
+    return missed == 0;
   }
-  if (!pose.tip.allFinite() || !pose.edge.allFinite())
+  if (!tip.allFinite() || !edge.allFinite())
     throw std::invalid_argument("touches: blade pose is not finite");
-  return missed == 0;
+  // The lattice box of the reference positions within radius + max |d| of the segment, one
+  // lattice step more each way for round-off.
+  const Lattice& lat = model.lattice;
+  const Int3 dims = lat.dims();
+  const Real reach = radius + std::sqrt(largest);
+  const Vec3 end = tip + length * edge;
+  Int3 first, last;
+  for (int a = 0; a < 3; ++a) {
+    const auto coord = [&](Real x) { return (x - lat.body.origin[a]) / lat.body.spacing - 0.5; };
+    const Real from = std::floor(coord(std::min(tip[a], end[a]) - reach)) - 1;
+    const Real to = std::ceil(coord(std::max(tip[a], end[a]) + reach)) + 1;
+    const Real lowest = static_cast<Real>(-lat.layers);
+    const Real highest = static_cast<Real>(dims[a] - lat.layers - 1);
+    first[a] = static_cast<Index>(std::clamp(from, lowest, highest + 1));
+    last[a] = static_cast<Index>(std::clamp(to, lowest - 1, highest));
+  }
+  for (Index z = first[2]; z <= last[2]; ++z)
+    for (Index y = first[1]; y <= last[1]; ++y)
+      for (Index x = first[0]; x <= last[0]; ++x) {
+        const Index p = lat.index_of({x, y, z});
+        if (has_state(model.kind[p]) && hit(p)) return true;
+      }
+  return false;
 }
 
 }  // namespace

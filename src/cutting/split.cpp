@@ -213,17 +213,29 @@ SplitResult split_along(Model& model, const CutSurface& surface,
       crossings.push_back({e, s, side[a]});
     }
   }
-  std::vector<std::vector<Index>> crossing_refs(crossings.size());
-  const auto crossing_count = static_cast<std::int64_t>(crossings.size());
-#pragma omp parallel for if (crossing_count >= 256) schedule(static)
-  for (std::int64_t i = 0; i < crossing_count; ++i) {
-    const Crossing& c = crossings[static_cast<std::size_t>(i)];
-    crossing_refs[static_cast<std::size_t>(i)] = nearest_in(
-        model, c.consultant_side == Side::A ? min_a : min_b, positions, c.partner, reach);
+  // A search depends on the partner and the consultant's side only, and a partner next to
+  // the cut is met from tens of particles across it: each (partner, side) is searched once.
+  const auto search_key = [](const Crossing& c) {
+    return 2 * static_cast<std::int64_t>(c.partner) + (c.consultant_side == Side::A ? 0 : 1);
+  };
+  std::vector<std::int64_t> searches;
+  searches.reserve(crossings.size());
+  for (const Crossing& c : crossings) searches.push_back(search_key(c));
+  std::sort(searches.begin(), searches.end());
+  searches.erase(std::unique(searches.begin(), searches.end()), searches.end());
+  std::vector<std::vector<Index>> found(searches.size());
+  const auto search_count = static_cast<std::int64_t>(searches.size());
+#pragma omp parallel for if (search_count >= 64) schedule(static)
+  for (std::int64_t i = 0; i < search_count; ++i) {
+    const std::int64_t key = searches[static_cast<std::size_t>(i)];
+    found[static_cast<std::size_t>(i)] = nearest_in(model, key % 2 == 0 ? min_a : min_b, positions,
+                                                    static_cast<Index>(key / 2), reach);
   }
   std::map<Index, std::vector<Index>> cuts;  // pair -> references, in pair order
-  for (std::size_t i = 0; i < crossings.size(); ++i)
-    cuts.emplace_hint(cuts.end(), crossings[i].pair, std::move(crossing_refs[i]));
+  for (const Crossing& c : crossings) {
+    const auto at = std::lower_bound(searches.begin(), searches.end(), search_key(c));
+    cuts.emplace_hint(cuts.end(), c.pair, found[static_cast<std::size_t>(at - searches.begin())]);
+  }
 
   // Edge pass (thesis figure 3-7): when a particle next to the cut sees two or three of
   // its axis neighbours, in orthogonal directions, as ghosts copying the same particle r,

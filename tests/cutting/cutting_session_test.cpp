@@ -79,6 +79,40 @@ TEST(CuttingSession, ContactDecisionsAreBodyProximitysOnOneAndTwoThreads) {
   EXPECT_LT(touching, tested - tested / 10);
 }
 
+// The scan tests only the lattice box around the blade grown by the largest |d|: a particle
+// carried far from its lattice place onto the blade must still be found, and a d so large
+// that its square overflows (finite all the same) must not hide the others (BodyProximity
+// refuses such an extent, so there the answers are stated).
+TEST(CuttingSession, ContactFindsParticlesFarFromTheirLatticePlace) {
+  DeformedCube cube;
+  CuttingSettings settings;
+  settings.blade.length = 2.0;
+  const BladePose pose{Vec3(30.5, 30.5, 29.5), Vec3::UnitZ()};  // 12 dx beyond the corner
+  const Vec3 on_blade(30.5, 30.5, 30.0);
+  const Index carried = cube.model.op.rows[0], other = cube.model.op.rows[1];
+  const auto session_decides = [&] {
+    CuttingSession session(cube.model, settings);
+    session.move_to(cube.model, cube.state, pose);
+    return session.blade_in_body();
+  };
+  const auto proximity_decides = [&] {
+    const std::vector<Vec3> current = current_positions(cube.model, cube.state);
+    std::vector<std::uint8_t> counted(current.size());
+    for (std::size_t p = 0; p < counted.size(); ++p) counted[p] = has_state(cube.model.kind[p]);
+    return BodyProximity(current, counted, default_contact_radius(1.0))
+        .touches(pose, settings.blade);
+  };
+  EXPECT_FALSE(proximity_decides());
+  EXPECT_FALSE(session_decides());
+  cube.state.displacement[carried] = on_blade - cube.model.reference_position[carried];
+  EXPECT_TRUE(proximity_decides());
+  EXPECT_TRUE(session_decides());
+  cube.state.displacement[carried] = Vec3(1e200, 0, 0);
+  EXPECT_FALSE(session_decides());
+  cube.state.displacement[other] = on_blade - cube.model.reference_position[other];
+  EXPECT_TRUE(session_decides());
+}
+
 TEST(CuttingSession, NonFiniteParticleIsReportedAsBodyProximityReportsIt) {
   DeformedCube cube;
   const Index bad_first = cube.model.op.rows[1000], bad_later = cube.model.op.rows[3000];

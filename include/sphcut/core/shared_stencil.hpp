@@ -105,6 +105,12 @@ SharedStencil derive_shared_stencil(const CompiledOperator& op);
 // 0 (an unpaired class never showing in a result, the rest are left to classes_for_new_rows).
 std::uint16_t class_for_new_row(SharedStencil& stencil, const CompiledOperator& from, Index r);
 
+// class_for_new_row for each of `rows` in turn (the same classes, added in the same order),
+// the rows' pairs found on the OpenMP threads.
+std::vector<std::uint16_t> paired_classes_for_new_rows(SharedStencil& stencil,
+                                                       const CompiledOperator& from,
+                                                       const std::vector<Index>& rows);
+
 // Classes for rows of `from` that a splice brings in without one (not the stencil's, not
 // point-symmetric): each row bitwise equal to an existing class joins it, and every other
 // pattern that at least kMinClassRows of `rows` share becomes a new class (unpaired, in
