@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "sphcut/core/model.hpp"
+#include "sphcut/core/parallel.hpp"
 #include "sphcut/core/variational_operator.hpp"
 
 namespace sphcut {
@@ -158,12 +159,16 @@ std::optional<std::vector<Index>> in_place_plan(const CompiledOperator& op,
 std::optional<std::vector<Index>> within_rows_plan(const CompiledOperator& op,
                                                    const CompiledOperator& patch,
                                                    const std::vector<ParticleKind>& kind) {
-  for (const Index particle : op.rows)
-    if (!has_state(kind[particle])) return std::nullopt;
-  // Each patch row is checked on its own: on the threads (a cut's patch has ~10^5 entries).
+  // Both checks read one row at a time: on the threads (the body has ~10^5 rows, a cut's
+  // patch ~10^5 entries).
+  const Index rows = op.row_count();
+  int fits = 1;
+#pragma omp parallel for if (rows >= parallel_threshold) schedule(static) reduction(min : fits)
+  for (Index r = 0; r < rows; ++r)
+    if (!has_state(kind[op.rows[r]])) fits = 0;
+  if (fits == 0) return std::nullopt;
   std::vector<Index> target(patch.rows.size());
   const Index patch_rows = patch.row_count();
-  int fits = 1;
 #pragma omp parallel for if (patch_rows >= 256) schedule(static) reduction(min : fits)
   for (Index p = 0; p < patch_rows; ++p) {
     const auto it = std::lower_bound(op.rows.begin(), op.rows.end(), patch.rows[p]);
