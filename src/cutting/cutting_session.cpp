@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "lattice_box.hpp"
 #include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/integrator.hpp"
 #include "sphcut/core/model.hpp"
@@ -111,22 +112,11 @@ bool blade_touches_body(const Model& model, const std::vector<Vec3>& displacemen
   }
   if (!tip.allFinite() || !edge.allFinite())
     throw std::invalid_argument("touches: blade pose is not finite");
-  // The lattice box of the reference positions within radius + max |d| of the segment, one
-  // lattice step more each way for round-off.
+  // The lattice places within radius + max |d| of the segment.
   const Lattice& lat = model.lattice;
-  const Int3 dims = lat.dims();
-  const Real reach = radius + std::sqrt(largest);
   const Vec3 end = tip + length * edge;
-  Int3 first, last;
-  for (int a = 0; a < 3; ++a) {
-    const auto coord = [&](Real x) { return (x - lat.body.origin[a]) / lat.body.spacing - 0.5; };
-    const Real from = std::floor(coord(std::min(tip[a], end[a]) - reach)) - 1;
-    const Real to = std::ceil(coord(std::max(tip[a], end[a]) + reach)) + 1;
-    const Real lowest = static_cast<Real>(-lat.layers);
-    const Real highest = static_cast<Real>(dims[a] - lat.layers - 1);
-    first[a] = static_cast<Index>(std::clamp(from, lowest, highest + 1));
-    last[a] = static_cast<Index>(std::clamp(to, lowest - 1, highest));
-  }
+  const auto [first, last] =
+      lattice_box_of(lat, tip.cwiseMin(end), tip.cwiseMax(end), radius + std::sqrt(largest));
   for (Index z = first[2]; z <= last[2]; ++z)
     for (Index y = first[1]; y <= last[1]; ++y)
       for (Index x = first[0]; x <= last[0]; ++x) {

@@ -6,6 +6,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "lattice_box.hpp"
 #include "sphcut/core/kernel.hpp"
 #include "sphcut/core/model.hpp"
 #include "sphcut/core/parallel.hpp"
@@ -90,18 +91,7 @@ std::vector<Index> lattice_box_around(const Lattice& lat, const CutSurface& surf
     lo = lo.cwiseMin(x);
     hi = hi.cwiseMax(x);
   }
-  const Int3 dims = lat.dims();
-  Int3 first, last;
-  for (int a = 0; a < 3; ++a) {
-    // position_of(c) = origin + dx (c + 1/2); one step more each way absorbs round-off.
-    const auto coord = [&](Real x) { return (x - lat.body.origin[a]) / lat.body.spacing - 0.5; };
-    const Real from = std::floor(coord(lo[a] - margin)) - 1,
-               to = std::ceil(coord(hi[a] + margin)) + 1;
-    const Real lowest = static_cast<Real>(-lat.layers);
-    const Real highest = static_cast<Real>(dims[a] - lat.layers - 1);
-    first[a] = static_cast<Index>(std::clamp(from, lowest, highest + 1));
-    last[a] = static_cast<Index>(std::clamp(to, lowest - 1, highest));
-  }
+  const auto [first, last] = lattice_box_of(lat, lo, hi, margin);
   std::vector<Index> box;
   for (Index z = first[2]; z <= last[2]; ++z)
     for (Index y = first[1]; y <= last[1]; ++y)
