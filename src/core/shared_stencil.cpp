@@ -253,9 +253,8 @@ std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
                     stencil.class_block.data() + b),
         c);
   }
-  // Rows matching no class, grouped by exact pattern in order of their first row.
   // Each row's key and its match among the existing classes read only the row and those
-  // classes: on the threads. The grouping of the others, in order.
+  // classes: on the threads.
   std::vector<std::uint64_t> keys(candidates.size());
   const auto count = static_cast<std::int64_t>(candidates.size());
 #pragma omp parallel if (count >= 256)
@@ -272,6 +271,7 @@ std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
           result[i] = static_cast<std::uint16_t>(it->second + 1);
     }
   }
+  // Rows matching no class, grouped by exact pattern in order of their first row.
   std::unordered_map<std::uint64_t, std::vector<std::size_t>> groups_by_key;
   std::vector<std::vector<std::size_t>> groups;  // indices into candidates
   for (std::size_t i = 0; i < candidates.size(); ++i) {
