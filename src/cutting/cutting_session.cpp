@@ -74,9 +74,10 @@ bool blade_touches_body(const Model& model, const std::vector<Vec3>& displacemen
   // The largest |d|^2, and whether any is not finite: deterministic max reductions.
   Real largest = 0;
   int suspect = 0;
+  // clang-format off
 #pragma omp parallel for if (n >= parallel_threshold) schedule(static) \
-    reduction(max                                                      \
-              : largest, suspect)
+    reduction(max : largest, suspect)
+  // clang-format on
   for (Index p = 0; p < n; ++p) {
     if (!has_state(model.kind[p])) continue;
     const Real d2 = displacement[p].squaredNorm();
@@ -90,9 +91,10 @@ bool blade_touches_body(const Model& model, const std::vector<Vec3>& displacemen
     // Both reductions are a min: the least bad index, and 0 once a particle is hit.
     Index first_bad = n;
     int missed = 1;
+    // clang-format off
 #pragma omp parallel for if (n >= parallel_threshold) schedule(static) \
-    reduction(min                                                      \
-              : first_bad, missed)
+    reduction(min : first_bad, missed)
+    // clang-format on
     for (Index p = 0; p < n; ++p) {
       if (!has_state(model.kind[p])) continue;
       if (!(model.reference_position[p] + displacement[p]).allFinite()) {
