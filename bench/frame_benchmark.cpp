@@ -19,7 +19,9 @@
 // iteration is one such pass; the counters are per frame (means over every frame of
 // every pass, the 99th percentile and the slowest frame, and the share of frames over the
 // 16 ms budget; the minor page faults inside the frames, per pass and of the worst frame;
-// the untimed CuttingSession::prepare of the first and of the last pass). Surface:
+// the untimed CuttingSession::prepare of the first and of the last pass; over several passes
+// (--benchmark_min_time), the largest per-frame median and per-frame fastest time: the
+// dearest frame's own cost, which a stall of the machine in one pass does not move). Surface:
 // resolution 20 (9^3) and 128 (46^3) cells across, the sizes of organ_surface_benchmark.cpp.
 //
 // BM_SpinStall measures the machine, not sphcut: on every thread, chunks of arithmetic
@@ -115,6 +117,10 @@ void BM_FrameWithCut(benchmark::State& bench) {
 
   double step_ms = 0, cut_ms = 0, surface_ms = 0, frame_ms = 0, worst_ms = 0;
   std::vector<double> frame_times;
+  // Every frame index's times over the passes: a pass does the same work at the same
+  // frame every time, so a frame index's median is its cost and what lies above it the
+  // machine's (a stall in BM_SpinStall's sense, or other load).
+  std::vector<std::vector<double>> times_of_frame(static_cast<std::size_t>(frames));
   long faults = 0, worst_frame_faults = 0;
   double first_prepare_ms = -1, prepare_ms = 0;  // untimed set-up: the first and last pass
   double cut_frame_ms = 0, cut_frame_cut_ms = 0, worst_cut_ms = 0;
@@ -157,6 +163,7 @@ void BM_FrameWithCut(benchmark::State& bench) {
       frame_ms += t_frame;
       worst_ms = std::max(worst_ms, t_frame);
       frame_times.push_back(t_frame);
+      times_of_frame[static_cast<std::size_t>(f - 1)].push_back(t_frame);
       ++frame_count;
       if (changed) {
         ++cut_frames;
@@ -190,6 +197,20 @@ void BM_FrameWithCut(benchmark::State& bench) {
       static_cast<double>(frame_times.end() -
                           std::upper_bound(frame_times.begin(), frame_times.end(), 16.0)) *
       per_frame;
+  // The frame whose median over the passes is the largest, and the largest of every frame's
+  // fastest pass: the cost of the dearest frame with the machine's stalls left out (with 3
+  // or more passes a single stalled pass cannot move a median).
+  double worst_median = 0, worst_fastest = 0;
+  for (std::vector<double>& times : times_of_frame) {
+    if (times.empty()) continue;
+    std::sort(times.begin(), times.end());
+    const std::size_t m = times.size();
+    const double median = m % 2 == 1 ? times[m / 2] : 0.5 * (times[m / 2 - 1] + times[m / 2]);
+    worst_median = std::max(worst_median, median);
+    worst_fastest = std::max(worst_fastest, times.front());
+  }
+  bench.counters["worst_frame_median_ms"] = worst_median;
+  bench.counters["worst_frame_fastest_ms"] = worst_fastest;
   bench.counters["cut_frame_ms"] = cut_frame_ms * per_cut;  // frames that applied a surface
   bench.counters["cut_frame_cut_ms"] = cut_frame_cut_ms * per_cut;
   bench.counters["worst_cut_ms"] = worst_cut_ms;
