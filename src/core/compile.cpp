@@ -255,8 +255,11 @@ void settle_blocks(CompiledOperator& op) {
     expand_blocks(op);
     return;
   }
+  // Every row is read once per splice (10^5 at 46^3): on the threads, an integer sum.
   std::size_t live = 0;
-  for (Index r = 0; r < op.row_count(); ++r)
+  const Index rows = op.row_count();
+#pragma omp parallel for if (rows >= parallel_threshold) schedule(static) reduction(+ : live)
+  for (Index r = 0; r < rows; ++r)
     if (op.block_start[r] >= 0) live += static_cast<std::size_t>(op.offsets[r + 1] - op.offsets[r]);
   constexpr std::size_t kSlack = 4096;  // blocks; below it packing is not worth a pass
   if (op.blocks.size() > 2 * live + kSlack) store_only_differing_blocks(op);

@@ -45,15 +45,56 @@ void for_each_on_ring(const Lattice& lat, const Int3& centre, Index ring, F&& f)
 }
 
 // Particles with state within `reach` lattice steps (along each axis) of any centre, in
-// increasing order.
+// increasing order. The centres' boxes are marked in a flag per lattice point of the box
+// around them all and read back in lattice (= index) order: a cut's centres and their
+// boxes are some 10^4 points, which sorting cost about a fifteenth of a cut surface's
+// update; the flags cost the bounding box (a slab around the cut surface; the whole
+// lattice, 10^5 bytes at 46^3, at most).
 std::vector<Index> rows_near(const Model& model, const std::vector<Index>& centres, Index reach) {
   std::vector<Index> rows;
-  for (const Index c : centres)
-    for (Index ring = 0; ring <= reach; ++ring)
-      for_each_on_ring(model.lattice, model.lattice.coord_of(c), ring, [&](Index p) {
-        if (has_state(model.kind[p])) rows.push_back(p);
-      });
-  sort_unique(rows, model.particle_count());
+  if (centres.empty()) return rows;
+  const Lattice& lat = model.lattice;
+  const Int3 dims = lat.dims();
+  Int3 first = lat.coord_of(centres.front()), last = first;
+  for (const Index c : centres) {
+    const Int3 at = lat.coord_of(c);
+    for (int a = 0; a < 3; ++a) {
+      first[a] = std::min(first[a], at[a]);
+      last[a] = std::max(last[a], at[a]);
+    }
+  }
+  Int3 extent;
+  for (int a = 0; a < 3; ++a) {
+    first[a] = std::max(first[a] - reach, -lat.layers);
+    last[a] = std::min(last[a] + reach, dims[a] - lat.layers - 1);
+    extent[a] = last[a] - first[a] + 1;
+  }
+  const auto flag_of = [&](Index x, Index y, Index z) {
+    return static_cast<std::size_t>(x - first[0]) +
+           static_cast<std::size_t>(extent[0]) *
+               (static_cast<std::size_t>(y - first[1]) +
+                static_cast<std::size_t>(extent[1]) * static_cast<std::size_t>(z - first[2]));
+  };
+  std::vector<std::uint8_t> near(static_cast<std::size_t>(extent[0]) *
+                                     static_cast<std::size_t>(extent[1]) *
+                                     static_cast<std::size_t>(extent[2]),
+                                 0);
+  for (const Index c : centres) {
+    const Int3 at = lat.coord_of(c);
+    const Index x0 = std::max(at[0] - reach, first[0]), x1 = std::min(at[0] + reach, last[0]);
+    for (Index z = std::max(at[2] - reach, first[2]); z <= std::min(at[2] + reach, last[2]); ++z)
+      for (Index y = std::max(at[1] - reach, first[1]); y <= std::min(at[1] + reach, last[1]); ++y)
+        std::fill_n(near.begin() + static_cast<std::ptrdiff_t>(flag_of(x0, y, z)), x1 - x0 + 1,
+                    std::uint8_t{1});
+  }
+  for (Index z = first[2]; z <= last[2]; ++z)
+    for (Index y = first[1]; y <= last[1]; ++y) {
+      const Index row_start = lat.index_of({first[0], y, z});
+      const std::size_t flag_start = flag_of(first[0], y, z);
+      for (Index x = 0; x < extent[0]; ++x)
+        if (near[flag_start + static_cast<std::size_t>(x)] && has_state(model.kind[row_start + x]))
+          rows.push_back(row_start + x);
+    }
   return rows;
 }
 

@@ -271,26 +271,59 @@ std::vector<std::uint16_t> classes_for_new_rows(SharedStencil& stencil,
           result[i] = static_cast<std::uint16_t>(it->second + 1);
     }
   }
-  // Rows matching no class, grouped by exact pattern in order of their first row.
-  std::unordered_map<std::uint64_t, std::vector<std::size_t>> groups_by_key;
-  std::vector<std::vector<std::size_t>> groups;  // indices into candidates
+  // Rows matching no class, grouped by exact pattern in order of their first row. Rows with
+  // different keys differ, so the rows of one key are grouped first (serially: a hash
+  // lookup per row), and each compared with its key's first row on the threads (the
+  // comparisons read every row's blocks, some 8 kB each). A key whose rows are not all the
+  // same (a key reads only the first entries) is split into exact groups as before.
+  std::unordered_map<std::uint64_t, std::size_t> key_group;
+  std::vector<std::vector<std::size_t>> by_key;  // indices into candidates, in order
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     if (result[i] != 0) continue;
-    const Index r = candidates[i];
-    const std::uint64_t key = keys[i];
-    std::vector<std::size_t>& same_key = groups_by_key[key];
-    bool placed = false;
-    for (const std::size_t g : same_key)
-      if (same_row_pattern(from, candidates[groups[g].front()], r)) {
-        groups[g].push_back(i);
-        placed = true;
-        break;
-      }
-    if (!placed) {
-      same_key.push_back(groups.size());
-      groups.push_back({i});
+    const auto [it, added] = key_group.emplace(keys[i], by_key.size());
+    if (added) by_key.emplace_back();
+    by_key[it->second].push_back(i);
+  }
+  // Each row against its key's first, one flag per row (a few keys hold most rows).
+  std::vector<std::size_t> first_of(candidates.size()), member;
+  for (const std::vector<std::size_t>& rows_of_key : by_key)
+    for (const std::size_t i : rows_of_key) {
+      first_of[i] = rows_of_key.front();
+      member.push_back(i);
+    }
+  std::vector<std::uint8_t> differs(candidates.size(), 0);
+  const auto members = static_cast<std::int64_t>(member.size());
+#pragma omp parallel for if (members >= 256) schedule(static)
+  for (std::int64_t m = 0; m < members; ++m) {
+    const std::size_t i = member[static_cast<std::size_t>(m)];
+    differs[i] =
+        i != first_of[i] && !same_row_pattern(from, candidates[first_of[i]], candidates[i]);
+  }
+  std::vector<std::uint8_t> all_same(by_key.size(), 1);
+  for (std::size_t k = 0; k < by_key.size(); ++k)
+    for (const std::size_t i : by_key[k]) all_same[k] = all_same[k] && !differs[i];
+  std::vector<std::vector<std::size_t>> groups;  // indices into candidates
+  for (std::size_t k = 0; k < by_key.size(); ++k) {
+    if (all_same[k]) {
+      groups.push_back(std::move(by_key[k]));
+      continue;
+    }
+    const std::size_t first_group = groups.size();
+    for (const std::size_t i : by_key[k]) {
+      bool placed = false;
+      for (std::size_t g = first_group; g < groups.size() && !placed; ++g)
+        if (same_row_pattern(from, candidates[groups[g].front()], candidates[i])) {
+          groups[g].push_back(i);
+          placed = true;
+        }
+      if (!placed) groups.push_back({i});
     }
   }
+  // In order of their first row, as the classes are numbered.
+  std::sort(groups.begin(), groups.end(),
+            [](const std::vector<std::size_t>& a, const std::vector<std::size_t>& b) {
+              return a.front() < b.front();
+            });
   // Classes are never removed (a later cut may leave one without rows), so splices add
   // unpaired ones only up to twice what a derivation keeps: at most a few hundred MB of
   // class blocks at organ scale, whatever the number of cuts.

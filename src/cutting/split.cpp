@@ -164,7 +164,6 @@ SplitResult split_along(Model& model, const CutSurface& surface,
 
   // Step 3: A_min and B_min, the particles with state of each side that face the other
   // across one lattice step: the layers between which the cut runs.
-  std::vector<std::uint8_t> is_min(n, 0);
   std::vector<Index> minimal;
   for (const Index p : near) {
     const Int3 c = lat.coord_of(p);
@@ -177,10 +176,7 @@ SplitResult split_along(Model& model, const CutSurface& surface,
           const Side s = side[lat.index_of(q)];
           faces_other = s != Side::Away && s != side[p];
         }
-    if (faces_other) {
-      is_min[p] = 1;
-      minimal.push_back(p);
-    }
+    if (faces_other) minimal.push_back(p);
   }
   std::vector<std::uint8_t> min_a(n, 0), min_b(n, 0);
   for (const Index p : minimal) (side[p] == Side::A ? min_a : min_b)[p] = 1;

@@ -433,6 +433,42 @@ TEST(SharedStencil, ACutsRecompiledRowsShareClassesWhereTheirPatternsRepeat) {
   }
 }
 
+// classes_for_new_rows groups rows by their exact pattern even where its key (which reads
+// only a row's first entries) cannot tell two patterns apart: rows of two patterns that
+// differ in their tenth entry only, interleaved, become two classes numbered in order of
+// their first row, a pattern too rare for a class gets none, and no row joins a class
+// whose bits it does not have.
+TEST(SharedStencil, NewRowsWithTheSameKeyButOtherBlocksGetTheirOwnClass) {
+  constexpr Index kEntries = 12;
+  CompiledOperator from;
+  const auto add_row = [&](Index particle, Real tenth) {
+    from.rows.push_back(particle);
+    if (from.offsets.empty()) from.offsets.push_back(0);
+    for (Index e = 0; e < kEntries; ++e) {
+      from.columns.push_back(particle + e - kEntries / 2);
+      Mat3 block = Mat3::Identity() * static_cast<Real>(e + 1);
+      if (e == 9) block(0, 1) = tenth;
+      from.blocks.push_back(block);
+    }
+    from.offsets.push_back(static_cast<Index>(from.columns.size()));
+    from.constant.push_back(Vec3::Zero());
+  };
+  // Row k: pattern A (even k < 16), B (odd k < 16), then C: A's key, too few rows.
+  for (Index k = 0; k < 20; ++k) add_row(100 * (k + 1), k >= 16 ? 3.0 : (k % 2 == 0 ? 1.0 : 2.0));
+  std::vector<Index> candidates(20);
+  for (Index k = 0; k < 20; ++k) candidates[k] = k;
+  SharedStencil stencil;
+  const std::vector<std::uint16_t> found = classes_for_new_rows(stencil, from, candidates);
+  ASSERT_EQ(stencil.class_count(), 2);
+  for (Index k = 0; k < 20; ++k) {
+    const std::uint16_t expected = k >= 16 ? 0 : (k % 2 == 0 ? 1 : 2);
+    EXPECT_EQ(found[k], expected) << "row " << k;
+    if (found[k] > 0) {
+      EXPECT_TRUE(row_matches_class(stencil, found[k] - 1, from, k)) << "row " << k;
+    }
+  }
+}
+
 TEST(SharedStencil, ARowsResultDoesNotDependOnWhichStencilHistoryChose) {
   int stencil_changed = 0;
   for (OperatorKind kind : kOperators) {
