@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -177,19 +178,26 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     throw std::invalid_argument("DensityField::update: " + std::to_string(positions.size()) +
                                 " positions but " + std::to_string(weights->size()) + " weights");
   }
-  for (Index p = 0; p < n; ++p) {
-    if (!positions[p].allFinite()) {
-      std::ostringstream message;
+  // The passes over every particle below run on the threads (10^5 particles each frame
+  // of a 46^3 body); each particle's result depends on it alone, and the sums and bounds
+  // are integer counts and exact minima and maxima: the serial results, whatever the
+  // thread count.
+  const bool parallel = n >= parallel_threshold;
+  Index first_bad = n;  // the lowest particle with a position or weight that is refused
+#pragma omp parallel for if (parallel) schedule(static) reduction(min : first_bad)
+  for (Index p = 0; p < n; ++p)
+    if (!positions[p].allFinite() || (weights != nullptr && !non_negative_finite((*weights)[p])))
+      first_bad = std::min(first_bad, p);
+  if (first_bad < n) {
+    const Index p = first_bad;
+    std::ostringstream message;
+    if (!positions[p].allFinite())
       message << "DensityField::update: position of particle " << p << " is not finite ("
               << positions[p].transpose() << ")";
-      throw std::invalid_argument(message.str());
-    }
-    if (weights != nullptr && !non_negative_finite((*weights)[p])) {
-      std::ostringstream message;
+    else
       message << "DensityField::update: weight of particle " << p << " = " << (*weights)[p]
               << " must be non-negative and finite";
-      throw std::invalid_argument(message.str());
-    }
+    throw std::invalid_argument(message.str());
   }
   last_ = {};
   const bool restart = updates_ == 0 || static_cast<Index>(previous_mask_.size()) != n;
@@ -202,18 +210,28 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
 
   std::vector<std::uint8_t>& mask = current_mask_;
   mask.resize(n);
-  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
-  bool any = false;
-  Index contributing = 0;
+  constexpr Real kInf = std::numeric_limits<Real>::infinity();
+  Real lo_x = kInf, lo_y = kInf, lo_z = kInf, hi_x = -kInf, hi_y = -kInf, hi_z = -kInf;
+  Index contributing = 0, mask_changes = 0;
+  // clang-format off
+#pragma omp parallel for if (parallel) schedule(static) reduction(+ : contributing, mask_changes) reduction(min : lo_x, lo_y, lo_z) reduction(max : hi_x, hi_y, hi_z)
+  // clang-format on
   for (Index p = 0; p < n; ++p) {
     mask[p] = contributes[p] != 0;
-    if (!restart && mask[p] != previous_mask_[p]) ++last_.mask_changes;
+    if (!restart && mask[p] != previous_mask_[p]) ++mask_changes;
     if (!mask[p]) continue;
     ++contributing;
-    lo = any ? lo.cwiseMin(positions[p]) : positions[p];
-    hi = any ? hi.cwiseMax(positions[p]) : positions[p];
-    any = true;
+    const Vec3& x = positions[p];
+    lo_x = std::min(lo_x, x.x());
+    lo_y = std::min(lo_y, x.y());
+    lo_z = std::min(lo_z, x.z());
+    hi_x = std::max(hi_x, x.x());
+    hi_y = std::max(hi_y, x.y());
+    hi_z = std::max(hi_z, x.z());
   }
+  last_.mask_changes = mask_changes;
+  const bool any = contributing > 0;
+  const Vec3 lo(lo_x, lo_y, lo_z), hi(hi_x, hi_y, hi_z);
 
   if (!any) {
     // Nothing to show: an empty grid, which the next contributing update refits.
@@ -253,23 +271,40 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     // out and puts its current one in: every value is then the density of the particles
     // as recorded, each within move_tolerance of where it is (and of its weight), up to
     // the rounding of the added and subtracted terms.
+    // Which particles changed: each thread lists those of its contiguous share, in order,
+    // so the lists joined in thread order are in particle order (one pass, as on one
+    // thread); their terms are then added serially.
     deltas_.clear();
     const Real reach = tolerance * dx_;
-    for (Index p = 0; p < n; ++p) {
+    const auto changed = [&](Index p) {
       const bool was = previous_mask_[p] != 0, now = mask[p] != 0;
-      if (!was && !now) continue;
-      const bool heavier = was && now && reweighted(weight_[p], recorded_weight_[p], tolerance);
-      const bool moved =
-          was && now &&
-          ((positions[p] - recorded_position_[p]).squaredNorm() > reach * reach || heavier);
-      if (!moved && was == now) continue;
-      ++last_.particles_moved;
-      last_.weight_changes += heavier;
-      if (was) deltas_.push(recorded_position_[p], -factor_of(recorded_weight_[p]));
-      if (now) deltas_.push(positions[p], factor_of(weight_[p]));
-      recorded_position_[p] = positions[p];
-      recorded_weight_[p] = weight_[p];
+      if (was != now) return true;
+      return was && ((positions[p] - recorded_position_[p]).squaredNorm() > reach * reach ||
+                     reweighted(weight_[p], recorded_weight_[p], tolerance));
+    };
+    const int threads = parallel ? omp_get_max_threads() : 1;
+    changed_.resize(static_cast<std::size_t>(std::max(threads, 1)));
+    for (std::vector<Index>& list : changed_) list.clear();
+#pragma omp parallel num_threads(threads) if (parallel)
+    {
+      const auto t = static_cast<Index>(omp_get_thread_num());
+      const auto count = static_cast<Index>(omp_get_num_threads());
+      std::vector<Index>& mine = changed_[static_cast<std::size_t>(t)];
+      const auto share = [&](Index k) { return static_cast<Index>(std::int64_t{n} * k / count); };
+      for (Index p = share(t); p < share(t + 1); ++p)
+        if (changed(p)) mine.push_back(p);
     }
+    for (const std::vector<Index>& list : changed_)
+      for (const Index p : list) {
+        const bool was = previous_mask_[p] != 0, now = mask[p] != 0;
+        ++last_.particles_moved;
+        last_.weight_changes +=
+            was && now && reweighted(weight_[p], recorded_weight_[p], tolerance);
+        if (was) deltas_.push(recorded_position_[p], -factor_of(recorded_weight_[p]));
+        if (now) deltas_.push(positions[p], factor_of(weight_[p]));
+        recorded_position_[p] = positions[p];
+        recorded_weight_[p] = weight_[p];
+      }
     if (deltas_.size() > contributing) {
       // More terms to take out and put in than a full pass adds, which is exact as well.
       gather_members(positions);

@@ -1,6 +1,6 @@
 #include "sphcut/surface/grid_changes.hpp"
 
-#include <bit>
+#include "count_bits.hpp"
 
 namespace sphcut {
 
@@ -15,7 +15,9 @@ void GridChanges::reset(const GridGeometry& geometry, bool every_point) {
 Index GridChanges::count(const GridGeometry& geometry) const {
   if (all) return geometry.point_count();
   Index marked = 0;
-  for (const Word w : bits) marked += std::popcount(w);
+  // Changes are a few per cent of the points: most words are empty.
+  for (const Word w : bits)
+    if (w != 0) marked += count_bits(w);
   return marked;
 }
 

@@ -17,6 +17,7 @@
 #include <emmintrin.h>
 #endif
 
+#include "count_bits.hpp"
 #include "marching_cubes_table.hpp"
 #include "sphcut/core/parallel.hpp"
 #include "sphcut/core/written_capacity.hpp"
@@ -89,14 +90,6 @@ void validate_input(const ScalarGrid& field, Real iso) {
 Word next_point_bits(const Word* row, Index w, Index words) {
   const Word high = w + 1 < words ? row[w + 1] << (word_bits - 1) : 0;
   return (row[w] >> 1) | high;
-}
-
-// std::popcount without -mpopcnt is a library call; this is a handful of instructions.
-Index count_bits(Word w) {
-  w = w - ((w >> 1) & 0x5555555555555555);
-  w = (w & 0x3333333333333333) + ((w >> 2) & 0x3333333333333333);
-  w = (w + (w >> 4)) & 0x0f0f0f0f0f0f0f0f;
-  return static_cast<Index>((w * 0x0101010101010101) >> 56);
 }
 
 Word low_bits(int count) { return count == 0 ? 0 : (~Word{0} >> (word_bits - count)); }

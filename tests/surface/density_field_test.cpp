@@ -510,6 +510,52 @@ TEST(DensityField, OneAndTwoThreadsAreBitIdentical) {
   }
 }
 
+// With 4096 particles or more the passes over the particles (checks, bounds, which moved)
+// run on the threads too: the same values, statistics and error as on one thread.
+TEST(DensityField, ParticlePassesOnTwoThreadsGiveTheSerialResults) {
+  const double dx = 0.5;
+  const std::vector<Vec3> start = lattice(17, dx);  // 4913 particles
+  std::vector<std::vector<double>> values;
+  std::vector<std::vector<Index>> statistics;
+  for (const int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    std::vector<Vec3> x = start;
+    Mask mask(x.size(), 1);
+    std::vector<double> w(x.size(), 1.0);
+    DensityField field(settings_for(DisplayKernelKind::Cone, 20, DensityUpdateMode::MovedParticles),
+                       dx);
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> jitter(-1.0, 1.0);
+    std::vector<Index> seen;
+    for (int update = 0; update < 6; ++update) {
+      for (std::size_t p = update % 5; p < x.size(); p += 5)
+        x[p] += 0.1 * dx * Vec3(jitter(rng), jitter(rng), jitter(rng));
+      if (update == 2) w[4000] = 1.5;
+      if (update == 4) mask[100] = mask[4500] = 0;
+      field.update(x, mask, &w);
+      const DensityUpdateStatistics& s = field.last_update();
+      seen.insert(seen.end(), {s.particles_moved, s.mask_changes, s.weight_changes,
+                               s.points_recomputed, s.full ? 1 : 0});
+    }
+    values.push_back(field.grid().values);
+    statistics.push_back(seen);
+    // Two bad particles: the lower one is named.
+    x[4200].x() = std::numeric_limits<double>::quiet_NaN();
+    w[300] = -1.0;
+    try {
+      field.update(x, mask, &w);
+      ADD_FAILURE() << "no throw on " << threads << " threads";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("weight of particle 300"), std::string::npos)
+          << e.what();
+    }
+  }
+  omp_set_num_threads(2);
+  EXPECT_EQ(values[0], values[1]);
+  EXPECT_EQ(statistics[0], statistics[1]);
+  EXPECT_GT(statistics[0][5 * 2], 0) << "particles moved in the third update";
+}
+
 TEST(DensityField, RejectsBadInput) {
   DensityField field(DensityFieldSettings{}, 1.0);
   std::vector<Vec3> x = lattice(3, 1.0);

@@ -168,6 +168,7 @@ class DensityField {
   std::vector<Real> weight_;                 // (particles) this update's weights
   std::vector<std::uint8_t> previous_mask_;  // (particles) contributes of the last update
   std::vector<std::uint8_t> current_mask_;   // (particles) scratch: this update's, 0 or 1
+  std::vector<std::vector<Index>> changed_;  // (threads) scratch: MovedParticles' changes
   std::vector<Vec3> recorded_position_;      // (particles) MovedParticles: last contribution
   std::vector<Real> recorded_weight_;        // (particles) weight then (NearIso: at the
                                              // last full pass or reset)

@@ -1,0 +1,18 @@
+#pragma once
+// The number of set bits of a 64-bit word. std::popcount without -mpopcnt (the build
+// targets the x86-64 baseline) is a library call per word; this is a handful of
+// instructions.
+#include <cstdint>
+
+#include "sphcut/core/types.hpp"
+
+namespace sphcut {
+
+inline Index count_bits(std::uint64_t w) {
+  w = w - ((w >> 1) & 0x5555555555555555);
+  w = (w & 0x3333333333333333) + ((w >> 2) & 0x3333333333333333);
+  w = (w + (w >> 4)) & 0x0f0f0f0f0f0f0f0f;
+  return static_cast<Index>((w * 0x0101010101010101) >> 56);
+}
+
+}  // namespace sphcut
