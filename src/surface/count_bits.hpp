@@ -15,4 +15,15 @@ inline Index count_bits(std::uint64_t w) {
   return static_cast<Index>((w * 0x0101010101010101) >> 56);
 }
 
+// count_bits, or with kHardware the popcnt instruction: for code inlined into a function
+// compiled for it (__attribute__((target("popcnt")))), which runs only where the CPU has
+// it. Elsewhere __builtin_popcountll is the library call.
+template <bool kHardware>
+inline __attribute__((always_inline)) Index count_bits_as(std::uint64_t w) {
+  if constexpr (kHardware)
+    return static_cast<Index>(__builtin_popcountll(w));
+  else
+    return count_bits(w);
+}
+
 }  // namespace sphcut

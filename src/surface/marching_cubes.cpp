@@ -126,10 +126,11 @@ struct Extraction {
     return std::size_t(r) * std::size_t(words) + std::size_t(w);
   }
 
+  template <bool kHardware>
   Index vertex_id(int axis, Index i, Index j, Index k) const {
     const std::size_t at = slot(row(j, k), i / word_bits);
     const Word below = planes.crossing[axis][at] & low_bits(i % word_bits);
-    return planes.vertex_base[axis][at] + count_bits(below);
+    return planes.vertex_base[axis][at] + count_bits_as<kHardware>(below);
   }
 
   Real value(Index i, Index j, Index k) const {
@@ -152,6 +153,18 @@ struct Extraction {
     return g;
   }
 };
+
+// The passes that count bits, chosen by the CPU (defined below, with triangulate_layer).
+struct RowResult;
+struct Reuse;
+struct VertexOutput;
+struct BitPasses {
+  RowResult (*place_row)(const Extraction&, Index, const VertexOutput&, const Reuse*);
+  void (*triangulate)(const Extraction&, Index, std::vector<std::array<Index, 3>>&);
+  Index (*row_crossings)(const Extraction&, Index);
+  void (*number_row)(Extraction&, Index);
+};
+const BitPasses& bit_passes();
 
 // Sets bits[w] for the row of n values: bit b of word w is whether value 64 w + b > iso.
 // Returns whether every value is finite. SSE2 (every x86-64) compares two values per
@@ -283,26 +296,15 @@ Index number_vertices(Extraction& x) {
   // add per row), then every word's first id (in parallel).
   std::vector<Index>& row_base = p.row_base;
   row_base.resize(static_cast<std::size_t>(rows) + 1);
+  const BitPasses& bits = bit_passes();
 #pragma omp parallel for schedule(static) if (parallel)
-  for (Index r = 0; r < rows; ++r) {
-    Index count = 0;
-    for (int axis = 0; axis < 3; ++axis)
-      for (Index w = 0; w < words; ++w) count += count_bits(p.crossing[axis][x.slot(r, w)]);
-    row_base[static_cast<std::size_t>(r) + 1] = count;
-  }
+  for (Index r = 0; r < rows; ++r)
+    row_base[static_cast<std::size_t>(r) + 1] = bits.row_crossings(x, r);
   row_base[0] = 0;
   for (Index r = 0; r < rows; ++r)
     row_base[static_cast<std::size_t>(r) + 1] += row_base[static_cast<std::size_t>(r)];
 #pragma omp parallel for schedule(static) if (parallel)
-  for (Index r = 0; r < rows; ++r) {
-    Index next = row_base[static_cast<std::size_t>(r)];
-    for (int axis = 0; axis < 3; ++axis)
-      for (Index w = 0; w < words; ++w) {
-        const std::size_t at = x.slot(r, w);
-        p.vertex_base[axis][at] = next;
-        next += count_bits(p.crossing[axis][at]);
-      }
-  }
+  for (Index r = 0; r < rows; ++r) bits.number_row(x, r);
   return row_base[static_cast<std::size_t>(rows)];
 }
 
@@ -404,8 +406,10 @@ struct RowResult {
 
 // The vertices of row r: computed, or copied from `reuse` where no point they depend on
 // changed (and their gradient did not vanish).
-RowResult place_row_vertices(const Extraction& x, Index r, const VertexOutput& out,
-                             const Reuse* reuse) {
+template <bool kHardware>
+inline __attribute__((always_inline)) RowResult place_row_vertices(const Extraction& x, Index r,
+                                                                   const VertexOutput& out,
+                                                                   const Reuse* reuse) {
   const Index j = r % x.ny, k = r / x.ny;
   RowResult result;
   for (int axis = 0; axis < 3; ++axis) {
@@ -431,8 +435,8 @@ RowResult place_row_vertices(const Extraction& x, Index r, const VertexOutput& o
           // Unchanged values on both sides: the edge crossed before as well.
           const Word before = reuse->planes.crossing[axis][at];
           if ((before >> b) & 1) {
-            const Index old =
-                reuse->planes.vertex_base[axis][at] + count_bits(before & low_bits(b));
+            const Index old = reuse->planes.vertex_base[axis][at] +
+                              count_bits_as<kHardware>(before & low_bits(b));
             if (!reuse->flagged[static_cast<std::size_t>(old)]) {
               out.mesh.vertices[static_cast<std::size_t>(id)] =
                   reuse->mesh.vertices[static_cast<std::size_t>(old)];
@@ -455,7 +459,9 @@ RowResult place_row_vertices(const Extraction& x, Index r, const VertexOutput& o
 }
 
 // The triangles of the cells of layer k (between point layers k and k + 1), row by row.
-void triangulate_layer(const Extraction& x, Index k, std::vector<std::array<Index, 3>>& out) {
+template <bool kHardware>
+inline __attribute__((always_inline)) void triangulate_layer(
+    const Extraction& x, Index k, std::vector<std::array<Index, 3>>& out) {
   const auto& cases = detail::marching_cubes_cases();
   const Index words = x.words;
   const Word last_cell_word_mask = low_bits((x.nx - 1) % word_bits);  // cells i < nx - 1
@@ -494,7 +500,7 @@ void triangulate_layer(const Extraction& x, Index k, std::vector<std::array<Inde
           if (((known >> e) & 1) == 0) {
             const detail::CubeEdge edge = detail::cube_edge(e);
             const Index di = edge.start & 1, dj = (edge.start >> 1) & 1, dk = (edge.start >> 2) & 1;
-            edge_vertex[e] = x.vertex_id(edge.axis, i + di, j + dj, k + dk);
+            edge_vertex[e] = x.template vertex_id<kHardware>(edge.axis, i + di, j + dj, k + dk);
             known |= 1u << e;
           }
           return edge_vertex[e];
@@ -507,6 +513,76 @@ void triangulate_layer(const Extraction& x, Index k, std::vector<std::array<Inde
     }
   }
 }
+
+// The passes that count bits, in two builds: for the x86-64 baseline (count_bits) and for
+// CPUs with popcnt (one instruction per word; the triangles' vertex ids count the
+// crossings below an edge in its word, millions of counts per update at 128 cells across).
+// Both count exactly, so both give the same mesh (set_bit_count switches, for tests).
+template <bool kHardware>
+inline __attribute__((always_inline)) Index row_crossings(const Extraction& x, Index r) {
+  Index count = 0;
+  for (int axis = 0; axis < 3; ++axis)
+    for (Index w = 0; w < x.words; ++w)
+      count += count_bits_as<kHardware>(x.planes.crossing[axis][x.slot(r, w)]);
+  return count;
+}
+// Every word's first vertex id in row r, from the row's first (row_base).
+template <bool kHardware>
+inline __attribute__((always_inline)) void number_row(Extraction& x, Index r) {
+  Planes& p = x.planes;
+  Index next = p.row_base[static_cast<std::size_t>(r)];
+  for (int axis = 0; axis < 3; ++axis)
+    for (Index w = 0; w < x.words; ++w) {
+      const std::size_t at = x.slot(r, w);
+      p.vertex_base[axis][at] = next;
+      next += count_bits_as<kHardware>(p.crossing[axis][at]);
+    }
+}
+
+#define SPHCUT_BIT_PASSES(attributes, name, hardware)                                          \
+  attributes RowResult name##_place_row(const Extraction& x, Index r, const VertexOutput& out, \
+                                        const Reuse* reuse) {                                  \
+    return place_row_vertices<hardware>(x, r, out, reuse);                                     \
+  }                                                                                            \
+  attributes void name##_triangulate(const Extraction& x, Index k,                             \
+                                     std::vector<std::array<Index, 3>>& out) {                 \
+    triangulate_layer<hardware>(x, k, out);                                                    \
+  }                                                                                            \
+  attributes Index name##_row_crossings(const Extraction& x, Index r) {                        \
+    return row_crossings<hardware>(x, r);                                                      \
+  }                                                                                            \
+  attributes void name##_number_row(Extraction& x, Index r) { number_row<hardware>(x, r); }
+SPHCUT_BIT_PASSES(, portable, false)
+#if defined(__x86_64__) && defined(__GNUC__)
+SPHCUT_BIT_PASSES(__attribute__((target("popcnt"))), popcnt, true)
+#endif
+#undef SPHCUT_BIT_PASSES
+
+bool cpu_has_popcnt() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  __builtin_cpu_init();  // this may run in a static initializer, before the CPU was probed
+  return __builtin_cpu_supports("popcnt");
+#else
+  return false;
+#endif
+}
+
+const BitPasses kPortablePasses{portable_place_row, portable_triangulate, portable_row_crossings,
+                                portable_number_row};
+#if defined(__x86_64__) && defined(__GNUC__)
+const BitPasses kPopcntPasses{popcnt_place_row, popcnt_triangulate, popcnt_row_crossings,
+                              popcnt_number_row};
+#endif
+
+const BitPasses* chosen_passes() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (cpu_has_popcnt()) return &kPopcntPasses;
+#endif
+  return &kPortablePasses;
+}
+const BitPasses* current_passes = chosen_passes();
+
+const BitPasses& bit_passes() { return *current_passes; }
 
 // Area-weighted face normals for the flagged vertices, in triangle order (deterministic),
 // then their offset along it.
@@ -575,11 +651,12 @@ MarchingCubesStatistics extract(const ScalarGrid& field, Real iso, Planes& plane
   const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
   int any_flagged = 0;
   Index computed = 0;
+  const BitPasses& bits = bit_passes();
 #pragma omp parallel if (parallel)
   {
 #pragma omp for schedule(static) nowait reduction(max : any_flagged) reduction(+ : computed)
     for (Index r = 0; r < rows; ++r) {
-      const RowResult row = place_row_vertices(x, r, out, from);
+      const RowResult row = bits.place_row(x, r, out, from);
       if (row.any_flagged) any_flagged = 1;
       computed += row.computed;
     }
@@ -587,7 +664,7 @@ MarchingCubesStatistics extract(const ScalarGrid& field, Real iso, Planes& plane
     for (Index k = 0; k < layers; ++k) {
       auto& layer = layer_triangles[static_cast<std::size_t>(k)];
       layer.clear();
-      triangulate_layer(x, k, layer);
+      bits.triangulate(x, k, layer);
     }
   }
   std::size_t triangle_count = 0;
@@ -648,6 +725,27 @@ bool same_geometry(const GridGeometry& a, const GridGeometry& b) {
 }
 
 }  // namespace
+
+BitCount bit_count() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (current_passes == &kPopcntPasses) return BitCount::Popcnt;
+#endif
+  return BitCount::Portable;
+}
+
+bool set_bit_count(BitCount kind) {
+  if (kind == BitCount::Portable) {
+    current_passes = &kPortablePasses;
+    return true;
+  }
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (!cpu_has_popcnt()) return false;
+  current_passes = &kPopcntPasses;
+  return true;
+#else
+  return false;
+#endif
+}
 
 TriangleMesh marching_cubes(const ScalarGrid& field, Real iso) {
   validate_input(field, iso);

@@ -517,6 +517,39 @@ TEST(MarchingCubes, IncrementalUpdatesAreTheSameForOneAndTwoThreads) {
   EXPECT_TRUE(meshes[0].triangles == meshes[1].triangles);
 }
 
+// The bit counts with popcnt and with the portable arithmetic give the same meshes, full
+// and incremental (the copied vertices find their old ids by counting too).
+TEST(MarchingCubes, PopcntAndPortableBitCountsGiveTheSameMeshes) {
+  const BitCount before = bit_count();
+  if (!set_bit_count(BitCount::Popcnt)) GTEST_SKIP() << "this CPU has no popcnt";
+  const ScalarGrid start = sample_cube(
+      80, 1.0, [](Vec3 x) { return 1 - x.squaredNorm() + 0.05 * std::sin(9 * x.x() + 4 * x.z()); });
+  const GridGeometry& g = start.geometry;
+  std::vector<TriangleMesh> meshes;
+  for (const BitCount kind : {BitCount::Popcnt, BitCount::Portable}) {
+    ASSERT_TRUE(set_bit_count(kind));
+    EXPECT_EQ(bit_count(), kind);
+    ScalarGrid field = start;
+    MarchingCubes incremental(0.01);
+    GridChanges all;
+    all.reset(g, true);
+    meshes.push_back(incremental.update(field, 0.3, all));
+    for (Index k = 20; k < 50; ++k)
+      for (Index j = 0; j < 80; ++j)
+        for (Index i = 30; i < 45; ++i)
+          field.values[static_cast<std::size_t>(g.index(i, j, k))] *= 1.1;
+    meshes.push_back(incremental.update(field, 0.3, box_changes(g, {30, 0, 20}, {44, 79, 49})));
+    EXPECT_FALSE(incremental.last_update().full);
+  }
+  set_bit_count(before);
+  ASSERT_GT(meshes[0].triangles.size(), 1000u);
+  for (std::size_t m = 0; m < 2; ++m) {
+    EXPECT_TRUE(meshes[m].vertices == meshes[m + 2].vertices) << m;
+    EXPECT_TRUE(meshes[m].normals == meshes[m + 2].normals) << m;
+    EXPECT_TRUE(meshes[m].triangles == meshes[m + 2].triangles) << m;
+  }
+}
+
 TEST(MarchingCubes, IncrementalUpdateRefusesBadInputAndThenStartsAfresh) {
   ScalarGrid field = sample_cube(20, 1.0, [](Vec3 x) { return 1 - x.squaredNorm(); });
   const GridGeometry& g = field.geometry;

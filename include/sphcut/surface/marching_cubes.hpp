@@ -1,6 +1,7 @@
 #pragma once
 // Marching cubes: the iso-surface of a sampled density field as an indexed triangle mesh
 // (the organ surface of issue 4, thesis 2.1.3).
+#include <cstdint>
 #include <memory>
 
 #include "sphcut/core/types.hpp"
@@ -35,6 +36,15 @@ namespace sphcut {
 // not match the geometry, when the spacing is not positive (or not finite), or when the
 // origin is not finite.
 TriangleMesh marching_cubes(const ScalarGrid& field, Real iso);
+
+// How the extraction counts the bits of its bit planes: with the popcnt instruction where
+// the CPU has it, else with a few arithmetic instructions per word (the x86-64 baseline the
+// build targets has no popcnt). Both count exactly, so they give the same mesh; tests
+// switch between them to check. set_bit_count returns false (and changes nothing) when the
+// CPU lacks popcnt. Process-wide: not to be switched during an extraction.
+enum class BitCount : std::uint8_t { Portable, Popcnt };
+BitCount bit_count();
+bool set_bit_count(BitCount kind);
 
 struct MarchingCubesStatistics {
   bool full = true;             // every vertex computed
