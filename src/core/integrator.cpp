@@ -81,22 +81,55 @@ void extrapolate_history(const AccelerationFunction& acceleration, const std::ve
 // stored), and the corrector runs inside the operator's kernel on each row's fresh
 // a(t+dt) (apply_beeman). Every value is computed by the same expression as in beeman +
 // evaluate_acceleration, so d, u and a are bit for bit theirs.
+// Makes State::work_planes what `work` holds, when it is not (the fused steps below write
+// both): a column that is not a row (a converted particle's explicit zero) reads the same
+// value from either.
+void make_work_planes_valid(State& s) {
+  const std::size_t particles = s.work.size();
+  if (s.work_planes_valid && s.work_planes.size() == 3 * particles) return;
+  s.work_planes.resize(3 * particles);
+  const auto count = static_cast<std::int64_t>(particles);
+#pragma omp parallel for schedule(static) if (count > parallel_threshold)
+  for (std::int64_t i = 0; i < count; ++i)
+    for (std::int64_t a = 0; a < 3; ++a)
+      s.work_planes[static_cast<std::size_t>(a * count + i)] =
+          s.work[static_cast<std::size_t>(i)][a];
+  s.work_planes_valid = true;
+}
+
+// euler_cromer + evaluate_linear_acceleration with w = d + T u written as planes in the
+// same pass, for the kernel's faster loads (as the fused Beeman step): the step after every
+// cut surface restarts with it (mark_rows_changed), and through the interleaved `work` it
+// cost some 20 % more than a Beeman step (46^3, 2 threads; now about the same). The same
+// expressions: d, u and a are bit for bit theirs.
+void fused_linear_euler_cromer(const CompiledOperator& op, Real t, State& s, Real dt) {
+  const Index n = op.row_count();
+  const std::size_t particles = s.work.size();
+  make_work_planes_valid(s);
+  Real* wx = s.work_planes.data();
+  Real* wy = wx + particles;
+  Real* wz = wy + particles;
+#pragma omp parallel for schedule(static) if (n > parallel_threshold)
+  for (Index r = 0; r < n; ++r) {
+    const Index i = op.rows[r];
+    s.velocity[i] += dt * s.acceleration[i];
+    s.displacement[i] += dt * s.velocity[i];
+    const Vec3 w = s.displacement[i] + t * s.velocity[i];
+    wx[i] = w.x();
+    wy[i] = w.y();
+    wz[i] = w.z();
+    s.work[i] = w;
+  }
+  apply(op, Vec3Planes{wx, wy, wz}, s.scratch_displacement);
+  std::swap(s.previous_acceleration, s.acceleration);
+  std::swap(s.acceleration, s.scratch_displacement);
+}
+
 void fused_linear_beeman(const CompiledOperator& op, Real t, State& s, Real dt,
                          const FloatRows* rows_f) {
   const Index n = op.row_count();
   const std::size_t particles = s.work.size();
-  if (!s.work_planes_valid || s.work_planes.size() != 3 * particles) {
-    // What `work` holds (the step below writes both): a column that is not a row (a
-    // converted particle's explicit zero) reads the same value from either.
-    s.work_planes.resize(3 * particles);
-    const auto count = static_cast<std::int64_t>(particles);
-#pragma omp parallel for schedule(static) if (count > parallel_threshold)
-    for (std::int64_t i = 0; i < count; ++i)
-      for (std::int64_t a = 0; a < 3; ++a)
-        s.work_planes[static_cast<std::size_t>(a * count + i)] =
-            s.work[static_cast<std::size_t>(i)][a];
-    s.work_planes_valid = true;
-  }
+  make_work_planes_valid(s);
   Real* wx = s.work_planes.data();
   Real* wy = wx + particles;
   Real* wz = wy + particles;
@@ -186,6 +219,17 @@ void step_linear(const CompiledOperator& op, Real relaxation_time, State& state,
     }
     fused_linear_beeman(op, relaxation_time, state, dt,
                         settings.float_blocks ? &state.float_rows : nullptr);
+    state.history = std::min(state.history + 1, 2);
+    state.time += dt;
+    ++state.step;
+    return;
+  }
+  // Euler-Cromer with a(t) known: the integrator's own, or Beeman's start-up and restart.
+  const bool euler_cromer_step = settings.kind == IntegratorKind::EulerCromer ||
+                                 (settings.kind == IntegratorKind::Beeman && state.history < 1 &&
+                                  settings.startup == StartupKind::EulerCromer);
+  if (euler_cromer_step && state.acceleration_valid) {
+    fused_linear_euler_cromer(op, relaxation_time, state, dt);
     state.history = std::min(state.history + 1, 2);
     state.time += dt;
     ++state.step;

@@ -217,20 +217,30 @@ SplitResult split_along(Model& model, const CutSurface& surface,
     found[static_cast<std::size_t>(i)] = nearest_in(model, key % 2 == 0 ? min_a : min_b, positions,
                                                     static_cast<Index>(key / 2), reach);
   }
-  std::map<Index, std::vector<Index>> cuts;  // pair -> references, in pair order
+  // The crossings are in increasing pair order (near is increasing, and each particle's
+  // pairs follow one another in it), so the cuts are too: found by binary search below.
+  std::vector<PairCut> cuts;
+  cuts.reserve(crossings.size());
   for (const Crossing& c : crossings) {
     const auto at = std::lower_bound(searches.begin(), searches.end(), search_key(c));
-    cuts.emplace_hint(cuts.end(), c.pair, found[static_cast<std::size_t>(at - searches.begin())]);
+    cuts.push_back({c.pair, found[static_cast<std::size_t>(at - searches.begin())]});
   }
+  const auto cut_of = [&cuts](Index e) -> const PairCut* {
+    const auto it = std::lower_bound(cuts.begin(), cuts.end(), e,
+                                     [](const PairCut& c, Index pair) { return c.pair < pair; });
+    return it != cuts.end() && it->pair == e ? &*it : nullptr;
+  };
 
   // Edge pass (thesis figure 3-7): when a particle next to the cut sees two or three of
   // its axis neighbours, in orthogonal directions, as ghosts copying the same particle r,
   // its diagonal across them must be a ghost towards it too, copying r; and towards that
   // diagonal particle it answers with the average of those neighbours.
-  auto severed = [&](Index e) { return e >= 0 && (model.pairs.severed[e] || cuts.count(e)); };
+  auto severed = [&](Index e) {
+    return e >= 0 && (model.pairs.severed[e] || cut_of(e) != nullptr);
+  };
   auto references = [&](Index e) {
-    const auto it = cuts.find(e);
-    return it != cuts.end() ? it->second : references_of(model, e);
+    const PairCut* cut = cut_of(e);
+    return cut != nullptr ? cut->references : references_of(model, e);
   };
   std::map<Index, std::vector<Index>> edge_cuts;
   for (const Index a : minimal) {
@@ -280,11 +290,18 @@ SplitResult split_along(Model& model, const CutSurface& surface,
       }
   }
   result.edge_links = static_cast<Index>(edge_cuts.size());
-  cuts.insert(edge_cuts.begin(), edge_cuts.end());
 
+  // The edge pass's pairs are none of the crossings' (it skips severed ones): both merged
+  // in pair order.
   std::vector<PairCut> edits;
-  edits.reserve(cuts.size());
-  for (auto& [pair, refs] : cuts) edits.push_back({pair, std::move(refs)});
+  edits.reserve(cuts.size() + edge_cuts.size());
+  auto edge = edge_cuts.begin();
+  for (PairCut& cut : cuts) {
+    for (; edge != edge_cuts.end() && edge->first < cut.pair; ++edge)
+      edits.push_back({edge->first, std::move(edge->second)});
+    edits.push_back(std::move(cut));
+  }
+  for (; edge != edge_cuts.end(); ++edge) edits.push_back({edge->first, std::move(edge->second)});
   result.edit = sever_pairs(model, edits);
   return result;
 }

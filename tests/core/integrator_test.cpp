@@ -111,12 +111,13 @@ TEST(Integrator, TopologyChangeFallsBackToEulerCromerForOneStep) {
 // same order, and the build contracts nothing into FMAs (no -march, no -ffast-math).
 ModelSpec fused_cube(int n, OperatorKind op) { return test_support::cuttable_cube(n, op); }
 
-void unfused_step(const Model& model, State& state, Real dt) {
+void unfused_step(const Model& model, State& state, Real dt,
+                  const IntegratorSettings& settings = {}) {
   std::vector<Vec3>& work = state.work;
   const AccelerationFunction acceleration =
       [&model, &work](const std::vector<Vec3>& d, const std::vector<Vec3>& u,
                       std::vector<Vec3>& a) { evaluate_acceleration(model, d, u, work, a); };
-  integrate_step(acceleration, model.op.rows, state, dt, {});
+  integrate_step(acceleration, model.op.rows, state, dt, settings);
 }
 
 bool bitwise_equal(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
@@ -192,6 +193,43 @@ TEST(Integrator, FusedBeemanIsBitIdenticalOnOneAndTwoThreadsAndUnfused) {
   }
   omp_set_num_threads(2);
   expect_same_state(result[0], result[1], "1 against 2 threads");
+}
+
+// Euler-Cromer with a(t) known, the integrator's own steps and Beeman's restart after a
+// split whose rows were marked (mark_rows_changed, as CuttingSession does), writes w as
+// planes in its own pass too: bitwise the unfused passes, on one and two threads (17^3
+// rows: above parallel_threshold).
+TEST(Integrator, FusedEulerCromerIsBitwiseTheUnfusedPassesThroughASplit) {
+  const CutSurface plane = test_support::plane_x_at(8.3);
+  const Model start = build_model(fused_cube(17, OperatorKind::Variational));
+  for (const IntegratorKind kind : {IntegratorKind::Beeman, IntegratorKind::EulerCromer}) {
+    IntegratorSettings settings;
+    settings.kind = kind;
+    State result[2];
+    for (int threads : {1, 2}) {
+      omp_set_num_threads(threads);
+      Model fused = start, plain = start;
+      State sf = make_state(fused), sp = make_state(plain);
+      start_dilated(fused, sf);
+      start_dilated(plain, sp);
+      for (int k = 0; k < 10; ++k) {
+        if (k == 4) {
+          const SplitResult cf = split_along(fused, plane, fused.reference_position);
+          const SplitResult cp = split_along(plain, plane, plain.reference_position);
+          ASSERT_GT(cf.edit.rows_recompiled, 0);
+          mark_rows_changed(fused, sf, cf.edit.recompiled);
+          mark_rows_changed(plain, sp, cp.edit.recompiled);
+          ASSERT_TRUE(sf.acceleration_valid) << "the restart has a(t)";
+        }
+        step(fused, sf, 0.01, settings);
+        unfused_step(plain, sp, 0.01, settings);
+      }
+      expect_same_state(sf, sp, threads == 1 ? "1 thread" : "2 threads");
+      result[threads - 1] = sf;
+    }
+    omp_set_num_threads(2);
+    expect_same_state(result[0], result[1], "1 against 2 threads");
+  }
 }
 
 // IntegratorSettings::float_blocks against double steps through a cut. Per step the float
