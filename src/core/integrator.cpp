@@ -76,17 +76,28 @@ void extrapolate_history(const AccelerationFunction& acceleration, const std::ve
   }
 }
 
-// Beeman's step for the linear model with the passes fused (docs/performance.md): the
-// predictor writes w = d(t+dt) + T u* directly, as planes (State::work_planes; u* is never
-// stored), and the corrector runs inside the operator's kernel on each row's fresh
-// a(t+dt) (apply_beeman). Every value is computed by the same expression as in beeman +
-// evaluate_acceleration, so d, u and a are bit for bit theirs.
-// Makes State::work_planes what `work` holds, when it is not (the fused steps below write
-// both): a column that is not a row (a converted particle's explicit zero) reads the same
-// value from either.
-void make_work_planes_valid(State& s) {
+// w = d + T u as the fused steps below write it: into State::work_planes, for the kernel,
+// and into `work`, which the planes must equal while valid.
+struct WorkPlanes {
+  Real *x, *y, *z;
+  void store(State& s, Index i, const Vec3& w) const {
+    x[i] = w.x();
+    y[i] = w.y();
+    z[i] = w.z();
+    s.work[i] = w;
+  }
+  Vec3Planes planes() const { return {x, y, z}; }
+};
+
+// State::work_planes made what `work` holds when it is not (a column that is not a row, a
+// converted particle's explicit zero, then reads the same value from either), as planes.
+WorkPlanes valid_work_planes(State& s) {
   const std::size_t particles = s.work.size();
-  if (s.work_planes_valid && s.work_planes.size() == 3 * particles) return;
+  const auto planes = [&s, particles] {
+    Real* x = s.work_planes.data();
+    return WorkPlanes{x, x + particles, x + 2 * particles};
+  };
+  if (s.work_planes_valid && s.work_planes.size() == 3 * particles) return planes();
   s.work_planes.resize(3 * particles);
   const auto count = static_cast<std::int64_t>(particles);
 #pragma omp parallel for schedule(static) if (count > parallel_threshold)
@@ -95,6 +106,7 @@ void make_work_planes_valid(State& s) {
       s.work_planes[static_cast<std::size_t>(a * count + i)] =
           s.work[static_cast<std::size_t>(i)][a];
   s.work_planes_valid = true;
+  return planes();
 }
 
 // euler_cromer + evaluate_linear_acceleration with w = d + T u written as planes in the
@@ -104,35 +116,28 @@ void make_work_planes_valid(State& s) {
 // expressions: d, u and a are bit for bit theirs.
 void fused_linear_euler_cromer(const CompiledOperator& op, Real t, State& s, Real dt) {
   const Index n = op.row_count();
-  const std::size_t particles = s.work.size();
-  make_work_planes_valid(s);
-  Real* wx = s.work_planes.data();
-  Real* wy = wx + particles;
-  Real* wz = wy + particles;
+  const WorkPlanes w = valid_work_planes(s);
 #pragma omp parallel for schedule(static) if (n > parallel_threshold)
   for (Index r = 0; r < n; ++r) {
     const Index i = op.rows[r];
     s.velocity[i] += dt * s.acceleration[i];
     s.displacement[i] += dt * s.velocity[i];
-    const Vec3 w = s.displacement[i] + t * s.velocity[i];
-    wx[i] = w.x();
-    wy[i] = w.y();
-    wz[i] = w.z();
-    s.work[i] = w;
+    w.store(s, i, s.displacement[i] + t * s.velocity[i]);
   }
-  apply(op, Vec3Planes{wx, wy, wz}, s.scratch_displacement);
+  apply(op, w.planes(), s.scratch_displacement);
   std::swap(s.previous_acceleration, s.acceleration);
   std::swap(s.acceleration, s.scratch_displacement);
 }
 
+// Beeman's step for the linear model with the passes fused (docs/performance.md): the
+// predictor writes w = d(t+dt) + T u* directly, as planes (State::work_planes; u* is never
+// stored), and the corrector runs inside the operator's kernel on each row's fresh
+// a(t+dt) (apply_beeman). Every value is computed by the same expression as in beeman +
+// evaluate_acceleration, so d, u and a are bit for bit theirs.
 void fused_linear_beeman(const CompiledOperator& op, Real t, State& s, Real dt,
                          const FloatRows* rows_f) {
   const Index n = op.row_count();
-  const std::size_t particles = s.work.size();
-  make_work_planes_valid(s);
-  Real* wx = s.work_planes.data();
-  Real* wy = wx + particles;
-  Real* wz = wy + particles;
+  const WorkPlanes w = valid_work_planes(s);
   const Real dt2 = dt * dt;
 #pragma omp parallel for schedule(static) if (n > parallel_threshold)
   for (Index r = 0; r < n; ++r) {
@@ -141,13 +146,9 @@ void fused_linear_beeman(const CompiledOperator& op, Real t, State& s, Real dt,
     const Vec3& ap = s.previous_acceleration[i];
     s.displacement[i] += dt * s.velocity[i] + (dt2 / 6.0) * (4.0 * a - ap);
     const Vec3 predicted = s.velocity[i] + (dt / 2.0) * (3.0 * a - ap);
-    const Vec3 w = s.displacement[i] + t * predicted;
-    wx[i] = w.x();
-    wy[i] = w.y();
-    wz[i] = w.z();
-    s.work[i] = w;
+    w.store(s, i, s.displacement[i] + t * predicted);
   }
-  apply_beeman(op, Vec3Planes{wx, wy, wz}, s.scratch_displacement,
+  apply_beeman(op, w.planes(), s.scratch_displacement,
                {s.acceleration.data(), s.previous_acceleration.data(), s.velocity.data(), dt},
                rows_f);
   std::swap(s.previous_acceleration, s.acceleration);
