@@ -40,7 +40,12 @@ foreach(test IN ITEMS
         Render.RefusesABadReplayNamingTheField)
   add_test(NAME ${test} COMMAND ${SPHCUT_XVFB_RUN} -a -s "-screen 0 1280x1024x24"
                                 $<TARGET_FILE:sphcut_viewer_tests> --gtest_filter=${test})
-  set_tests_properties(${test} PROPERTIES LABELS gl TIMEOUT 300 ENVIRONMENT "TMPDIR=${SPHCUT_TEST_TMPDIR}")
+  # xvfb-run -a takes the first display number without a lock file, so two started at
+  # once (ctest -j2) can both take :99: one server fails and its test then finds the other
+  # test's display gone (seen once in a CI run: "Failed to open display :99"). The tests
+  # under Xvfb take turns.
+  set_tests_properties(${test} PROPERTIES LABELS gl TIMEOUT 300 RESOURCE_LOCK xvfb_display
+                                          ENVIRONMENT "TMPDIR=${SPHCUT_TEST_TMPDIR}")
 endforeach()
 # Under the sanitizers (scripts/test-sanitized.sh runs these too), the three tests that render
 # on EGL without a display go without LeakSanitizer: there eglTerminate dlcloses Mesa's driver
