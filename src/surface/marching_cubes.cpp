@@ -102,6 +102,9 @@ struct Planes {
   std::vector<Word> crossing[3];      // (rows * words) bit i: edge from point i along axis
   std::vector<Index> vertex_base[3];  // (rows * words) id of the word's first crossing
   std::vector<Index> row_base;        // (rows + 1) id of each row's first crossing
+  // (cell rows + 1) index of the first triangle of each row of cells c = j + (ny - 1) k,
+  // the cells between point rows j, j + 1 and layers k, k + 1: triangles are in c order.
+  std::vector<std::size_t> cell_row_first;
 };
 
 // Everything the passes share.
@@ -160,7 +163,8 @@ struct Reuse;
 struct VertexOutput;
 struct BitPasses {
   RowResult (*place_row)(const Extraction&, Index, const VertexOutput&, const Reuse*);
-  void (*triangulate)(const Extraction&, Index, std::vector<std::array<Index, 3>>&);
+  void (*triangulate)(const Extraction&, Index, const std::uint8_t*,
+                      std::vector<std::array<Index, 3>>&, std::size_t*);
   Index (*row_crossings)(const Extraction&, Index);
   void (*number_row)(Extraction&, Index);
 };
@@ -220,9 +224,11 @@ bool classify_points(Extraction& x) {
 // machine): 3.8 ms without prefetching, 2.1 ms two rows ahead, 1.2 ms six rows ahead.
 constexpr Index prefetch_rows = 6;
 bool classify_changed_points(Extraction& x, const std::vector<Word>& previous_inside,
-                             const GridChanges& changes, Index& rows_classified) {
+                             const GridChanges& changes, Index& rows_classified,
+                             std::vector<std::uint8_t>& inside_changed) {
   x.planes.inside = previous_inside;
   const Index rows = x.rows();
+  inside_changed.assign(static_cast<std::size_t>(rows), 0);
   int finite = 1;
   Index classified = 0;
   const bool parallel = std::int64_t{rows} * x.words >= parallel_point_threshold / word_bits;
@@ -244,6 +250,7 @@ bool classify_changed_points(Extraction& x, const std::vector<Word>& previous_in
       }
     }
     bool any = false;
+    Word flipped = 0;
     for (Index w = 0; w < x.words; ++w) {
       const Word changed = changes.bits[x.slot(r, w)];
       if (changed == 0) continue;
@@ -256,9 +263,12 @@ bool classify_changed_points(Extraction& x, const std::vector<Word>& previous_in
       if (!classify_row(line + first, count, x.iso, &span)) finite = 0;
       const Word in_span = low_bits(int(count)) << low;
       Word& word = x.planes.inside[x.slot(r, w)];
+      const Word before = word;
       word = (word & ~in_span) | (span << low);
+      flipped |= word ^ before;
     }
     classified += any;
+    inside_changed[static_cast<std::size_t>(r)] = flipped != 0;
   }
   rows_classified = classified;
   return finite != 0;
@@ -351,13 +361,46 @@ void dilate_changes(const Extraction& x, const GridChanges& changes, std::vector
   std::swap(dilated, scratch);
 }
 
+// How the old ids of a reused row of cells move: by `low` below `split`, else by `high`.
+struct CellRowShift {
+  Index low = 0, high = 0, split = 0;
+  Index operator()(Index id) const { return id + (id < split ? low : high); }
+};
+
 // What an update may copy from: the previous extraction of the same geometry and iso,
 // and which vertices are near a changed point.
 struct Reuse {
   const Planes& planes;
   const TriangleMesh& mesh;
   const std::vector<std::uint8_t>& flagged;
-  const std::vector<Word>& dilated;  // dilate_changes
+  const std::vector<Word>& dilated;                 // dilate_changes
+  const std::vector<std::uint8_t>& inside_changed;  // per row of points: a bit flipped
+
+  // Row r's inside and crossing bits are the previous extraction's (its crossings along y
+  // and z also read the next rows), so its vertices lie in its block in the same order.
+  bool row_same(const Extraction& x, Index r) const {
+    const Index j = r % x.ny, k = r / x.ny;
+    const std::uint8_t* changed = inside_changed.data();
+    return !changed[r] && !(j + 1 < x.ny && changed[r + 1]) && !(k + 1 < x.nz && changed[r + x.ny]);
+  }
+
+  // The cells between point rows j, j + 1 of layers k, k + 1 have the previous triangles,
+  // renumbered, when those four rows are the same. Rows j and j + 1 of a layer are
+  // consecutive and row j's count is the same, so their ids all moved alike: an old id of
+  // layer k's pair moves by its first row's shift, one of layer k + 1's (from `split` on)
+  // by that pair's.
+  bool cell_row_same(const Extraction& x, Index j, Index k, CellRowShift& shift) const {
+    const Index r = x.row(j, k);
+    if (!row_same(x, r) || !row_same(x, r + 1) || !row_same(x, r + x.ny) ||
+        !row_same(x, r + x.ny + 1))
+      return false;
+    const auto moved = [&](Index row) {
+      return x.planes.row_base[static_cast<std::size_t>(row)] -
+             planes.row_base[static_cast<std::size_t>(row)];
+    };
+    shift = {moved(r), moved(r + x.ny), planes.row_base[static_cast<std::size_t>(r + x.ny)]};
+    return true;
+  }
 };
 
 // Where the vertices go; flagged[v]: v's gradient vanished (its normal is the face normal
@@ -406,26 +449,54 @@ struct RowResult {
 
 // The vertices of row r: computed, or copied from `reuse` where no point they depend on
 // changed (and their gradient did not vanish).
+// The crossings of word w of row r along axis whose vertex must be computed: those whose
+// start or end point is within one step of a changed point.
+Word near_changes(const Extraction& x, const Reuse& reuse, Index r, int axis, Index w) {
+  const Index j = r % x.ny, k = r / x.ny;
+  const Word* d = reuse.dilated.data();
+  Word dirty = d[x.slot(r, w)];
+  if (axis == 0) dirty |= next_point_bits(d + x.slot(r, 0), w, x.words);
+  if (axis == 1 && j + 1 < x.ny) dirty |= d[x.slot(r + 1, w)];
+  if (axis == 2 && k + 1 < x.nz) dirty |= d[x.slot(r + x.ny, w)];
+  return dirty;
+}
+
+// Row r's vertices as one block from the previous mesh, when the row is the same
+// (Reuse::row_same) and none of its vertices is near a change or had a vanished gradient:
+// what the vertex-by-vertex copy would give, without finding each old id. Returns false,
+// having written nothing, otherwise.
+bool copy_unchanged_row(const Extraction& x, Index r, const VertexOutput& out, const Reuse& reuse) {
+  if (!reuse.row_same(x, r)) return false;
+  for (int axis = 0; axis < 3; ++axis)
+    for (Index w = 0; w < x.words; ++w)
+      if ((x.planes.crossing[axis][x.slot(r, w)] & near_changes(x, reuse, r, axis, w)) != 0)
+        return false;
+  const auto row = static_cast<std::size_t>(r);
+  const auto to = static_cast<std::ptrdiff_t>(x.planes.row_base[row]);
+  const auto from = static_cast<std::ptrdiff_t>(reuse.planes.row_base[row]);
+  const std::ptrdiff_t count = x.planes.row_base[row + 1] - x.planes.row_base[row];
+  const auto old_flagged = reuse.flagged.begin() + from;
+  if (std::find(old_flagged, old_flagged + count, std::uint8_t{1}) != old_flagged + count)
+    return false;
+  std::copy_n(reuse.mesh.vertices.begin() + from, count, out.mesh.vertices.begin() + to);
+  std::copy_n(reuse.mesh.normals.begin() + from, count, out.mesh.normals.begin() + to);
+  std::fill_n(out.flagged.begin() + to, count, std::uint8_t{0});
+  return true;
+}
+
 template <bool kHardware>
 inline __attribute__((always_inline)) RowResult place_row_vertices(const Extraction& x, Index r,
                                                                    const VertexOutput& out,
                                                                    const Reuse* reuse) {
   const Index j = r % x.ny, k = r / x.ny;
   RowResult result;
+  if (reuse != nullptr && copy_unchanged_row(x, r, out, *reuse)) return result;
   for (int axis = 0; axis < 3; ++axis) {
     for (Index w = 0; w < x.words; ++w) {
       const std::size_t at = x.slot(r, w);
       Word bits = x.planes.crossing[axis][at];
       if (bits == 0) continue;
-      // Vertices near a change: those whose start or end point is within one step of one.
-      Word dirty = ~Word{0};
-      if (reuse != nullptr) {
-        const Word* d = reuse->dilated.data();
-        dirty = d[at];
-        if (axis == 0) dirty |= next_point_bits(d + x.slot(r, 0), w, x.words);
-        if (axis == 1 && j + 1 < x.ny) dirty |= d[x.slot(r + 1, w)];
-        if (axis == 2 && k + 1 < x.nz) dirty |= d[x.slot(r + x.ny, w)];
-      }
+      const Word dirty = reuse != nullptr ? near_changes(x, *reuse, r, axis, w) : ~Word{0};
       Index id = x.planes.vertex_base[axis][at];
       while (bits != 0) {
         const int b = std::countr_zero(bits);
@@ -458,15 +529,21 @@ inline __attribute__((always_inline)) RowResult place_row_vertices(const Extract
   return result;
 }
 
-// The triangles of the cells of layer k (between point layers k and k + 1), row by row.
+// The triangles of the cells of layer k (between point layers k and k + 1), row by row,
+// appended to out, each row's count in counts[j]; the rows with reused[j] set are skipped
+// (reused may be null).
 template <bool kHardware>
-inline __attribute__((always_inline)) void triangulate_layer(
-    const Extraction& x, Index k, std::vector<std::array<Index, 3>>& out) {
+inline __attribute__((always_inline)) void triangulate_layer(const Extraction& x, Index k,
+                                                             const std::uint8_t* reused,
+                                                             std::vector<std::array<Index, 3>>& out,
+                                                             std::size_t* counts) {
   const auto& cases = detail::marching_cubes_cases();
   const Index words = x.words;
   const Word last_cell_word_mask = low_bits((x.nx - 1) % word_bits);  // cells i < nx - 1
   const Index last_cell_word = (x.nx - 1) / word_bits;
   for (Index j = 0; j + 1 < x.ny; ++j) {
+    if (reused != nullptr && reused[j]) continue;
+    const std::size_t before = out.size();
     // The four rows of points that bound this row of cells: (dy, dz) = 00, 10, 01, 11.
     const Word* rows[4] = {
         x.planes.inside.data() + std::size_t(x.row(j, k)) * std::size_t(words),
@@ -511,6 +588,7 @@ inline __attribute__((always_inline)) void triangulate_layer(
         }
       }
     }
+    counts[j] = out.size() - before;
   }
 }
 
@@ -544,9 +622,10 @@ inline __attribute__((always_inline)) void number_row(Extraction& x, Index r) {
                                         const Reuse* reuse) {                                  \
     return place_row_vertices<hardware>(x, r, out, reuse);                                     \
   }                                                                                            \
-  attributes void name##_triangulate(const Extraction& x, Index k,                             \
-                                     std::vector<std::array<Index, 3>>& out) {                 \
-    triangulate_layer<hardware>(x, k, out);                                                    \
+  attributes void name##_triangulate(const Extraction& x, Index k, const std::uint8_t* reused, \
+                                     std::vector<std::array<Index, 3>>& out,                   \
+                                     std::size_t* counts) {                                    \
+    triangulate_layer<hardware>(x, k, reused, out, counts);                                    \
   }                                                                                            \
   attributes Index name##_row_crossings(const Extraction& x, Index r) {                        \
     return row_crossings<hardware>(x, r);                                                      \
@@ -608,23 +687,34 @@ void fall_back_to_face_normals(TriangleMesh& mesh, const std::vector<std::uint8_
       if (flagged[v]) mesh.vertices[v] += offset * mesh.normals[v];
 }
 
-using LayerTriangles = std::vector<std::vector<std::array<Index, 3>>>;
+// What an extraction works in besides its planes and mesh, kept between updates.
+struct Scratch {
+  std::vector<Word> dilated, spare;  // dilate_changes
+  std::vector<std::uint8_t> inside_changed;
+  // Per row of cells: its triangles are the previous ones moved (and how many it has).
+  std::vector<std::uint8_t> cell_reused;
+  std::vector<CellRowShift> cell_shift;
+  std::vector<std::size_t> cell_count;
+  // Per layer of cells: the triangles of its rows triangulated again, in row order.
+  std::vector<std::vector<std::array<Index, 3>>> layer_triangles;
+};
 
-// One extraction into `out` (and `planes`), reusing `reuse` when given. The field has
-// been validated and has at least 2 points per axis. Throws for a non-finite value.
+// One extraction into `out` (and `planes`), reusing `previous` (its planes, mesh and
+// flagged vertices) when given. The field has been validated and has at least 2 points per
+// axis. Throws for a non-finite value.
 MarchingCubesStatistics extract(const ScalarGrid& field, Real iso, Planes& planes,
                                 const Planes* previous, const GridChanges* changes,
                                 const TriangleMesh* previous_mesh,
-                                const std::vector<std::uint8_t>* previous_flagged,
-                                std::vector<Word>& dilated, std::vector<Word>& scratch,
-                                const VertexOutput& out, LayerTriangles& layer_triangles) {
+                                const std::vector<std::uint8_t>* previous_flagged, Scratch& scratch,
+                                const VertexOutput& out) {
   MarchingCubesStatistics stats;
   Extraction x(field, iso, planes);
   const bool incremental = previous != nullptr;
   stats.full = !incremental;
   bool finite;
   if (incremental) {
-    finite = classify_changed_points(x, previous->inside, *changes, stats.rows_classified);
+    finite = classify_changed_points(x, previous->inside, *changes, stats.rows_classified,
+                                     scratch.inside_changed);
   } else {
     finite = classify_points(x);
     stats.rows_classified = x.rows();
@@ -638,19 +728,26 @@ MarchingCubesStatistics extract(const ScalarGrid& field, Real iso, Planes& plane
   out.flagged.resize(static_cast<std::size_t>(vertex_count));
   std::optional<Reuse> reuse;
   if (incremental) {
-    dilate_changes(x, *changes, dilated, scratch);
-    reuse.emplace(Reuse{*previous, *previous_mesh, *previous_flagged, dilated});
+    dilate_changes(x, *changes, scratch.dilated, scratch.spare);
+    reuse.emplace(Reuse{*previous, *previous_mesh, *previous_flagged, scratch.dilated,
+                        scratch.inside_changed});
   }
   const Reuse* from = reuse ? &*reuse : nullptr;
 
   // Vertices by row and triangles by layer of cells in one parallel region: the
-  // triangles need only the vertex ids, so no barrier between. One triangle list per
-  // layer, joined in layer order: the same mesh for any number of threads.
-  const Index rows = x.rows(), layers = x.nz - 1;
-  layer_triangles.resize(static_cast<std::size_t>(layers));
+  // triangles need only the vertex ids, so no barrier between. A row of cells whose
+  // triangles are the previous ones renumbered is not triangulated again but copied
+  // below; the others go to one list per layer. Joined in layer order: the same mesh for
+  // any number of threads.
+  const Index rows = x.rows(), layers = x.nz - 1, cells_per_layer = x.ny - 1;
+  const auto cell_rows = static_cast<std::size_t>(layers) * std::size_t(cells_per_layer);
+  scratch.layer_triangles.resize(static_cast<std::size_t>(layers));
+  scratch.cell_reused.resize(cell_rows);
+  scratch.cell_shift.resize(cell_rows);
+  scratch.cell_count.resize(cell_rows);
   const bool parallel = std::int64_t{rows} * x.nx >= parallel_point_threshold;
   int any_flagged = 0;
-  Index computed = 0;
+  Index computed = 0, triangulated = 0;
   const BitPasses& bits = bit_passes();
 #pragma omp parallel if (parallel)
   {
@@ -660,27 +757,51 @@ MarchingCubesStatistics extract(const ScalarGrid& field, Real iso, Planes& plane
       if (row.any_flagged) any_flagged = 1;
       computed += row.computed;
     }
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) reduction(+ : triangulated)
     for (Index k = 0; k < layers; ++k) {
-      auto& layer = layer_triangles[static_cast<std::size_t>(k)];
+      const std::size_t first = std::size_t(k) * std::size_t(cells_per_layer);
+      std::uint8_t* reused = scratch.cell_reused.data() + first;
+      std::size_t* count = scratch.cell_count.data() + first;
+      for (Index j = 0; j < cells_per_layer; ++j) {
+        const std::size_t c = first + std::size_t(j);
+        reused[j] = from != nullptr && from->cell_row_same(x, j, k, scratch.cell_shift[c]);
+        if (reused[j]) count[j] = previous->cell_row_first[c + 1] - previous->cell_row_first[c];
+        triangulated += !reused[j];
+      }
+      auto& layer = scratch.layer_triangles[static_cast<std::size_t>(k)];
       layer.clear();
-      bits.triangulate(x, k, layer);
+      bits.triangulate(x, k, reused, layer, count);
     }
   }
-  std::size_t triangle_count = 0;
-  for (const auto& layer : layer_triangles) triangle_count += layer.size();
-  mesh.triangles.resize(triangle_count);
-  std::vector<std::size_t> layer_first(static_cast<std::size_t>(layers) + 1, 0);
-  for (Index k = 0; k < layers; ++k)
-    layer_first[std::size_t(k) + 1] =
-        layer_first[std::size_t(k)] + layer_triangles[std::size_t(k)].size();
+  std::vector<std::size_t>& cell_first = planes.cell_row_first;
+  cell_first.resize(cell_rows + 1);
+  cell_first[0] = 0;
+  for (std::size_t c = 0; c < cell_rows; ++c)
+    cell_first[c + 1] = cell_first[c] + scratch.cell_count[c];
+  mesh.triangles.resize(cell_first[cell_rows]);
 #pragma omp parallel for schedule(static) if (parallel)
   for (Index k = 0; k < layers; ++k) {
-    const auto& layer = layer_triangles[static_cast<std::size_t>(k)];
-    std::copy(layer.begin(), layer.end(),
-              mesh.triangles.begin() + std::ptrdiff_t(layer_first[std::size_t(k)]));
+    const auto& layer = scratch.layer_triangles[static_cast<std::size_t>(k)];
+    auto next = layer.begin();
+    for (Index j = 0; j < cells_per_layer; ++j) {
+      const std::size_t c = std::size_t(k) * std::size_t(cells_per_layer) + std::size_t(j);
+      const auto count = static_cast<std::ptrdiff_t>(scratch.cell_count[c]);
+      const auto to = mesh.triangles.begin() + std::ptrdiff_t(cell_first[c]);
+      if (!scratch.cell_reused[c]) {
+        std::copy_n(next, count, to);
+        next += count;
+        continue;
+      }
+      const CellRowShift shift = scratch.cell_shift[c];
+      const auto old =
+          previous_mesh->triangles.begin() + std::ptrdiff_t(previous->cell_row_first[c]);
+      std::transform(old, old + count, to, [shift](const std::array<Index, 3>& t) {
+        return std::array<Index, 3>{shift(t[0]), shift(t[1]), shift(t[2])};
+      });
+    }
   }
   stats.vertices_computed = computed;
+  stats.cell_rows_triangulated = triangulated;
   if (any_flagged != 0) fall_back_to_face_normals(mesh, out.flagged, out.offset);
   return stats;
 }
@@ -705,8 +826,7 @@ void write_mesh_room(const TriangleMesh& like, TriangleMesh& mesh,
 // 2,200 fresh pages, 18 ms of a 28 ms frame (written_capacity.hpp).
 void write_spare_buffers(const Planes& used, Planes& spare, TriangleMesh& used_mesh,
                          std::vector<std::uint8_t>& used_flagged, TriangleMesh& spare_mesh,
-                         std::vector<std::uint8_t>& spare_flagged, std::vector<Word>& dilated,
-                         std::vector<Word>& scratch) {
+                         std::vector<std::uint8_t>& spare_flagged, Scratch& scratch) {
   const std::size_t slots = used.inside.size();
   grow_written(spare.inside, slots, Word{0});
   for (int axis = 0; axis < 3; ++axis) {
@@ -714,8 +834,9 @@ void write_spare_buffers(const Planes& used, Planes& spare, TriangleMesh& used_m
     grow_written(spare.vertex_base[axis], slots, Index{0});
   }
   grow_written(spare.row_base, used.row_base.size(), Index{0});
-  grow_written(dilated, slots, Word{0});
-  grow_written(scratch, slots, Word{0});
+  grow_written(spare.cell_row_first, used.cell_row_first.size(), std::size_t{0});
+  grow_written(scratch.dilated, slots, Word{0});
+  grow_written(scratch.spare, slots, Word{0});
   write_mesh_room(used_mesh, used_mesh, used_flagged);
   write_mesh_room(used_mesh, spare_mesh, spare_flagged);
 }
@@ -758,10 +879,9 @@ TriangleMesh marching_cubes(const ScalarGrid& field, Real iso) {
   }
   Planes planes;
   std::vector<std::uint8_t> flagged;
-  std::vector<Word> unused_dilated, unused_scratch;
-  LayerTriangles layers;
-  extract(field, iso, planes, nullptr, nullptr, nullptr, nullptr, unused_dilated, unused_scratch,
-          VertexOutput{mesh, flagged, 0.0}, layers);
+  Scratch scratch;
+  extract(field, iso, planes, nullptr, nullptr, nullptr, nullptr, scratch,
+          VertexOutput{mesh, flagged, 0.0});
   return mesh;
 }
 
@@ -774,8 +894,7 @@ struct MarchingCubes::Workspace {
   Planes planes[2];
   TriangleMesh meshes[2];
   std::vector<std::uint8_t> flagged[2];
-  std::vector<Word> dilated, scratch;
-  LayerTriangles layer_triangles;
+  Scratch scratch;
   MarchingCubesStatistics last;
 };
 
@@ -815,14 +934,21 @@ const TriangleMesh& MarchingCubes::update(const ScalarGrid& field, Real iso,
       w.valid && !changes.all && same_geometry(w.geometry, field.geometry) && w.iso == iso &&
       changes.words_per_line == words &&
       changes.bits.size() == static_cast<std::size_t>(words * points[1] * points[2]);
+  if (incremental && std::all_of(changes.bits.begin(), changes.bits.end(),
+                                 [](GridChanges::Word bits) { return bits == 0; })) {
+    // Not a point changed: the mesh is the last one.
+    w.last = MarchingCubesStatistics{};
+    w.last.full = false;
+    return w.meshes[w.current];
+  }
   const int previous = w.current;
   w.valid = false;  // until this extraction is complete
   w.last = extract(field, iso, w.planes[next], incremental ? &w.planes[previous] : nullptr,
-                   &changes, &w.meshes[previous], &w.flagged[previous], w.dilated, w.scratch,
-                   VertexOutput{w.meshes[next], w.flagged[next], w.offset}, w.layer_triangles);
+                   &changes, &w.meshes[previous], &w.flagged[previous], w.scratch,
+                   VertexOutput{w.meshes[next], w.flagged[next], w.offset});
   if (!incremental)
     write_spare_buffers(w.planes[next], w.planes[previous], w.meshes[next], w.flagged[next],
-                        w.meshes[previous], w.flagged[previous], w.dilated, w.scratch);
+                        w.meshes[previous], w.flagged[previous], w.scratch);
   w.current = next;
   w.valid = true;
   w.geometry = field.geometry;

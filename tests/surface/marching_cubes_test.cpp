@@ -456,6 +456,8 @@ TEST(MarchingCubes, IncrementalUpdatesGiveExactlyTheFullExtraction) {
     all.reset(g, true);
     incremental.update(field, iso, all);
     EXPECT_TRUE(incremental.last_update().full);
+    const Index cell_rows = 71 * 71;
+    EXPECT_EQ(incremental.last_update().cell_rows_triangulated, cell_rows);
     expect_same_mesh(incremental.mesh(), marching_cubes(field, iso), offset, "first");
     std::mt19937 rng(11);
     std::uniform_int_distribution<Index> corner(0, 71 - 14);
@@ -482,6 +484,11 @@ TEST(MarchingCubes, IncrementalUpdatesGiveExactlyTheFullExtraction) {
       EXPECT_FALSE(incremental.last_update().full) << label;
       EXPECT_LT(incremental.last_update().vertices_computed, Index(mesh.vertices.size()) / 2)
           << label;
+      // Only rows of cells with a corner in a row of points that gained or lost an inside
+      // bit are triangulated: the box spans 10 x 12 rows of points, and a row's crossings
+      // along y and z also read the rows after it, so at most 12 x 14 rows of cells. The
+      // rows after it whose ids moved keep their triangles, renumbered.
+      EXPECT_LE(incremental.last_update().cell_rows_triangulated, 12 * 14) << label;
       expect_same_mesh(mesh, marching_cubes(field, iso), offset, label);
     }
     // A change of iso or geometry, or changes.all, is a full extraction.
@@ -489,6 +496,35 @@ TEST(MarchingCubes, IncrementalUpdatesGiveExactlyTheFullExtraction) {
     EXPECT_TRUE(incremental.last_update().full);
     expect_same_mesh(incremental.mesh(), marching_cubes(field, iso + 0.01), offset, "new iso");
   }
+}
+
+// An update with no point changed keeps the mesh as it is and computes nothing; the next
+// update with changes starts from it as from any other.
+TEST(MarchingCubes, UpdateWithoutChangesKeepsTheMesh) {
+  ScalarGrid field =
+      sample_cube(40, 1.0, [](Vec3 x) { return 1 - x.squaredNorm() + 0.05 * std::sin(7 * x.y()); });
+  const GridGeometry& g = field.geometry;
+  MarchingCubes incremental(0.02);
+  GridChanges all;
+  all.reset(g, true);
+  const TriangleMesh first = incremental.update(field, 0.3, all);
+  GridChanges none;
+  none.reset(g, false);
+  const TriangleMesh& same = incremental.update(field, 0.3, none);
+  EXPECT_FALSE(incremental.last_update().full);
+  EXPECT_EQ(incremental.last_update().vertices_computed, 0);
+  EXPECT_EQ(incremental.last_update().rows_classified, 0);
+  EXPECT_EQ(incremental.last_update().cell_rows_triangulated, 0);
+  EXPECT_TRUE(same.vertices == first.vertices);
+  EXPECT_TRUE(same.normals == first.normals);
+  EXPECT_TRUE(same.triangles == first.triangles);
+  for (Index k = 5; k < 12; ++k)
+    for (Index j = 0; j < 40; ++j)
+      for (Index i = 10; i < 30; ++i) field.values[std::size_t(g.index(i, j, k))] += 0.2;
+  const TriangleMesh& changed =
+      incremental.update(field, 0.3, box_changes(g, {10, 0, 5}, {29, 39, 11}));
+  EXPECT_GT(incremental.last_update().cell_rows_triangulated, 0);
+  expect_same_mesh(changed, marching_cubes(field, 0.3), 0.02, "after no change");
 }
 
 TEST(MarchingCubes, IncrementalUpdatesAreTheSameForOneAndTwoThreads) {

@@ -50,13 +50,18 @@ struct MarchingCubesStatistics {
   bool full = true;             // every vertex computed
   Index vertices_computed = 0;  // the others were copied from the previous mesh
   Index rows_classified = 0;    // rows of points whose inside bits were recomputed (or all)
+  // Rows of cells (a row along x per j, k) triangulated; the others' triangles were copied
+  // from the previous mesh, renumbered.
+  Index cell_rows_triangulated = 0;
 };
 
 // Marching cubes kept up to date with a field that changes in places between updates
 // (the incremental surface of thesis 4.2 and 5.2): the mesh after each update is exactly
 // marching_cubes(field, iso) with every vertex then moved by normal_offset along its
 // normal (OrganSurface's face offset), but only the vertices near changed points are
-// computed; the others are copied from the previous mesh, and the triangles renumbered.
+// computed; the others are copied from the previous mesh. A row of cells whose corners'
+// inside bits and crossings are the previous ones, and whose vertices' ids all moved by
+// the same count, keeps its triangles (renumbered); only the others are triangulated.
 //
 // A vertex on the edge from point p to point q depends on the values at p, q and their
 // axis neighbours (its position and gradient), so it is recomputed when a point within
