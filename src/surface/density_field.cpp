@@ -181,13 +181,35 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
   // The passes over every particle below run on the threads (10^5 particles each frame
   // of a 46^3 body); each particle's result depends on it alone, and the sums and bounds
   // are integer counts and exact minima and maxima: the serial results, whatever the
-  // thread count.
+  // thread count. The first pass checks the input, marks the contributing particles and
+  // bounds them at once (one read of the positions); nothing kept changes before the
+  // check has passed.
   const bool parallel = n >= parallel_threshold;
+  const bool restart = updates_ == 0 || static_cast<Index>(previous_mask_.size()) != n;
+  std::vector<std::uint8_t>& mask = current_mask_;  // scratch until the swap at the end
+  mask.resize(n);
+  constexpr Real kInf = std::numeric_limits<Real>::infinity();
+  Real lo_x = kInf, lo_y = kInf, lo_z = kInf, hi_x = -kInf, hi_y = -kInf, hi_z = -kInf;
+  Index contributing = 0, mask_changes = 0;
   Index first_bad = n;  // the lowest particle with a position or weight that is refused
-#pragma omp parallel for if (parallel) schedule(static) reduction(min : first_bad)
-  for (Index p = 0; p < n; ++p)
-    if (!positions[p].allFinite() || (weights != nullptr && !non_negative_finite((*weights)[p])))
+  // clang-format off
+#pragma omp parallel for if (parallel) schedule(static) reduction(+ : contributing, mask_changes) reduction(min : first_bad, lo_x, lo_y, lo_z) reduction(max : hi_x, hi_y, hi_z)
+  // clang-format on
+  for (Index p = 0; p < n; ++p) {
+    const Vec3& x = positions[p];
+    if (!x.allFinite() || (weights != nullptr && !non_negative_finite((*weights)[p])))
       first_bad = std::min(first_bad, p);
+    mask[p] = contributes[p] != 0;
+    if (!restart && mask[p] != previous_mask_[p]) ++mask_changes;
+    if (!mask[p]) continue;
+    ++contributing;
+    lo_x = std::min(lo_x, x.x());
+    lo_y = std::min(lo_y, x.y());
+    lo_z = std::min(lo_z, x.z());
+    hi_x = std::max(hi_x, x.x());
+    hi_y = std::max(hi_y, x.y());
+    hi_z = std::max(hi_z, x.z());
+  }
   if (first_bad < n) {
     const Index p = first_bad;
     std::ostringstream message;
@@ -200,35 +222,13 @@ const ScalarGrid& DensityField::update(const std::vector<Vec3>& positions,
     throw std::invalid_argument(message.str());
   }
   last_ = {};
-  const bool restart = updates_ == 0 || static_cast<Index>(previous_mask_.size()) != n;
   if (restart) previous_mask_.assign(n, 0);
   if (weights != nullptr) {
     weight_ = *weights;
-  } else {
-    weight_.assign(n, 1.0);
+  } else if (!unit_weights_ || static_cast<Index>(weight_.size()) != n) {
+    weight_.assign(n, 1.0);  // kept from update to update while no weights are given
   }
-
-  std::vector<std::uint8_t>& mask = current_mask_;
-  mask.resize(n);
-  constexpr Real kInf = std::numeric_limits<Real>::infinity();
-  Real lo_x = kInf, lo_y = kInf, lo_z = kInf, hi_x = -kInf, hi_y = -kInf, hi_z = -kInf;
-  Index contributing = 0, mask_changes = 0;
-  // clang-format off
-#pragma omp parallel for if (parallel) schedule(static) reduction(+ : contributing, mask_changes) reduction(min : lo_x, lo_y, lo_z) reduction(max : hi_x, hi_y, hi_z)
-  // clang-format on
-  for (Index p = 0; p < n; ++p) {
-    mask[p] = contributes[p] != 0;
-    if (!restart && mask[p] != previous_mask_[p]) ++mask_changes;
-    if (!mask[p]) continue;
-    ++contributing;
-    const Vec3& x = positions[p];
-    lo_x = std::min(lo_x, x.x());
-    lo_y = std::min(lo_y, x.y());
-    lo_z = std::min(lo_z, x.z());
-    hi_x = std::max(hi_x, x.x());
-    hi_y = std::max(hi_y, x.y());
-    hi_z = std::max(hi_z, x.z());
-  }
+  unit_weights_ = weights == nullptr;
   last_.mask_changes = mask_changes;
   const bool any = contributing > 0;
   const Vec3 lo(lo_x, lo_y, lo_z), hi(hi_x, hi_y, hi_z);

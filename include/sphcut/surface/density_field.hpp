@@ -166,6 +166,7 @@ class DensityField {
   Sources deltas_;   // MovedParticles: each moved particle's old term (negative) and new one
   GridChanges changes_;
   std::vector<Real> weight_;                 // (particles) this update's weights
+  bool unit_weights_ = false;                // weight_ holds ones (no weights given)
   std::vector<std::uint8_t> previous_mask_;  // (particles) contributes of the last update
   std::vector<std::uint8_t> current_mask_;   // (particles) scratch: this update's, 0 or 1
   std::vector<std::vector<Index>> changed_;  // (threads) scratch: MovedParticles' changes
