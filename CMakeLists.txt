@@ -70,10 +70,11 @@ target_link_libraries(sphcut PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
                              PRIVATE nlohmann_json::nlohmann_json tinyobjloader::tinyobjloader_double
                                      $<BUILD_INTERFACE:sphcut_warnings>)
 set_target_properties(sphcut PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# The run kernel's AVX2 and AVX-512 variants must round every product and sum as the
-# baseline does (src/core/compiled_operator.cpp): never contract a * b + c into an FMA.
-set_source_files_properties(src/core/compiled_operator.cpp PROPERTIES COMPILE_OPTIONS
-                                                                      -ffp-contract=off)
+# The run kernel's and the density cone's AVX2 and AVX-512 variants must round every
+# product and sum as the baseline does (src/core/compiled_operator.cpp,
+# src/surface/density_field.cpp): never contract a * b + c into an FMA.
+set_source_files_properties(src/core/compiled_operator.cpp src/surface/density_field.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 add_executable(sphcut_cli apps/cli/main.cpp)
 set_target_properties(sphcut_cli PROPERTIES OUTPUT_NAME sphcut)

@@ -8,10 +8,14 @@
 #include <string>
 #include <utility>
 
+#include "sphcut/core/compiled_operator.hpp"
 #include "sphcut/core/parallel.hpp"
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
 #endif
 #include <omp.h>
 
@@ -91,6 +95,50 @@ void add_cone_line(const Real* gx, Real* out, const std::uint8_t* mark, Index i0
     out[i] += (mark == nullptr || mark[i] != 0) ? term : 0.0;
   }
 }
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// add_cone_line eight points at a time, the line's last ones under a lane mask: a
+// footprint's line is about 8 points at 128 cells across, one instruction each instead of
+// four. Each lane does add_cone_line's operations in its order (no FMA: this file is built
+// with -ffp-contract=off), and sqrt is correctly rounded in both, so the values are the same bits.
+__attribute__((target("avx512f"))) void add_cone_line_avx512(const Real* gx, Real* out,
+                                                             const std::uint8_t* mark, Index i0,
+                                                             Index i1, Real px, Real across2,
+                                                             Real factor, Real inverse_radius) {
+  const __m512d p = _mm512_set1_pd(px), a = _mm512_set1_pd(across2), f = _mm512_set1_pd(factor);
+  const __m512d inverse = _mm512_set1_pd(inverse_radius), one = _mm512_set1_pd(1.0);
+  const __m512d zero = _mm512_setzero_pd();
+  for (Index i = i0; i <= i1; i += 8) {
+    const Index left = i1 - i + 1;
+    const auto lanes = static_cast<__mmask8>(left >= 8 ? 0xFF : (1u << left) - 1);
+    const __m512d d = _mm512_sub_pd(_mm512_maskz_loadu_pd(lanes, gx + i), p);
+    // The masked forms with every lane set: GCC 12 warns that the plain ones' undefined
+    // pass-through may be used uninitialised.
+    const __m512d r = _mm512_mask_sqrt_pd(zero, 0xFF, _mm512_add_pd(_mm512_mul_pd(d, d), a));
+    __m512d term = _mm512_mul_pd(
+        f, _mm512_mask_max_pd(zero, 0xFF, _mm512_sub_pd(one, _mm512_mul_pd(r, inverse)), zero));
+    if (mark != nullptr) {
+      unsigned keep = 0;  // +0 where not marked, as add_cone_line adds
+      for (Index b = 0; b < std::min<Index>(left, 8); ++b) keep |= unsigned(mark[i + b] != 0) << b;
+      term = _mm512_maskz_mov_pd(static_cast<__mmask8>(keep), term);
+    }
+    _mm512_mask_storeu_pd(out + i, lanes,
+                          _mm512_add_pd(_mm512_maskz_loadu_pd(lanes, out + i), term));
+  }
+}
+#endif
+
+using ConeLine = void (*)(const Real*, Real*, const std::uint8_t*, Index, Index, Real, Real, Real,
+                          Real);
+// The cone's line for the vector instruction set the operator's kernel uses (kernel_isa):
+// one process-wide choice, switched by tests for both.
+ConeLine cone_line() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (kernel_isa() == KernelIsa::Avx512) return add_cone_line_avx512;
+#endif
+  return add_cone_line;
+}
+
 bool positive_finite(Real value) { return value > 0 && std::isfinite(value); }
 bool non_negative_finite(Real value) { return value >= 0 && std::isfinite(value); }
 
@@ -672,6 +720,7 @@ void DensityField::scatter(const Sources& sources, Index k_begin, Index k_end, b
   const Real radius = kernel_.support_radius(), radius2 = kernel_.support_radius_squared();
   const Real inverse_radius = 1.0 / radius;
   const bool cone = kernel_.kind() == DisplayKernelKind::Cone;
+  const ConeLine add_cone = cone_line();
   // Sources in index order, so that every point sums them in that order.
   for (Index m = 0; m < sources.size(); ++m) {
     const Real px = sources.x[m], py = sources.y[m], pz = sources.z[m];
@@ -728,7 +777,7 @@ void DensityField::scatter(const Sources& sources, Index k_begin, Index k_end, b
         Real* out = grid_.values.data() + std::size_t(line) * nx;
         const std::uint8_t* mark = masked ? marked_.data() + std::size_t(line) * nx : nullptr;
         if (cone) {
-          add_cone_line(gx, out, mark, first, last, px, across2, factor, inverse_radius);
+          add_cone(gx, out, mark, first, last, px, across2, factor, inverse_radius);
         } else {
           for (Index i = first; i <= last; ++i) {
             const Real d = gx[i] - px;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "sphcut/core/compiled_operator.hpp"
+
 namespace sphcut {
 namespace {
 
@@ -554,6 +556,37 @@ TEST(DensityField, ParticlePassesOnTwoThreadsGiveTheSerialResults) {
   EXPECT_EQ(values[0], values[1]);
   EXPECT_EQ(statistics[0], statistics[1]);
   EXPECT_GT(statistics[0][5 * 2], 0) << "particles moved in the third update";
+}
+
+// The cone's lines eight at a time (AVX-512) and two at a time (the baseline) give the same
+// bits: in a full pass, by moved particles (terms in and out) and near the iso-value
+// (only the marked points recomputed).
+TEST(DensityField, ConeLinesGiveTheSameBitsWithEveryInstructionSet) {
+  const KernelIsa before = kernel_isa();
+  if (!set_kernel_isa(KernelIsa::Avx512)) GTEST_SKIP() << "this CPU has no AVX-512";
+  const double dx = 0.5;
+  const std::vector<Vec3> start = lattice(13, dx);
+  for (const DensityUpdateMode mode :
+       {DensityUpdateMode::Full, DensityUpdateMode::MovedParticles, DensityUpdateMode::NearIso}) {
+    std::vector<std::vector<double>> values;
+    for (const KernelIsa isa : {KernelIsa::Avx512, KernelIsa::Baseline}) {
+      ASSERT_TRUE(set_kernel_isa(isa));
+      std::vector<Vec3> x = start;
+      const Mask mask(x.size(), 1);
+      DensityField field(settings_for(DisplayKernelKind::Cone, 24, mode), dx);
+      std::mt19937 rng(9);
+      std::uniform_real_distribution<double> jitter(-1.0, 1.0);
+      for (int update = 0; update < 4; ++update) {
+        for (std::size_t p = update % 3; p < x.size(); p += 3)
+          x[p] += 0.05 * dx * Vec3(jitter(rng), jitter(rng), jitter(rng));
+        field.update(x, mask);
+        values.push_back(field.grid().values);
+      }
+    }
+    set_kernel_isa(before);
+    for (std::size_t u = 0; u < 4; ++u)
+      EXPECT_TRUE(values[u] == values[u + 4]) << "mode " << int(mode) << " update " << u;
+  }
 }
 
 TEST(DensityField, RejectsBadInput) {

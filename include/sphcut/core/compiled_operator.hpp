@@ -158,7 +158,8 @@ void apply_beeman(const CompiledOperator& op, const Vec3Planes& w, std::vector<V
 // has it (four particles per instruction), else the x86-64 baseline (two). Both do each
 // particle's operations in the same order without FMA, so they give the same bits; tests
 // switch between them to check. set_kernel_isa returns false (and changes nothing) when the
-// CPU lacks the instruction set. Process-wide: not to be switched while applying.
+// CPU lacks the instruction set. Process-wide: not to be switched while applying. The density
+// field's cone (surface/density_field.cpp) follows it too: AVX-512 or the baseline.
 enum class KernelIsa : std::uint8_t { Baseline, Avx2, Avx512 };
 KernelIsa kernel_isa();
 bool set_kernel_isa(KernelIsa isa);
