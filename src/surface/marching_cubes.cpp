@@ -447,8 +447,6 @@ struct RowResult {
   Index computed = 0;
 };
 
-// The vertices of row r: computed, or copied from `reuse` where no point they depend on
-// changed (and their gradient did not vanish).
 // The crossings of word w of row r along axis whose vertex must be computed: those whose
 // start or end point is within one step of a changed point.
 Word near_changes(const Extraction& x, const Reuse& reuse, Index r, int axis, Index w) {
@@ -484,6 +482,8 @@ bool copy_unchanged_row(const Extraction& x, Index r, const VertexOutput& out, c
   return true;
 }
 
+// The vertices of row r: computed, or copied from `reuse` where no point they depend on
+// changed (and their gradient did not vanish).
 template <bool kHardware>
 inline __attribute__((always_inline)) RowResult place_row_vertices(const Extraction& x, Index r,
                                                                    const VertexOutput& out,
