@@ -59,9 +59,9 @@ struct MarchingCubesStatistics {
 // (the incremental surface of thesis 4.2 and 5.2): the mesh after each update is exactly
 // marching_cubes(field, iso) with every vertex then moved by normal_offset along its
 // normal (OrganSurface's face offset), but only the vertices near changed points are
-// computed; the others are copied from the previous mesh. A row of cells whose corners'
-// inside bits and crossings are the previous ones, and whose vertices' ids all moved by
-// the same count, keeps its triangles (renumbered); only the others are triangulated.
+// computed; the others are copied from the previous mesh. A row of cells whose four
+// bounding rows of points kept their inside and crossing bits keeps its triangles, their
+// ids moved as those rows' vertices moved; only the other rows are triangulated.
 //
 // A vertex on the edge from point p to point q depends on the values at p, q and their
 // axis neighbours (its position and gradient), so it is recomputed when a point within
